@@ -1,0 +1,126 @@
+"""The biped's model: URDF -> Pinocchio, named frames and the kinematic quantities.
+
+Everything here is a pure function of (q, v) or of logged contact forces, so the
+learning side can compute its features from a samples table without the simulator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from falldet import DEFAULT_URDF
+
+#: Generalized coordinates, in order, as eq. (3) of the paper.
+Q_NAMES: tuple[str, ...] = ("foot_x", "foot_z", "foot_angle", "ankle", "knee", "hip")
+#: Indices of the actuated joints in q and v.
+ACTUATED = np.array([3, 4, 5])
+#: Frames the rest of the code relies on.
+REQUIRED_FRAMES: tuple[str, ...] = ("heel", "toe", "ankle", "knee", "hip", "head", "push")
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class URDFError(ValueError):
+    """The URDF is missing, malformed, or not the four-link planar biped we expect."""
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A loaded biped: Pinocchio model, a scratch data, and frame ids by name."""
+
+    model: pin.Model
+    data: pin.Data
+    frame_ids: dict[str, int]
+    urdf_path: Path
+    mass: float
+
+    @classmethod
+    def from_urdf(cls, path: str | Path | None = None) -> Robot:
+        """Load and validate the URDF (default: the packaged ``biped4.urdf``)."""
+        urdf_path = Path(path) if path is not None else DEFAULT_URDF
+        if not urdf_path.is_file():
+            raise URDFError(f"URDF file not found: {urdf_path}")
+        try:
+            model = pin.buildModelFromUrdf(str(urdf_path))
+        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on parse errors
+            first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise URDFError(f"cannot parse URDF {urdf_path}: {first_line}") from exc
+        names = tuple(model.names)[1:]
+        if names != Q_NAMES:
+            raise URDFError(f"URDF {urdf_path} must have joints {list(Q_NAMES)} in that order, got {list(names)}")
+        frame_ids = {}
+        for name in REQUIRED_FRAMES:
+            if not model.existFrame(name):
+                raise URDFError(f"URDF {urdf_path} has no frame named '{name}'")
+            frame_ids[name] = model.getFrameId(name)
+        mass = float(sum(inertia.mass for inertia in model.inertias))
+        if mass <= 0:
+            raise URDFError(f"URDF {urdf_path} has no mass")
+        return cls(model=model, data=model.createData(), frame_ids=frame_ids, urdf_path=urdf_path, mass=mass)
+
+    # ----------------------------------------------------------------- geometry
+    @property
+    def gravity(self) -> float:
+        """Magnitude of gravity (m/s^2), from the model."""
+        return float(-self.model.gravity.linear[2])
+
+    def foot_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """Heel and toe positions in the foot frame (x, z)."""
+        heel = self.model.frames[self.frame_ids["heel"]].placement.translation
+        toe = self.model.frames[self.frame_ids["toe"]].placement.translation
+        return heel[[0, 2]].copy(), toe[[0, 2]].copy()
+
+    def frame_xz(self, q: np.ndarray, name: str) -> np.ndarray:
+        """World (x, z) of a named frame."""
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.frame_ids[name]).translation[[0, 2]].copy()
+
+    def points_xz(self, q: np.ndarray, names: tuple[str, ...]) -> np.ndarray:
+        """World (x, z) of several frames, one row each (one kinematics pass)."""
+        pin.forwardKinematics(self.model, self.data, q)
+        out = np.empty((len(names), 2))
+        for i, name in enumerate(names):
+            out[i] = pin.updateFramePlacement(self.model, self.data, self.frame_ids[name]).translation[[0, 2]]
+        return out
+
+    # ------------------------------------------------------------ mass properties
+    def com(self, q: np.ndarray, v: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """CoM position and velocity in the plane (x, z)."""
+        if v is None:
+            v = np.zeros(self.model.nv)
+        pin.centerOfMass(self.model, self.data, q, v)
+        return self.data.com[0][[0, 2]].copy(), self.data.vcom[0][[0, 2]].copy()
+
+    def angular_momentum_com(self, q: np.ndarray, v: np.ndarray) -> float:
+        """Angular momentum about the CoM, y component (kg m^2/s)."""
+        h = pin.computeCentroidalMomentum(self.model, self.data, q, v)
+        return float(h.angular[1])
+
+    def angular_momentum_about(self, q: np.ndarray, v: np.ndarray, point_xz: np.ndarray) -> float:
+        """Angular momentum about a fixed point of the plane, y component.
+
+        L_p = L_com + ((c - p) x m v_c)_y with (a x b)_y = a_z b_x - a_x b_z.
+        """
+        l_com = self.angular_momentum_com(q, v)
+        c = self.data.com[0]
+        vc = self.data.vcom[0]
+        rx, rz = c[0] - point_xz[0], c[2] - point_xz[1]
+        return l_com + self.mass * (rz * vc[0] - rx * vc[2])
+
+    def energy(self, q: np.ndarray, v: np.ndarray) -> float:
+        """Kinetic plus gravitational potential energy (J)."""
+        kinetic = pin.computeKineticEnergy(self.model, self.data, q, v)
+        potential = pin.computePotentialEnergy(self.model, self.data, q)
+        return float(kinetic + potential)
+
+
+def center_of_pressure(heel_x: float, toe_x: float, f_heel_z: float, f_toe_z: float) -> float:
+    """Centre of pressure on flat ground from the two vertical contact forces (NaN if unloaded)."""
+    total = f_heel_z + f_toe_z
+    if total <= 1e-9:
+        return float("nan")
+    return (heel_x * f_heel_z + toe_x * f_toe_z) / total

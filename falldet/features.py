@@ -66,9 +66,7 @@ FEATURES_EXTRA: tuple[str, ...] = (
 FEATURES_ALL: tuple[str, ...] = FEATURES_MAIN + FEATURES_EXTRA + Q_NAMES + V_NAMES
 
 #: Columns of the samples table the features need.
-REQUIRED_COLUMNS: tuple[str, ...] = (
-    ("trajectory_id", "t") + Q_NAMES + V_NAMES + ("f_heel_z", "f_toe_z", "contact_mode")
-)
+REQUIRED_COLUMNS: tuple[str, ...] = ("trajectory_id", "t") + Q_NAMES + V_NAMES + ("f_heel_z", "f_toe_z", "contact_mode")
 
 
 def _cross_y(ax: np.ndarray, az: np.ndarray, bx: np.ndarray, bz: np.ndarray) -> np.ndarray:

@@ -1,0 +1,195 @@
+"""Ward minimum-variance nearest-neighbour fall detector (Section III.B, eq. (5)-(6)).
+
+For a flattened window, cluster A is its first ``n_window - 1`` samples and B its last
+sample. The effort to merge them is ``E_AB = SSE(A u B) - SSE(A)`` (``SSE(B) = 0``), with
+``SSE(S) = sum_{s in S} (s - mu_S)^T R^-1 (s - mu_S)`` and R the distance-correlation
+matrix of the features on safe training data. With one point in B this has the closed
+form ``E_AB = n_A / (n_A + 1) (b - mu_A)^T R^-1 (b - mu_A)``, used here.
+
+A window is faulty when E exceeds ``threshold_``, the largest effort over the safe
+training windows. ``decision_function`` returns ``threshold_ - E`` so that, as for the
+SVM, positive means safe (``classes_[1]``) and negative or zero means faulty; the
+effort itself is :meth:`WardEffortDetector.effort`. (Ties E == threshold_ count as safe:
+the safe training window that set the threshold is not a false alarm. The decision
+adds one float ulp to the threshold so that ``decision > 0`` is exactly ``E <= threshold_``.)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import dcor
+import numpy as np
+from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.utils.multiclass import check_classification_targets, type_of_target
+from sklearn.utils.validation import check_is_fitted, check_random_state, validate_data
+
+
+def distance_correlation_matrix(samples: np.ndarray) -> np.ndarray:
+    """Symmetric matrix of pairwise distance correlations of the columns (1 on the diagonal).
+
+    Uses dcor's O(n log n) ``method="avl"`` for each 1-D pair. A constant column is
+    uncorrelated with everything (0 off the diagonal).
+    """
+    samples = np.asarray(samples, dtype=float)
+    d = samples.shape[1]
+    r = np.eye(d)
+    varying = np.ptp(samples, axis=0) > 0 if samples.shape[0] else np.zeros(d, dtype=bool)
+    for i in range(d):
+        for j in range(i + 1, d):
+            if varying[i] and varying[j] and samples.shape[0] > 1:
+                r[i, j] = r[j, i] = dcor.distance_correlation(samples[:, i], samples[:, j], method="avl")
+    return r
+
+
+def regularized_inverse(r: np.ndarray, ridge: float) -> np.ndarray:
+    """Inverse of a symmetric matrix with its eigenvalues floored at ``ridge``.
+
+    A distance-correlation matrix is symmetric with a unit diagonal but need not be
+    positive definite; flooring the spectrum keeps the weighted distance a metric.
+    """
+    eigval, eigvec = np.linalg.eigh(0.5 * (r + r.T))
+    eigval = np.maximum(eigval, ridge)
+    return (eigvec / eigval) @ eigvec.T
+
+
+class WardEffortDetector(ClassifierMixin, BaseEstimator):
+    """Ward-effort detector on flattened windows; labels: ``classes_[1]`` safe (+1), ``classes_[0]`` faulty (-1).
+
+    Parameters
+    ----------
+    n_window : int or None, default=10
+        Samples per window; each row of X is ``n_window`` samples of
+        ``n_features_in_ / n_window`` features, oldest first. ``None`` treats every
+        column as one sample of a single feature (a univariate window of
+        ``n_features_in_`` samples). A width that is not a multiple raises ValueError.
+    scale : bool, default=True
+        Min-max scale each feature to [0, 1] on the training windows (the paper scales
+        all data). Scaling is per feature, shared by all positions in the window, so
+        that B and A stay comparable.
+    ridge : float, default=1e-6
+        Eigenvalue floor of R before inversion.
+    max_dcor_samples : int or None, default=None
+        Compute R on at most this many randomly chosen safe samples (speed); None = all.
+    random_state : int, Generator-compatible seed or None
+        Seed for that subsample.
+    """
+
+    def __init__(
+        self,
+        n_window: int | None = 10,
+        *,
+        scale: bool = True,
+        ridge: float = 1e-6,
+        max_dcor_samples: int | None = None,
+        random_state: int | None = None,
+    ) -> None:
+        self.n_window = n_window
+        self.scale = scale
+        self.ridge = ridge
+        self.max_dcor_samples = max_dcor_samples
+        self.random_state = random_state
+
+    # ------------------------------------------------------------------ helpers
+    def _window_shape(self, n_columns: int) -> tuple[int, int]:
+        m = n_columns if self.n_window is None else self.n_window
+        if not isinstance(m, int | np.integer) or m < 2:
+            raise ValueError(
+                f"WardEffortDetector needs windows of at least 2 samples (n_window={self.n_window!r}, "
+                f"n_features = {n_columns})"
+            )
+        if n_columns % m:
+            raise ValueError(f"n_features = {n_columns} columns are not a whole number of n_window={m} samples")
+        return m, n_columns // m
+
+    def _windows(self, X: np.ndarray) -> np.ndarray:
+        """Scaled windows (n, m, d)."""
+        w = X.reshape(X.shape[0], self.n_window_, self.n_features_per_sample_)
+        if self.scale:
+            w = (w - self.data_min_) * self.scale_
+        return w
+
+    def _effort(self, w: np.ndarray) -> np.ndarray:
+        n_a = w.shape[1] - 1
+        diff = w[:, -1, :] - w[:, :-1, :].mean(axis=1)
+        return (n_a / (n_a + 1.0)) * np.einsum("ni,ij,nj->n", diff, self.precision_, diff)
+
+    # --------------------------------------------------------------------- API
+    def fit(self, X, y) -> WardEffortDetector:
+        """Learn scaling, R (on safe windows' last samples) and the threshold (max safe effort)."""
+        X, y = validate_data(self, X, y, dtype=np.float64)
+        check_classification_targets(y)
+        y_type = type_of_target(y, input_name="y", raise_unknown=True)
+        if y_type != "binary":
+            raise ValueError(f"Only binary classification is supported. The type of the target is {y_type}.")
+        self.n_window_, self.n_features_per_sample_ = self._window_shape(X.shape[1])
+        self.classes_, y_idx = np.unique(y, return_inverse=True)
+        if len(self.classes_) != 2:
+            raise ValueError(
+                "WardEffortDetector needs 2 classes (faulty, safe) to know which is safe, "
+                f"got {len(self.classes_)} class"
+            )
+        safe = y_idx == 1
+        d = self.n_features_per_sample_
+        samples = X.reshape(-1, d)
+        if self.scale:
+            self.data_min_ = samples.min(axis=0)
+            data_range = samples.max(axis=0) - self.data_min_
+            self.scale_ = np.where(data_range > 0, 1.0 / np.where(data_range > 0, data_range, 1.0), 1.0)
+        w_safe = X[safe].reshape(-1, self.n_window_, d)
+        if self.scale:
+            w_safe = (w_safe - self.data_min_) * self.scale_
+        last = w_safe[:, -1, :]
+        if self.max_dcor_samples is not None and last.shape[0] > self.max_dcor_samples:
+            rng = check_random_state(self.random_state)
+            last = last[np.sort(rng.choice(last.shape[0], self.max_dcor_samples, replace=False))]
+        self.correlation_ = distance_correlation_matrix(last)
+        self.precision_ = regularized_inverse(self.correlation_, self.ridge)
+        self.threshold_ = float(self._effort(w_safe).max())
+        return self
+
+    def effort(self, X) -> np.ndarray:
+        """Ward effort E_AB of each flattened window (eq. (6))."""
+        check_is_fitted(self)
+        X = validate_data(self, X, dtype=np.float64, reset=False)
+        return self._effort(self._windows(X))
+
+    def decision_function(self, X) -> np.ndarray:
+        """``threshold_ - E`` (up to one ulp, see module doc): > 0 safe, <= 0 faulty."""
+        check_is_fitted(self)
+        return np.nextafter(self.threshold_, np.inf) - self.effort(X)
+
+    def predict(self, X) -> np.ndarray:
+        """``classes_[1]`` (safe) where the effort is at most the threshold, else ``classes_[0]``."""
+        check_is_fitted(self)
+        return self.classes_[(self.decision_function(X) > 0).astype(int)]
+
+    def online_scorer(self) -> Callable[[np.ndarray], float]:
+        """A lean ``window (n_window, d) -> decision value`` for streaming (no validation).
+
+        Scaling is folded in: the min shift cancels in ``b - mu_A``, only the scale stays.
+        """
+        check_is_fitted(self)
+        m, d = self.n_window_, self.n_features_per_sample_
+        weight = (m - 1.0) / m  # n_A / (n_A + 1)
+        inv_na = 1.0 / (m - 1)
+        scale = self.scale_.copy() if self.scale else np.ones(d)
+        # Fold the per-feature scale into the weight matrix: (s*u)^T P (s*u) = u^T (s P s) u.
+        precision = np.ascontiguousarray(weight * scale[:, None] * self.precision_ * scale[None, :])
+        threshold = float(np.nextafter(self.threshold_, np.inf))
+
+        def score(window: np.ndarray) -> float:
+            diff = window[-1] - window[:-1].sum(axis=0) * inv_na
+            return threshold - float(diff @ precision @ diff)
+
+        return score
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        # A binary safe/faulty detector: multi-class targets are rejected with a clear error.
+        tags.classifier_tags.multi_class = False
+        # It models the safe class only (threshold on the within-window effort), so on the
+        # generic blob problems of the estimator checks it is not expected to reach the
+        # accuracy of a discriminative classifier.
+        tags.classifier_tags.poor_score = True
+        return tags

@@ -1,0 +1,87 @@
+"""Structured configs (dataclasses) for every block, registered with Hydra's ConfigStore.
+
+The YAML files under conf/ pick values; these dataclasses fix the keys and types, so
+a mistyped override is an error rather than a silently ignored setting.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+FAULT_TYPES = ("abrupt", "incipient", "none")
+DEFAULT_DURATION = {"abrupt": 0.075, "incipient": 1.0, "none": 0.0}
+
+
+@dataclass
+class RobotConfig:
+    urdf: str = ""  # empty: the packaged urdf/biped4.urdf
+
+
+@dataclass
+class PlantConfig:
+    contact: str = "rigid"  # rigid | compliant
+    friction: float = 0.8
+    baumgarte: float = 20.0
+    stiffness: float = 2.0e5
+    damping: float = 2.0e3
+    tangential_stiffness: float = 2.0e5
+    tangential_damping: float = 2.0e3
+
+
+@dataclass
+class ControllerConfig:
+    enabled: bool = True
+    q_ref: list[float] = field(default_factory=lambda: [0.05, -0.10, 0.05])  # ankle, knee, hip (rad)
+    kp: list[float] = field(default_factory=lambda: [800.0, 600.0, 400.0])
+    kd: list[float] = field(default_factory=lambda: [30.0, 20.0, 12.0])
+    torque_limit: list[float] = field(default_factory=lambda: [250.0, 300.0, 300.0])
+    com_x_ref: float = 0.04  # m ahead of the ankle, inside the support polygon [-0.05, 0.216]
+    k_com: float = 0.0
+    d_com: float = 350.0  # N s/m: damps the whole-body sway
+    k_foot: float = 200.0
+    d_foot: float = 20.0
+    gravity_compensation: bool = True
+
+
+@dataclass
+class FaultConfig:
+    type: str = "abrupt"  # abrupt | incipient | none
+    magnitude: float = 0.0  # N, signed along +x
+    onset: float = 3.0  # s
+    duration: float | None = None  # s; None: 0.075 (abrupt) or 1.0 (incipient)
+
+
+@dataclass
+class PrepushConfig:
+    magnitude: float = 0.0
+    onset: float = 0.0
+    duration: float = 0.075
+
+
+@dataclass
+class MonitorConfig:
+    lift_height: float = 1e-3  # m: heel/toe above this counts as a lift
+    liftoff_height: float = 5e-3  # m: heel and toe both above this is a fall (foot left the ground)
+    stop_on_fall: bool = True
+
+
+@dataclass
+class SimConfig:
+    t_final: float = 10.0
+    record_period: float = 0.03
+    rtol: float = 1e-6
+    atol: float = 1e-8
+    max_step: float = 0.03
+
+
+@dataclass
+class ScenarioConfig:
+    """Everything that determines one trajectory."""
+
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    fault: FaultConfig = field(default_factory=FaultConfig)
+    prepush: PrepushConfig = field(default_factory=PrepushConfig)
+    monitor: MonitorConfig = field(default_factory=MonitorConfig)
+    sim: SimConfig = field(default_factory=SimConfig)

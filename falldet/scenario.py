@@ -1,0 +1,143 @@
+"""The standing scenario: build the block diagram from config, run one trajectory."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from falldet.config import DEFAULT_DURATION, FAULT_TYPES, ScenarioConfig
+from falldet.robot import Robot
+from falldet.systems import (
+    SAMPLE_COLUMNS,
+    BipedPlant,
+    CompliantContact,
+    DiagramBuilder,
+    Disturbance,
+    FallMonitor,
+    Logger,
+    PDController,
+    Pulse,
+    RigidContact,
+    Simulator,
+)
+
+
+class ConfigError(ValueError):
+    """A scenario setting is out of range or unknown."""
+
+
+@dataclass
+class Trajectory:
+    """One simulated trajectory: its summary row and its samples table."""
+
+    fell: bool
+    t_fall: float
+    heel_lift: bool
+    toe_lift: bool
+    cause: str
+    samples: pd.DataFrame
+    simulator: Simulator
+
+    def summary_line(self) -> str:
+        t_fall = f"{self.t_fall:.3f} s ({self.cause})" if self.fell else "-"
+        return f"fell={self.fell} t_fall={t_fall} heel_lift={self.heel_lift} toe_lift={self.toe_lift}"
+
+
+def fault_duration(fault) -> float:
+    """The fault's duration: as configured, or the default of its type."""
+    return DEFAULT_DURATION[fault.type] if fault.duration is None else float(fault.duration)
+
+
+def validate(cfg: ScenarioConfig) -> None:
+    """Reject settings that make no sense, with a message naming the setting."""
+    if cfg.fault.type not in FAULT_TYPES:
+        raise ConfigError(f"fault.type must be one of {list(FAULT_TYPES)}, got '{cfg.fault.type}'")
+    if cfg.plant.contact not in ("rigid", "compliant"):
+        raise ConfigError(f"plant.contact must be 'rigid' or 'compliant', got '{cfg.plant.contact}'")
+    checks = {
+        "fault.duration": fault_duration(cfg.fault), "fault.onset": cfg.fault.onset,
+        "prepush.duration": cfg.prepush.duration, "prepush.onset": cfg.prepush.onset,
+    }
+    for key, value in checks.items():
+        if value < 0:
+            raise ConfigError(f"{key} must be >= 0, got {value}")
+    positive = {"sim.t_final": cfg.sim.t_final, "sim.record_period": cfg.sim.record_period,
+                "sim.max_step": cfg.sim.max_step, "plant.friction": cfg.plant.friction}
+    for key, value in positive.items():
+        if not value > 0:
+            raise ConfigError(f"{key} must be > 0, got {value}")
+    for key in ("q_ref", "kp", "kd", "torque_limit"):
+        if len(getattr(cfg.controller, key)) != 3:
+            raise ConfigError(f"controller.{key} needs 3 values (ankle, knee, hip), got {list(getattr(cfg.controller, key))}")
+    if any(t <= 0 for t in cfg.controller.torque_limit):
+        raise ConfigError(f"controller.torque_limit must be > 0, got {list(cfg.controller.torque_limit)}")
+
+
+def standing_state(robot: Robot, q_ref: np.ndarray) -> np.ndarray:
+    """q with the sole flat on z = 0 and the joints at the reference posture."""
+    q = np.zeros(robot.model.nq)
+    q[3:] = q_ref
+    return q
+
+
+def pulses(cfg: ScenarioConfig) -> list[Pulse]:
+    out = [Pulse(float(cfg.prepush.magnitude), float(cfg.prepush.onset), float(cfg.prepush.duration))]
+    if cfg.fault.type != "none":
+        out.append(Pulse(float(cfg.fault.magnitude), float(cfg.fault.onset), fault_duration(cfg.fault)))
+    return out
+
+
+def make_contact(cfg: ScenarioConfig) -> RigidContact | CompliantContact:
+    p = cfg.plant
+    if p.contact == "rigid":
+        return RigidContact(friction=p.friction, baumgarte=p.baumgarte)
+    return CompliantContact(stiffness=p.stiffness, damping=p.damping, tangential_stiffness=p.tangential_stiffness,
+                            tangential_damping=p.tangential_damping, friction=p.friction)
+
+
+def build(cfg: ScenarioConfig, robot: Robot | None = None, q0: np.ndarray | None = None,
+          v0: np.ndarray | None = None) -> Simulator:
+    """Wire disturbance -> plant <- controller, plant -> monitor and logger; return a ready simulator."""
+    validate(cfg)
+    robot = robot or Robot.from_urdf(cfg.robot.urdf or None)
+    c = cfg.controller
+    q_ref = np.asarray(c.q_ref, dtype=float)
+    q0 = standing_state(robot, q_ref) if q0 is None else np.asarray(q0, dtype=float)
+    if not isinstance(make_contact(cfg), RigidContact):
+        q0 = q0.copy()
+        q0[1] -= robot.mass * robot.gravity / (2 * cfg.plant.stiffness)  # start at the static penetration
+    builder = DiagramBuilder()
+    plant = builder.add(BipedPlant(robot, make_contact(cfg), q0, v0))
+    controller = builder.add(PDController(
+        robot, q_ref, np.asarray(c.kp), np.asarray(c.kd), np.asarray(c.torque_limit), c.com_x_ref, c.k_com,
+        c.d_com, c.k_foot, c.d_foot, c.gravity_compensation, c.enabled))
+    disturbance = builder.add(Disturbance(pulses(cfg)))
+    monitor = builder.add(FallMonitor(robot, cfg.monitor.lift_height, cfg.monitor.liftoff_height,
+                                      cfg.monitor.stop_on_fall))
+    logger = builder.add(Logger(cfg.sim.record_period))
+    builder.connect(controller.output_port("tau"), plant.input_port("tau"))
+    builder.connect(disturbance.output_port("f_ext"), plant.input_port("f_ext"))
+    builder.connect(plant.output_port("state"), controller.input_port("state"))
+    builder.connect(plant.output_port("state"), monitor.input_port("state"))
+    for name in ("state", "contact_forces", "contact_mode"):
+        builder.connect(plant.output_port(name), logger.input_port(name))
+    builder.connect(controller.output_port("tau"), logger.input_port("tau"))
+    builder.connect(disturbance.output_port("f_ext"), logger.input_port("f_ext"))
+    diagram = builder.build()
+    return Simulator(diagram, rtol=cfg.sim.rtol, atol=cfg.sim.atol, max_step=cfg.sim.max_step)
+
+
+def simulate(cfg: ScenarioConfig, robot: Robot | None = None, **initial) -> Trajectory:
+    """Run one trajectory to ``sim.t_final`` or the fall."""
+    sim = build(cfg, robot, **initial)
+    sim.initialize()
+    sim.advance_to(float(cfg.sim.t_final))
+    table = Logger.table(sim.contexts["logger"])
+    samples = pd.DataFrame(table, columns=list(SAMPLE_COLUMNS))
+    samples["contact_mode"] = samples["contact_mode"].astype(np.int8)
+    state = sim.contexts["monitor"].discrete
+    return Trajectory(state.fell, state.t_fall if state.fell else math.nan, state.heel_lift, state.toe_lift,
+                      state.cause, samples, sim)

@@ -1,0 +1,310 @@
+"""Foot-ground contact: the rigid hybrid model and the compliant spring-damper model.
+
+Both share :class:`FootDynamics`, which evaluates, from Pinocchio, the terms of
+eq. (1)-(2): the joint-space inertia D (CRBA, inverted by Pinocchio's ABA-based
+``computeMinverse``), the bias C qd + G (``nonLinearEffects``), the heel, toe and
+push-point Jacobians and the heel/toe drift Jdot qd (classical acceleration at zero
+joint acceleration). The ground is the plane z = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import lapack
+
+from falldet.robot import LWA, Robot
+
+
+class ContactMode(IntEnum):
+    """Which foot points touch the ground (the paper's flat / heel / toe rotation, and lift-off)."""
+
+    FLAT = 0  # heel and toe on the ground
+    HEEL = 1  # rotating about the heel, toe lifted
+    TOE = 2  # rotating about the toe, heel lifted
+    FLIGHT = 3  # foot off the ground
+
+
+HEEL, TOE = 0, 1  # indices of the two contact points
+
+
+class FootDynamics:
+    """Pinocchio terms for one (q, v), recomputed in place by :meth:`update`.
+
+    Contact quantities are stacked by row: heel x, heel z, toe x, toe z.
+    """
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self.model, self.data = robot.model, robot.model.createData()
+        self.point_ids = (robot.frame_ids["heel"], robot.frame_ids["toe"])
+        self.push_id = robot.frame_ids["push"]
+        nv = self.model.nv
+        self._zero = np.zeros(nv)
+        self.Minv = np.zeros((nv, nv))
+        self.nle = np.zeros(nv)
+        self.Jc = np.zeros((4, nv))  # d(heel x, heel z, toe x, toe z)/dq
+        self.drift = np.zeros(4)  # Jdot v of the same rows
+        self.pos = np.zeros(4)
+        self.vel = np.zeros(4)
+        self.J_push = np.zeros((2, nv))
+
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
+        model, data = self.model, self.data
+        pin.forwardKinematics(model, data, q, v, self._zero)
+        pin.computeJointJacobians(model, data, q)
+        heel, toe = self.point_ids
+        Jc, drift, pos = self.Jc, self.drift, self.pos
+        Jc[0:2] = pin.getFrameJacobian(model, data, heel, LWA)[0:3:2]
+        Jc[2:4] = pin.getFrameJacobian(model, data, toe, LWA)[0:3:2]
+        drift[0:2] = pin.getFrameClassicalAcceleration(model, data, heel, LWA).linear[0:3:2]
+        drift[2:4] = pin.getFrameClassicalAcceleration(model, data, toe, LWA).linear[0:3:2]
+        pos[0:2] = data.oMf[heel].translation[0:3:2]
+        pos[2:4] = data.oMf[toe].translation[0:3:2]
+        np.dot(Jc, v, out=self.vel)
+        self.J_push[:] = pin.getFrameJacobian(model, data, self.push_id, LWA)[0:3:2]
+        self.Minv = pin.computeMinverse(model, data, q)
+        self.nle = pin.nonLinearEffects(model, data, q, v)
+
+    def free_force(self, tau: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
+        """Generalized force without contact: B u + J_push^T f_ext - (C qd + G)."""
+        b = f_ext @ self.J_push
+        b -= self.nle
+        b[3:] += tau  # the actuated joints are the last three coordinates
+        return b
+
+
+# =========================================================================== rigid
+_ACTIVE_TO_MODE = {(True, True): ContactMode.FLAT, (True, False): ContactMode.HEEL,
+                   (False, True): ContactMode.TOE, (False, False): ContactMode.FLIGHT}
+
+
+class RigidMode:
+    """Discrete state of the rigid contact: held points, slip direction, anchors.
+
+    The constraint rows (into the stacked heel x, heel z, toe x, toe z) are fixed per
+    mode, so they are worked out once here and not at every evaluation.
+    """
+
+    __slots__ = ("contact", "slip", "anchor", "rows", "normal_rows", "tangent_rows", "heel_on", "toe_on")
+
+    def __init__(self, contact: ContactMode, slip: int = 0, anchor_x: np.ndarray | None = None) -> None:
+        self.contact = ContactMode(contact)
+        self.slip = int(slip)
+        self.heel_on = self.contact in (ContactMode.FLAT, ContactMode.HEEL)
+        self.toe_on = self.contact in (ContactMode.FLAT, ContactMode.TOE)
+        anchor_x = np.zeros(2) if anchor_x is None else anchor_x
+        self.anchor = np.array([anchor_x[0], 0.0, anchor_x[1], 0.0])
+        rows = []
+        for point, on in ((HEEL, self.heel_on), (TOE, self.toe_on)):
+            if not on:
+                continue
+            # sticking: one tangential row holds the foot (the toe's would be redundant in flat contact)
+            if self.slip == 0 and (point == HEEL or not self.heel_on):
+                rows.append(2 * point)
+            rows.append(2 * point + 1)
+        self.rows = np.array(rows, dtype=int)
+        self.normal_rows = np.array([r for r in rows if r % 2 == 1], dtype=int)
+        self.tangent_rows = self.normal_rows - 1
+
+    def active(self) -> tuple[bool, bool]:
+        return self.heel_on, self.toe_on
+
+    def __repr__(self) -> str:
+        return f"RigidMode({self.contact.name}, slip={self.slip})"
+
+
+@dataclass
+class RigidContact:
+    """Hybrid rigid contact: constrained dynamics per mode, unilateral forces, Coulomb friction.
+
+    In a mode, the held points obey J qdd + Jdot qd = -Kd J qd - Kp (p - p0) (a light
+    Baumgarte term against drift); the multipliers are the ground reactions. Switches:
+    a normal force reaching zero (the centre of pressure reaching the heel or toe, or
+    lift-off), a lifted point touching down (plastic impact map), the friction bound
+    being reached (slip, with friction -mu sgn(v) f_n) and a sliding point stopping.
+    """
+
+    friction: float = 0.8
+    baumgarte: float = 20.0  # rad/s; Kp = b^2, Kd = 2 b
+    ground_tol: float = 1e-6  # m: a point this close to the ground counts as touching
+
+    num_states = 0
+
+    def solve(self, fd: FootDynamics, mode: RigidMode, tau: np.ndarray, f_ext: np.ndarray,
+              qdd: np.ndarray, forces: np.ndarray) -> None:
+        """Accelerations and ground reactions (f_heel_x, f_heel_z, f_toe_x, f_toe_z) in a mode.
+
+        M qdd = b + W^T lam and G qdd = rhs give (G M^-1 W^T) lam = rhs - G M^-1 b, with
+        W = G when sticking and W = G_n - mu s G_t for the normal rows when sliding.
+        """
+        b = fd.free_force(tau, f_ext)
+        forces[:] = 0.0
+        Minv_b = fd.Minv @ b
+        rows = mode.rows
+        if not rows.size:
+            qdd[:] = Minv_b
+            return
+        kp, kd = self.baumgarte**2, 2.0 * self.baumgarte
+        rhs_all = mode.anchor - fd.pos
+        rhs_all *= kp
+        rhs_all -= kd * fd.vel
+        rhs_all -= fd.drift
+        G = fd.Jc[rows]
+        W = G if mode.slip == 0 else G - (self.friction * mode.slip) * fd.Jc[mode.tangent_rows]
+        Minv_Wt = fd.Minv @ W.T
+        lam = lapack.dgesv(G @ Minv_Wt, rhs_all[rows] - G @ Minv_b)[2]
+        np.add(Minv_b, Minv_Wt @ lam, out=qdd)
+        forces[rows] = lam
+        if mode.slip:
+            forces[mode.tangent_rows] = -self.friction * mode.slip * forces[mode.normal_rows]
+        elif mode.contact == ContactMode.FLAT:
+            total = forces[1] + forces[3]
+            share = forces[1] / total if abs(total) > 1e-12 else 0.5
+            tangential = forces[0]
+            forces[0] = tangential * share  # split the foot's friction like the normal load
+            forces[2] = tangential * (1.0 - share)
+
+    # ---------------------------------------------------------------- events
+    def witness_values(self, fd: FootDynamics, mode: RigidMode, forces: np.ndarray) -> np.ndarray:
+        """Zero crossings (falling) are switches: normal forces, gaps, friction margin, slip speed."""
+        out = np.ones(6)
+        if mode.heel_on:
+            out[0] = forces[1]
+        else:
+            out[2] = fd.pos[1]
+        if mode.toe_on:
+            out[1] = forces[3]
+        else:
+            out[3] = fd.pos[3]
+        if mode.contact != ContactMode.FLIGHT:
+            if mode.slip == 0:
+                out[4] = self.friction * (forces[1] + forces[3]) - abs(forces[0] + forces[2])
+            else:
+                out[5] = mode.slip * fd.vel[mode.tangent_rows[0]]
+        return out
+
+    def impact(self, fd: FootDynamics, mode: RigidMode, v: np.ndarray) -> RigidMode:
+        """Plastic impact: project v onto the held points' constraints (sticking impact).
+
+        A held point whose normal impulse comes out negative is released and the
+        impact recomputed, so impulses are always compressive. Returns the mode used.
+        """
+        while mode.contact != ContactMode.FLIGHT:
+            G = fd.Jc[mode.rows]
+            impulse = lapack.dgesv(G @ fd.Minv @ G.T, -(G @ v))[2]
+            normal = dict(zip(mode.rows.tolist(), impulse))
+            negative = [(normal[r], r) for r in mode.normal_rows.tolist() if normal[r] < 0]
+            if not negative or mode.contact != ContactMode.FLAT:
+                v += fd.Minv @ (G.T @ impulse)
+                return mode
+            released = min(negative)[1] // 2
+            mode = RigidMode(ContactMode.TOE if released == HEEL else ContactMode.HEEL, 0, fd.pos[0::2])
+        return mode
+
+    def select_mode(self, fd: FootDynamics, mode: RigidMode, q: np.ndarray, v: np.ndarray,
+                    tau: np.ndarray, f_ext: np.ndarray) -> RigidMode:
+        """After an event: impact the points that touch down, then pick a consistent mode.
+
+        Candidates are the subsets of the touching points, largest first; a candidate is
+        consistent when its normal forces are compressive, its released points do not
+        accelerate into the ground, and friction is inside the cone (else it slides).
+        """
+        fd.update(q, v)
+        touching = (bool(fd.pos[1] <= self.ground_tol), bool(fd.pos[3] <= self.ground_tol))
+        was = mode.active()
+        if any(t and not w for t, w in zip(touching, was)):
+            self.impact(fd, RigidMode(_ACTIVE_TO_MODE[touching], 0, fd.pos[0::2]), v)
+            fd.update(q, v)
+        candidates = [(h, t) for h in (True, False) for t in (True, False)
+                      if (touching[HEEL] or not h) and (touching[TOE] or not t)]
+        candidates.sort(key=lambda c: -(c[0] + c[1]))
+        qdd, forces = np.zeros_like(v), np.zeros(4)
+        for heel_on, toe_on in candidates:
+            contact = _ACTIVE_TO_MODE[(heel_on, toe_on)]
+            for slip in self._slip_options(mode, contact):
+                trial = RigidMode(contact, slip, fd.pos[0::2])
+                self.solve(fd, trial, tau, f_ext, qdd, forces)
+                if self._consistent(fd, trial, qdd, forces, touching):
+                    return trial
+        return RigidMode(_ACTIVE_TO_MODE[touching], 0, fd.pos[0::2])
+
+    def _slip_options(self, mode: RigidMode, contact: ContactMode) -> tuple[int, ...]:
+        if contact == ContactMode.FLIGHT:
+            return (0,)
+        if mode.slip and mode.contact == contact:
+            return (0, mode.slip, -mode.slip)
+        return (0, 1, -1)
+
+    def _consistent(self, fd: FootDynamics, mode: RigidMode, qdd: np.ndarray, forces: np.ndarray,
+                    touching: tuple[bool, bool]) -> bool:
+        eps = 1e-9
+        for point, on in ((HEEL, mode.heel_on), (TOE, mode.toe_on)):
+            if on and forces[2 * point + 1] < -eps:
+                return False
+            if touching[point] and not on:
+                accel_z = fd.Jc[2 * point + 1] @ qdd + fd.drift[2 * point + 1]
+                if accel_z < -eps and fd.vel[2 * point + 1] <= eps:
+                    return False
+        if mode.contact == ContactMode.FLIGHT:
+            return True
+        if mode.slip == 0:
+            return abs(forces[0] + forces[2]) <= self.friction * (forces[1] + forces[3]) + eps
+        row = mode.tangent_rows[0]
+        accel_x = fd.Jc[row] @ qdd + fd.drift[row]
+        # sliding must be in the direction its friction opposes (or already moving that way)
+        return mode.slip * fd.vel[row] > eps or mode.slip * accel_x >= -eps
+
+
+# =========================================================================== compliant
+@dataclass
+class CompliantContact:
+    """Spring-damper ground at heel and toe, as the paper's MATLAB model.
+
+    Normal: f_z = max(0, k d - c dz/dt) for a penetration d = -z > 0. Tangential: a
+    spring-damper to an anchor point (two extra states) capped at mu f_z; while the
+    cap is active the anchor slides along, so the tangential force is Coulomb-like
+    (regularised friction). The anchor resets to the point at touchdown.
+    """
+
+    stiffness: float = 2.0e5  # N/m, per point
+    damping: float = 2.0e3  # N s/m
+    tangential_stiffness: float = 2.0e5
+    tangential_damping: float = 2.0e3
+    friction: float = 0.8
+
+    num_states = 2  # tangential anchor x of heel and toe
+
+    def forces(self, fd: FootDynamics, anchors: np.ndarray, forces: np.ndarray,
+               anchor_rate: np.ndarray | None = None) -> None:
+        """Ground reactions (f_heel_x, f_heel_z, f_toe_x, f_toe_z) and the anchors' rates."""
+        for point in (HEEL, TOE):
+            depth = -fd.pos[2 * point + 1]
+            dx = fd.vel[2 * point]
+            fz = 0.0
+            if depth > 0.0:
+                fz = max(0.0, self.stiffness * depth - self.damping * fd.vel[2 * point + 1])
+            trial = -self.tangential_stiffness * (fd.pos[2 * point] - anchors[point]) - self.tangential_damping * dx
+            limit = self.friction * fz
+            sliding = abs(trial) > limit
+            forces[2 * point] = np.clip(trial, -limit, limit)
+            forces[2 * point + 1] = fz
+            if anchor_rate is not None:
+                anchor_rate[point] = dx if sliding else 0.0
+
+    def spring_energy(self, fd: FootDynamics, anchors: np.ndarray) -> float:
+        """Energy stored in the ground springs (J), for energy checks."""
+        energy = 0.0
+        for point in (HEEL, TOE):
+            depth = -fd.pos[2 * point + 1]
+            if depth > 0:
+                energy += 0.5 * self.stiffness * depth**2
+                energy += 0.5 * self.tangential_stiffness * (fd.pos[2 * point] - anchors[point]) ** 2
+        return energy
+
+    @staticmethod
+    def mode_of(forces: np.ndarray) -> ContactMode:
+        return _ACTIVE_TO_MODE[(bool(forces[1] > 0.0), bool(forces[3] > 0.0))]

@@ -1,0 +1,56 @@
+"""PDController: the standing controller of Section II.B.
+
+Joint-space PD about a standing posture with gravity compensation, plus two ankle
+terms: one that moves the CoM back over its reference point inside the support
+polygon, and one that pushes the foot back flat when it rotates. Torques saturate.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from falldet.robot import Robot
+from falldet.systems.framework import Context, System
+
+
+class PDController(System):
+    """tau = g(q) + Kp (q_ref - q) - Kd v  + ankle CoM and foot-flat feedback, clipped to the limits."""
+
+    def __init__(self, robot: Robot, q_ref: np.ndarray, kp: np.ndarray, kd: np.ndarray, torque_limit: np.ndarray,
+                 com_x_ref: float, k_com: float, d_com: float, k_foot: float, d_foot: float,
+                 gravity_compensation: bool = True, enabled: bool = True, name: str = "controller") -> None:
+        super().__init__(name)
+        self.model, self.data = robot.model, robot.model.createData()
+        self.q_ref = np.asarray(q_ref, dtype=float)
+        self.kp, self.kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
+        self.limit = np.asarray(torque_limit, dtype=float)
+        if np.any(self.limit <= 0):
+            raise ValueError(f"controller torque limits must be > 0, got {self.limit.tolist()}")
+        self.com_x_ref, self.k_com, self.d_com = float(com_x_ref), float(k_com), float(d_com)
+        self.k_foot, self.d_foot = float(k_foot), float(d_foot)
+        self.gravity_compensation = gravity_compensation
+        self.enabled = enabled
+        self.nq = robot.model.nq
+        self.declare_input_port("state", 2 * self.nq)
+        self.declare_output_port("tau", 3, self._calc_tau)
+
+    def _calc_tau(self, ctx: Context, out: np.ndarray) -> None:
+        if not self.enabled:
+            out[:] = 0.0
+            return
+        x = ctx.inputs[0]
+        q, v = x[: self.nq], x[self.nq:]
+        tau = self.q_ref - q[3:]
+        tau *= self.kp
+        tau -= self.kd * v[3:]
+        if self.gravity_compensation:
+            tau += pin.computeGeneralizedGravity(self.model, self.data, q)[3:]
+        ankle = self.k_foot * q[2] + self.d_foot * v[2]
+        if self.k_com or self.d_com:
+            pin.centerOfMass(self.model, self.data, q, v)
+            com_error = self.data.com[0][0] - q[0] - self.com_x_ref
+            ankle -= self.k_com * com_error + self.d_com * (self.data.vcom[0][0] - v[0])
+        tau[0] += ankle
+        np.minimum(tau, self.limit, out=out)
+        np.maximum(out, -self.limit, out=out)

@@ -1,0 +1,554 @@
+"""A small Drake-style systems framework: blocks with named, sized ports, a diagram
+builder that checks the wiring, and a simulator with events located in time.
+
+Blocks declare their ports, state sizes, periodic events and witness functions in
+their constructor; all mutable state lives in a :class:`Context`, so a block can be
+tested alone by fixing its inputs in a context and evaluating an output. The builder
+sorts the output computations once; the simulator reuses preallocated arrays, so the
+integration hot path runs no dictionary look-ups and allocates little.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+class DiagramError(ValueError):
+    """The diagram is wired wrongly (sizes, double wiring, unconnected input, loop)."""
+
+
+# --------------------------------------------------------------------------- ports
+@dataclass(eq=False)
+class InputPort:
+    """A named, sized input of a block."""
+
+    system: System
+    name: str
+    size: int
+    index: int
+
+    def __repr__(self) -> str:
+        return f"{self.system.name}.{self.name}[{self.size}]"
+
+
+@dataclass(eq=False)
+class OutputPort:
+    """A named, sized output; ``calc(context, out)`` writes its value into ``out``.
+
+    ``feedthrough`` says whether the value depends on the block's inputs (it then has
+    to be computed after them); outputs that depend only on time and state do not.
+    """
+
+    system: System
+    name: str
+    size: int
+    index: int
+    calc: Callable[[Context, np.ndarray], None]
+    feedthrough: bool
+
+    def __repr__(self) -> str:
+        return f"{self.system.name}.{self.name}[{self.size}]"
+
+
+@dataclass(eq=False)
+class Witness:
+    """Scalar functions of the context whose zero crossings are events.
+
+    ``function(context)`` returns one value per name (a group is evaluated in one call,
+    so a block can share work between them). ``direction`` is +1 (rising through
+    zero), -1 (falling) or 0 (either). ``handler(context, index)`` runs at the crossing
+    of ``names[index]`` and may change discrete and continuous state (an impact map).
+    """
+
+    system: System
+    names: tuple[str, ...]
+    function: Callable[[Context], np.ndarray]
+    handler: Callable[[Context, int], None]
+    direction: int = -1
+
+
+@dataclass(eq=False)
+class PeriodicEvent:
+    """A callback run at ``offset + k * period``: a discrete update or a publish."""
+
+    system: System
+    period: float
+    offset: float
+    callback: Callable[[Context], None]
+    publish_only: bool = True
+
+
+# --------------------------------------------------------------------------- context
+class Context:
+    """The mutable part of one block: time, continuous state, discrete state, inputs.
+
+    ``x`` is a view into the simulator's state vector; ``inputs[i]`` is the very array
+    the connected output writes into (or a fixed value in a stand-alone test).
+    """
+
+    __slots__ = ("system", "time", "x", "discrete", "inputs", "outputs", "stop_requested")
+
+    def __init__(self, system: System) -> None:
+        self.system = system
+        self.time = 0.0
+        self.x = np.array(system.initial_continuous_state(), dtype=float)
+        self.discrete = system.initial_discrete_state()
+        self.inputs: list[np.ndarray] = [np.zeros(p.size) for p in system.input_ports]
+        self.outputs: list[np.ndarray] = [np.zeros(p.size) for p in system.output_ports]
+        self.stop_requested = False
+
+    def fix_input(self, port: int | str, value: np.ndarray | float) -> None:
+        """Fix an input to a constant (for testing a block alone)."""
+        index = self.system.input_port(port).index if isinstance(port, str) else port
+        value = np.atleast_1d(np.asarray(value, dtype=float))
+        expected = self.system.input_ports[index].size
+        if value.shape != (expected,):
+            raise DiagramError(f"input {self.system.input_ports[index]!r} expects size {expected}, got {value.shape}")
+        self.inputs[index][:] = value
+
+    def eval_output(self, port: int | str) -> np.ndarray:
+        """Compute and return one output from the current context."""
+        out_port = self.system.output_port(port) if isinstance(port, str) else self.system.output_ports[port]
+        out_port.calc(self, self.outputs[out_port.index])
+        return self.outputs[out_port.index]
+
+
+# --------------------------------------------------------------------------- system
+class System:
+    """Base class for blocks. Subclasses declare everything in ``__init__``."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.input_ports: list[InputPort] = []
+        self.output_ports: list[OutputPort] = []
+        self.num_continuous_states = 0
+        self.witnesses: list[Witness] = []
+        self.periodic_events: list[PeriodicEvent] = []
+        self.breakpoints: list[float] = []
+
+    # declarations -----------------------------------------------------------
+    def declare_input_port(self, name: str, size: int) -> InputPort:
+        self._check_new_port_name(name, self.input_ports)
+        port = InputPort(self, name, int(size), len(self.input_ports))
+        self.input_ports.append(port)
+        return port
+
+    def declare_output_port(
+        self, name: str, size: int, calc: Callable[[Context, np.ndarray], None], *, feedthrough: bool = True
+    ) -> OutputPort:
+        self._check_new_port_name(name, self.output_ports)
+        port = OutputPort(self, name, int(size), len(self.output_ports), calc, feedthrough)
+        self.output_ports.append(port)
+        return port
+
+    def declare_continuous_state(self, size: int) -> None:
+        self.num_continuous_states = int(size)
+
+    def declare_witnesses(
+        self,
+        names: tuple[str, ...],
+        function: Callable[[Context], np.ndarray],
+        handler: Callable[[Context, int], None],
+        direction: int = -1,
+    ) -> None:
+        """Declare a group of witness functions evaluated together (see :class:`Witness`)."""
+        self.witnesses.append(Witness(self, tuple(names), function, handler, direction))
+
+    def declare_periodic_event(
+        self, period: float, callback: Callable[[Context], None], offset: float = 0.0, *, publish_only: bool = True
+    ) -> None:
+        """Run ``callback`` every ``period`` s; ``publish_only=False`` if it changes state the dynamics read."""
+        if period <= 0:
+            raise DiagramError(f"{self.name}: periodic event period must be > 0, got {period}")
+        self.periodic_events.append(PeriodicEvent(self, float(period), float(offset), callback, publish_only))
+
+    def declare_breakpoints(self, times: list[float]) -> None:
+        """Times where an input jumps: the integrator steps exactly onto them."""
+        self.breakpoints.extend(float(t) for t in times)
+
+    # overridables -----------------------------------------------------------
+    def initial_continuous_state(self) -> np.ndarray:
+        return np.zeros(self.num_continuous_states)
+
+    def initial_discrete_state(self) -> object:
+        """Any object the block's events update (a small dataclass, an array...)."""
+        return None
+
+    def calc_derivatives(self, context: Context, out: np.ndarray) -> None:
+        """Write dx/dt into ``out`` (only for blocks with continuous state)."""
+        raise NotImplementedError(f"{type(self).__name__} declares continuous state but no derivatives")
+
+    # look-up ----------------------------------------------------------------
+    def input_port(self, name: str) -> InputPort:
+        for port in self.input_ports:
+            if port.name == name:
+                return port
+        raise DiagramError(f"{self.name} has no input port '{name}' (has {[p.name for p in self.input_ports]})")
+
+    def output_port(self, name: str) -> OutputPort:
+        for port in self.output_ports:
+            if port.name == name:
+                return port
+        raise DiagramError(f"{self.name} has no output port '{name}' (has {[p.name for p in self.output_ports]})")
+
+    def create_context(self) -> Context:
+        return Context(self)
+
+    def _check_new_port_name(self, name: str, ports: list) -> None:
+        if any(p.name == name for p in ports):
+            raise DiagramError(f"{self.name}: port '{name}' declared twice")
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.name}>"
+
+
+# --------------------------------------------------------------------------- diagram
+class DiagramBuilder:
+    """Collects blocks and connections, checks them, and builds a :class:`Diagram`."""
+
+    def __init__(self) -> None:
+        self._systems: list[System] = []
+        self._connections: dict[InputPort, OutputPort] = {}
+
+    def add(self, system: System) -> System:
+        if any(s.name == system.name for s in self._systems):
+            raise DiagramError(f"a block named '{system.name}' is already in the diagram")
+        self._systems.append(system)
+        return system
+
+    def connect(self, source: OutputPort, sink: InputPort) -> None:
+        for port in (source, sink):
+            if port.system not in self._systems:
+                raise DiagramError(f"{port!r}: block '{port.system.name}' was not added to the builder")
+        if source.size != sink.size:
+            raise DiagramError(f"size mismatch: {source!r} has size {source.size} but {sink!r} has size {sink.size}")
+        if sink in self._connections:
+            raise DiagramError(f"{sink!r} is already connected to {self._connections[sink]!r}")
+        self._connections[sink] = source
+
+    def build(self) -> Diagram:
+        for system in self._systems:
+            for port in system.input_ports:
+                if port not in self._connections:
+                    raise DiagramError(f"input {port!r} is not connected")
+        order = self._sorted_outputs()
+        return Diagram(list(self._systems), dict(self._connections), order)
+
+    def _sorted_outputs(self) -> list[OutputPort]:
+        """Topological order of all outputs; a cycle through feedthrough is an algebraic loop."""
+        deps: dict[OutputPort, list[OutputPort]] = {}
+        for system in self._systems:
+            upstream = [self._connections[p] for p in system.input_ports]
+            for out in system.output_ports:
+                deps[out] = upstream if out.feedthrough else []
+        order: list[OutputPort] = []
+        state: dict[OutputPort, int] = {}  # 1 visiting, 2 done
+
+        def visit(port: OutputPort, path: list[OutputPort]) -> None:
+            mark = state.get(port, 0)
+            if mark == 2:
+                return
+            if mark == 1:
+                loop = path[path.index(port):] + [port]
+                raise DiagramError("algebraic loop: " + " -> ".join(repr(p) for p in loop))
+            state[port] = 1
+            for dep in deps[port]:
+                visit(dep, path + [port])
+            state[port] = 2
+            order.append(port)
+
+        for port in deps:
+            visit(port, [])
+        return order
+
+
+class Diagram:
+    """A built diagram: blocks, their contexts' wiring, and the output order."""
+
+    def __init__(self, systems: list[System], connections: dict[InputPort, OutputPort], order: list[OutputPort]):
+        self.systems = systems
+        self.connections = connections
+        self.output_order = order
+        self.num_continuous_states = sum(s.num_continuous_states for s in systems)
+
+    def system(self, name: str) -> System:
+        for s in self.systems:
+            if s.name == name:
+                return s
+        raise DiagramError(f"no block named '{name}' in the diagram")
+
+    def upstream_outputs(self, systems: list[System]) -> list[OutputPort]:
+        """Outputs needed to evaluate these blocks' inputs, in evaluation order."""
+        needed: set[OutputPort] = set()
+        stack = [self.connections[p] for s in systems for p in s.input_ports]
+        while stack:
+            port = stack.pop()
+            if port in needed:
+                continue
+            needed.add(port)
+            if port.feedthrough:
+                stack.extend(self.connections[p] for p in port.system.input_ports)
+        return [p for p in self.output_order if p in needed]
+
+
+# --------------------------------------------------------------------------- simulator
+# Dormand-Prince 5(4) coefficients (Dormand & Prince 1980; Hairer, Norsett & Wanner, Table 5.2).
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
+_A = [
+    np.array([]),
+    np.array([1 / 5]),
+    np.array([3 / 40, 9 / 40]),
+    np.array([44 / 45, -56 / 15, 32 / 9]),
+    np.array([19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729]),
+    np.array([9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]),
+    np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84]),
+]
+_B5 = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
+_B4 = np.array([5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40])
+_E = _B5 - _B4
+
+
+@dataclass
+class SimulatorStats:
+    """What the integrator did, for benchmarks and diagnostics."""
+
+    steps: int = 0
+    rejected: int = 0
+    derivative_evals: int = 0
+    events: list[tuple[float, str]] = field(default_factory=list)
+
+
+class Simulator:
+    """Integrates a diagram's continuous state with adaptive Dormand-Prince 5(4).
+
+    Periodic events and breakpoints are step boundaries (hit exactly). Witness zero
+    crossings are located by bisection on a cubic Hermite interpolant of the step, the
+    state is moved to the crossing, and the witness's handler runs there. A block may
+    request a stop (``context.stop_requested``), which ends :meth:`advance_to`.
+    """
+
+    def __init__(
+        self,
+        diagram: Diagram,
+        *,
+        rtol: float = 1e-6,
+        atol: float = 1e-8,
+        max_step: float = 0.02,
+        event_time_tol: float = 1e-9,
+    ) -> None:
+        self.diagram = diagram
+        self.rtol, self.atol, self.max_step, self.event_time_tol = rtol, atol, max_step, event_time_tol
+        self.contexts: dict[str, Context] = {s.name: s.create_context() for s in diagram.systems}
+        n = diagram.num_continuous_states
+        self.x = np.zeros(n)
+        self._slices: list[tuple[System, Context, slice]] = []
+        offset = 0
+        for s in diagram.systems:
+            ctx = self.contexts[s.name]
+            sl = slice(offset, offset + s.num_continuous_states)
+            self.x[sl] = ctx.x
+            ctx.x = self.x[sl]  # the context's state is a view into the simulator's vector
+            offset += s.num_continuous_states
+            if s.num_continuous_states:
+                self._slices.append((s, ctx, sl))
+        # wire inputs: share the upstream output's buffer
+        for s in diagram.systems:
+            ctx = self.contexts[s.name]
+            for port in s.input_ports:
+                src = diagram.connections[port]
+                ctx.inputs[port.index] = self.contexts[src.system.name].outputs[src.index]
+        # evaluation plans, computed once
+        stateful = [s for s, _, _ in self._slices]
+        self._deriv_plan = self._plan(diagram.upstream_outputs(stateful))
+        witness_systems = [s for s in diagram.systems if s.witnesses]
+        self._witnesses = [(w, self.contexts[w.system.name]) for s in witness_systems for w in s.witnesses]
+        # one entry per scalar witness: (group index, index in group)
+        self._witness_index = [(g, i) for g, (w, _) in enumerate(self._witnesses) for i in range(len(w.names))]
+        self._witness_plan = self._plan(diagram.upstream_outputs(witness_systems))
+        self._all_plan = self._plan(diagram.output_order)
+        self._periodic = [(e, self.contexts[e.system.name]) for s in diagram.systems for e in s.periodic_events]
+        self._breakpoints = sorted({t for s in diagram.systems for t in s.breakpoints})
+        self.time = 0.0
+        self._h = 1e-3
+        self._k = np.zeros((7, n))
+        self._fsal_valid = False
+        self.stats = SimulatorStats()
+        self._next_periodic = [e.offset for e, _ in self._periodic]
+
+    def _plan(self, ports: list[OutputPort]) -> list[tuple[Callable, Context, np.ndarray]]:
+        plan = []
+        for p in ports:
+            ctx = self.contexts[p.system.name]
+            plan.append((p.calc, ctx, ctx.outputs[p.index]))
+        return plan
+
+    # ------------------------------------------------------------------ evaluation
+    def _set_time(self, t: float) -> None:
+        for ctx in self.contexts.values():
+            ctx.time = t
+
+    def _derivatives(self, t: float, x: np.ndarray, out: np.ndarray) -> None:
+        self.x[:] = x
+        self._set_time(t)
+        for calc, ctx, buf in self._deriv_plan:
+            calc(ctx, buf)
+        for system, ctx, sl in self._slices:
+            system.calc_derivatives(ctx, out[sl])
+        self.stats.derivative_evals += 1
+
+    def _witness_values(self, t: float, x: np.ndarray) -> np.ndarray:
+        self.x[:] = x
+        self._set_time(t)
+        for calc, ctx, buf in self._witness_plan:
+            calc(ctx, buf)
+        if not self._witnesses:
+            return np.zeros(0)
+        return np.concatenate([np.atleast_1d(w.function(ctx)) for w, ctx in self._witnesses])
+
+    def evaluate_all_outputs(self) -> None:
+        """Bring every output up to date at the current time and state."""
+        self._set_time(self.time)
+        for calc, ctx, buf in self._all_plan:
+            calc(ctx, buf)
+
+    def initialize(self) -> None:
+        """Run the periodic events due at the start time (e.g. the first log sample)."""
+        self._run_due_periodic_events()
+
+    # ------------------------------------------------------------------ stepping
+    def _try_step(self, t: float, x: np.ndarray, h: float) -> tuple[np.ndarray, float]:
+        k = self._k
+        if not self._fsal_valid:
+            self._derivatives(t, x, k[0])
+        for i in range(1, 7):
+            self._derivatives(t + _C[i] * h, x + h * (_A[i] @ k[:i]), k[i])
+        x_new = x + h * (_B5 @ k)
+        err_vec = h * (_E @ k)
+        scale = self.atol + self.rtol * np.maximum(np.abs(x), np.abs(x_new))
+        err = float(np.sqrt(np.mean((err_vec / scale) ** 2))) if x.size else 0.0
+        return x_new, err
+
+    def _next_stop(self, t_end: float) -> float:
+        stop = t_end
+        for tp in self._next_periodic:
+            stop = min(stop, tp)
+        for tb in self._breakpoints:
+            if tb > self.time + 1e-12:
+                stop = min(stop, tb)
+                break
+        return stop
+
+    def advance_to(self, t_end: float) -> float:
+        """Integrate until ``t_end`` or until a block requests a stop; return the time reached."""
+        if t_end < self.time:
+            raise ValueError(f"cannot advance backwards: now {self.time}, asked {t_end}")
+        x = self.x.copy()
+        w_prev = self._witness_values(self.time, x)
+        self._fsal_valid = False
+        while self.time < t_end - 1e-12 and not self._stop_requested():
+            stop = self._next_stop(t_end)
+            h = min(self._h, self.max_step, stop - self.time)
+            x_new, err = self._try_step(self.time, x, h)
+            if err > 1.0:
+                self.stats.rejected += 1
+                self._h = h * max(0.2, 0.9 * err**-0.2)
+                self._fsal_valid = True  # k[0] is still the derivative at (t, x)
+                continue
+            t_new = self.time + h
+            if stop - t_new < 1e-12:
+                t_new = stop
+            w_new = self._witness_values(t_new, x_new)
+            crossed = self._first_crossing(w_prev, w_new, x, x_new, h)
+            if crossed is not None:
+                index, t_event, x_event = crossed
+                x = x_event
+                self.time = t_event
+                self.x[:] = x
+                group, member = self._witness_index[index]
+                witness, ctx = self._witnesses[group]
+                self.evaluate_all_outputs()
+                witness.handler(ctx, member)
+                x = self.x.copy()  # the handler may apply an impact map
+                self.stats.events.append((t_event, f"{witness.system.name}.{witness.names[member]}"))
+                w_prev = self._witness_values(self.time, x)
+                self._fsal_valid = False
+                self._h = max(h * 0.1, 1e-6)
+            else:
+                x = x_new
+                self.time = t_new
+                self.x[:] = x
+                self._k[0] = self._k[6]
+                self._fsal_valid = True
+                w_prev = w_new
+                self.stats.steps += 1
+                factor = 5.0 if err == 0 else min(5.0, 0.9 * err**-0.2)
+                self._h = max(h * factor, 1e-7)
+            if self._run_due_periodic_events():
+                x = self.x.copy()
+                w_prev = self._witness_values(self.time, x)
+                self._fsal_valid = False
+        self.x[:] = x
+        return self.time
+
+    def _stop_requested(self) -> bool:
+        return any(ctx.stop_requested for ctx in self.contexts.values())
+
+    def _run_due_periodic_events(self) -> bool:
+        """Run the events due now; True if one of them may have changed the dynamics."""
+        ran = False
+        changed = False
+        for i, (event, ctx) in enumerate(self._periodic):
+            if self._next_periodic[i] <= self.time + 1e-12:
+                if not ran:
+                    self.evaluate_all_outputs()
+                event.callback(ctx)
+                ran = True
+                changed = changed or not event.publish_only
+                k = round((self._next_periodic[i] - event.offset) / event.period) + 1
+                self._next_periodic[i] = event.offset + k * event.period
+        return changed
+
+    def _first_crossing(
+        self, w0: np.ndarray, w1: np.ndarray, x0: np.ndarray, x1: np.ndarray, h: float
+    ) -> tuple[int, float, np.ndarray] | None:
+        """Earliest witness zero crossing in the step just taken, located on the Hermite interpolant."""
+        if not w0.size:
+            return None
+        candidates = []
+        for i, (group, _) in enumerate(self._witness_index):
+            w = self._witnesses[group][0]
+            a, b = w0[i], w1[i]
+            falling = a > 0.0 and b <= 0.0
+            rising = a < 0.0 and b >= 0.0
+            if (w.direction <= 0 and falling) or (w.direction >= 0 and rising):
+                candidates.append(i)
+        if not candidates:
+            return None
+        t0 = self.time
+        f0 = self._k[0].copy()
+        f1 = self._k[6].copy()
+
+        def state_at(s: float) -> np.ndarray:  # cubic Hermite on [0, 1]
+            h00 = 2 * s**3 - 3 * s**2 + 1
+            h10 = s**3 - 2 * s**2 + s
+            h01 = -2 * s**3 + 3 * s**2
+            h11 = s**3 - s**2
+            return h00 * x0 + h10 * h * f0 + h01 * x1 + h11 * h * f1
+
+        best: tuple[int, float, np.ndarray] | None = None
+        for i in candidates:
+            lo, hi = 0.0, 1.0
+            sign_lo = np.sign(w0[i])
+            while (hi - lo) * h > self.event_time_tol:
+                mid = 0.5 * (lo + hi)
+                value = self._witness_values(t0 + mid * h, state_at(mid))[i]
+                if np.sign(value) == sign_lo and value != 0.0:
+                    lo = mid
+                else:
+                    hi = mid
+            if best is None or hi * h + t0 < best[1]:
+                best = (i, t0 + hi * h, state_at(hi))
+        return best

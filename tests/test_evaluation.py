@@ -1,0 +1,206 @@
+"""Declarations, trajectory outcomes and metrics on hand-made sequences; folds; TLT search; end to end."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest_learning import FEATURES, make_dataset
+
+from falldet.detectors import SVMDetector, WardEffortDetector
+from falldet.evaluation import (
+    PREDICTION_COLUMNS,
+    EvalConfig,
+    classify_outcomes,
+    declaration_index,
+    evaluate_detector,
+    faulty_run_lengths,
+    outcome_metrics,
+    prepare_windows,
+    search_training_lead_time,
+    split_folds,
+    trajectory_outcomes,
+)
+from falldet.windows import Windows
+
+
+# --------------------------------------------------------------------------- declarations
+@pytest.mark.parametrize(
+    "faulty,n_monitor,expected",
+    [
+        ([0, 0, 1, 0, 1, 1, 1], 1, 2),
+        ([0, 0, 1, 0, 1, 1, 1], 2, 5),
+        ([0, 0, 1, 0, 1, 1, 1], 3, 6),
+        ([0, 0, 1, 0, 1, 1, 1], 4, -1),
+        ([0, 0, 0], 1, -1),
+        ([1], 1, 0),
+    ],
+)
+def test_declaration_index(faulty, n_monitor, expected):
+    assert declaration_index(np.array(faulty, dtype=bool), n_monitor) == expected
+
+
+def test_runs_do_not_cross_trajectories():
+    faulty = np.array([1, 1, 0, 1, 1, 1, 1], dtype=bool)
+    tid = np.array([0, 0, 0, 0, 1, 1, 1])
+    np.testing.assert_array_equal(faulty_run_lengths(faulty, tid), [1, 2, 0, 1, 1, 2, 3])
+
+
+def hand_windows(spec: dict[int, list[float]]) -> Windows:
+    """Windows with given end times per trajectory (X unused by the metrics)."""
+    tid = np.concatenate([np.full(len(t), k) for k, t in spec.items()])
+    t_end = np.concatenate([np.asarray(t, dtype=float) for t in spec.values()])
+    return Windows(np.zeros((tid.size, 1)), tid, t_end - 0.27, t_end, ("a",), 1)
+
+
+TRAJ = pd.DataFrame(
+    {
+        "trajectory_id": [1, 2, 3, 4, 5, 6, 7],
+        "fault_type": ["abrupt", "abrupt", "abrupt", "incipient", "abrupt", "incipient", "abrupt"],
+        "onset": [3.0, 3.0, 3.0, 2.5, 3.0, 2.5, 3.0],
+        "fell": [True, True, True, True, False, False, True],
+        "t_fall": [4.0, 4.0, 4.0, 3.5, np.nan, np.nan, 4.0],
+    }
+)
+
+
+def test_outcomes_and_metrics_from_declaration_sequences():
+    times = [2.7, 2.9, 3.1, 3.3, 3.5, 3.7, 3.9]
+    spec = {k: times for k in range(1, 7)}
+    spec[4] = [2.6, 2.8, 3.0, 3.2, 3.4]
+    w = hand_windows(spec)
+    faulty = np.zeros(len(w), dtype=bool)
+
+    def set_faulty(tid, t):
+        faulty[(w.trajectory_id == tid) & np.isclose(w.t_end, t)] = True
+
+    set_faulty(1, 3.3)  # declared 0.7 s before the fall: TP
+    set_faulty(2, 2.9)  # before the abrupt onset: early (latched, the later alarm does not rescue it)
+    set_faulty(2, 3.5)
+    # 3: never declared: FN
+    set_faulty(4, 2.6)  # incipient, declared 0.9 s before the fall: TP
+    set_faulty(5, 3.7)  # safe with an alarm: FP
+    # 6: safe, quiet: TN; 7: has no windows at all (too short): FN
+    out = trajectory_outcomes(w, faulty, TRAJ, [1, 2, 3, 4, 5, 6, 7])
+    assert list(out["outcome"]) == ["TP", "early", "FN", "TP", "FP", "TN", "FN"]
+    np.testing.assert_allclose(out["t_declare"], [3.3, 2.9, np.nan, 2.6, 3.7, np.nan, np.nan])
+    m = outcome_metrics(out)
+    assert (m["n_fall"], m["n_safe"], m["n_tp"], m["n_fn"], m["n_early"], m["n_fp"], m["n_tn"]) == (5, 2, 2, 2, 1, 1, 1)
+    assert m["fpr"] == pytest.approx(1 / 2)
+    assert m["fnr"] == pytest.approx(3 / 5)  # FN + early
+    assert m["early_alarm_rate"] == pytest.approx(1 / 5)
+    assert m["mean_lead_time"] == pytest.approx((0.7 + 0.9) / 2)
+
+
+def test_n_monitor_and_late_declarations():
+    w = hand_windows({1: [3.2, 3.4, 3.6, 3.8], 5: [3.2, 3.4, 3.6, 3.8]})
+    faulty = np.array([1, 0, 1, 1, 1, 0, 1, 0], dtype=bool)
+    out = trajectory_outcomes(w, faulty, TRAJ, n_monitor=2)
+    assert list(out["outcome"]) == ["TP", "TN"]
+    assert out["t_declare"].iloc[0] == pytest.approx(3.8)  # second of two consecutive faulty windows
+    # A declaration at or after the fall is a miss.
+    table = TRAJ.iloc[[0, 0, 3]].assign(t_declare=[4.0, 4.2, 2.4])
+    assert list(classify_outcomes(table)) == ["FN", "FN", "TP"]  # incipient before its onset: no early rule
+    with pytest.raises(ValueError, match="decisions for"):
+        trajectory_outcomes(w, faulty[:3], TRAJ)
+
+
+# --------------------------------------------------------------------------- folds
+def test_split_folds_stratified_disjoint_seeded():
+    _, traj = make_dataset(25, seed=3)
+    folds = split_folds(traj, 5, seed=4)
+    ids = set(traj["trajectory_id"])
+    key = traj.set_index("trajectory_id").apply(lambda r: f"{r.fault_type}_{r.fell}", axis=1)
+    tests = [set(f.test) for f in folds]
+    assert set().union(*tests) == ids and sum(len(t) for t in tests) == len(ids)
+    for f in folds:
+        parts = [set(f.train), set(f.val), set(f.test)]
+        assert parts[0].isdisjoint(parts[1]) and parts[0].isdisjoint(parts[2]) and parts[1].isdisjoint(parts[2])
+        assert set.union(*parts) == ids
+        assert len(f.test) == pytest.approx(0.2 * len(ids), abs=2)
+        assert len(f.val) == pytest.approx(0.2 * len(ids), abs=2)
+        for group, count in key.value_counts().items():  # every stratum split 60/20/20 up to rounding
+            assert (key.loc[list(f.test)] == group).sum() == pytest.approx(0.2 * count, abs=1)
+            assert (key.loc[list(f.train)] == group).sum() == pytest.approx(0.6 * count, abs=1.5)
+    again = split_folds(traj, 5, seed=4)
+    assert all(
+        np.array_equal(a.train, b.train) and np.array_equal(a.test, b.test) for a, b in zip(folds, again, strict=True)
+    )
+    other = split_folds(traj, 5, seed=5)
+    assert any(not np.array_equal(a.test, b.test) for a, b in zip(folds, other, strict=True))
+
+
+# --------------------------------------------------------------------------- TLT search and end to end
+@pytest.fixture(scope="module")
+def pendulum():
+    feats, traj = make_dataset(30, fault_types=("abrupt",), seed=1)
+    cfg = EvalConfig(features=FEATURES, n_window=10)
+    return feats, traj, prepare_windows(feats, traj, cfg)
+
+
+@pytest.mark.parametrize("detector", [SVMDetector(C=10.0), WardEffortDetector(n_window=10)], ids=["svm", "ward"])
+def test_tlt_search_strategies_agree_with_the_grid(pendulum, detector):
+    feats, traj, windows = pendulum
+    split = split_folds(traj, 5, seed=0)[0]
+    eval_ids = np.concatenate([split.train, split.val])
+    results = {}
+    for search in ("grid", "top_down", "coarse_to_fine"):
+        cfg = EvalConfig(features=FEATURES, search=search, max_fpr=0.0, max_fnr=0.2)
+        results[search] = search_training_lead_time(
+            detector, windows.for_trajectories(split.train), windows.for_trajectories(eval_ids), traj, eval_ids, cfg
+        )
+    table = results["grid"].table
+    assert len(table) == len(cfg.tlt_grid())
+    feasible = table[(table.fpr <= 0.0) & (table.fnr <= 0.2)]
+    assert results["grid"].feasible == (len(feasible) > 0)
+    if len(feasible):
+        assert results["grid"].tlt == pytest.approx(feasible.tlt.max())
+        assert 0 < results["grid"].tlt < 2.0  # the bounds really bind: neither end of the grid
+    for search in ("top_down", "coarse_to_fine"):
+        assert results[search].tlt == pytest.approx(results["grid"].tlt)
+    assert len(results["coarse_to_fine"].table) < len(table)
+
+
+def test_evaluate_detector_end_to_end(pendulum):
+    feats, traj, windows = pendulum
+    cfg = EvalConfig(features=FEATURES, n_folds=3, max_fnr=0.2, search="coarse_to_fine", seed=2)
+    ev = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, cfg, windows=windows)
+    folds, predictions, models = ev
+    assert [f["fold"] for f in folds] == [1, 2, 3] and set(models) == {1, 2, 3}
+    assert list(predictions.columns) == list(PREDICTION_COLUMNS)
+    assert sorted(predictions["trajectory_id"]) == sorted(traj["trajectory_id"])  # every trajectory tested once
+    for f in folds:
+        p = predictions[predictions.fold == f["fold"]]
+        assert f["n_fall"] == p.fell.sum() and f["n_safe"] == (~p.fell).sum()
+        assert f["fpr"] == pytest.approx((p.outcome == "FP").sum() / (~p.fell).sum())
+        tp = p[p.outcome == "TP"]
+        assert f["mean_lead_time"] == pytest.approx((tp.t_fall - tp.t_declare).mean())
+        row = ev.tlt_search[(ev.tlt_search.fold == f["fold"]) & np.isclose(ev.tlt_search.tlt, f["training_lead_time"])]
+        assert len(row) == 1 and bool(row.feasible.iloc[0]) == f["tlt_feasible"]
+    assert np.all(
+        predictions.loc[predictions.outcome == "TP", "t_declare"]
+        < predictions.loc[predictions.outcome == "TP", "t_fall"]
+    )
+    assert ev.summary["mean_lead_time"] == pytest.approx(np.mean([f["mean_lead_time"] for f in folds]))
+    assert ev.summary["mean_lead_time"] > 0.1  # it does predict falls ahead of time on this data
+    assert set(ev.decisions.columns) >= {"detector", "fold", "trajectory_id", "t_end", "decision"}
+    # Same seed, same answer.
+    again = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, cfg, windows=windows)
+    pd.testing.assert_frame_equal(again.predictions, predictions)
+
+
+def test_fixed_training_lead_time(pendulum):
+    feats, traj, windows = pendulum
+    cfg = EvalConfig(features=FEATURES, n_folds=2, tlt=0.3)
+    ev = evaluate_detector("nn", WardEffortDetector(n_window=10), feats, traj, cfg, windows=windows)
+    assert [f["training_lead_time"] for f in ev.folds] == [0.3, 0.3]
+    assert ev.tlt_search.empty
+    with pytest.raises(ValueError, match="different n_window"):
+        evaluate_detector(
+            "nn",
+            WardEffortDetector(n_window=5),
+            feats,
+            traj,
+            EvalConfig(features=FEATURES, n_window=5),
+            windows=windows,
+        )

@@ -23,9 +23,9 @@ class PlantConfig:
     friction: float = 0.8
     baumgarte: float = 20.0
     stiffness: float = 2.0e5
-    damping: float = 2.0e3
+    damping: float = 5.0e2
     tangential_stiffness: float = 2.0e5
-    tangential_damping: float = 2.0e3
+    tangential_damping: float = 5.0e2
 
 
 @dataclass
@@ -85,3 +85,17 @@ class ScenarioConfig:
     prepush: PrepushConfig = field(default_factory=PrepushConfig)
     monitor: MonitorConfig = field(default_factory=MonitorConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+
+
+@dataclass
+class RunConfig(ScenarioConfig):
+    """The whole app config: the scenario plus which job to run."""
+
+    job: str = "none"  # set by +experiment=NAME
+
+
+def register_configs() -> None:
+    """Register the schema with Hydra's ConfigStore (conf/config.yaml extends it)."""
+    from hydra.core.config_store import ConfigStore
+
+    ConfigStore.instance().store(name="falldet_schema", node=RunConfig)

@@ -271,29 +271,29 @@ class CompliantContact:
     """
 
     stiffness: float = 2.0e5  # N/m, per point
-    damping: float = 2.0e3  # N s/m
+    damping: float = 5.0e2  # N s/m
     tangential_stiffness: float = 2.0e5
-    tangential_damping: float = 2.0e3
+    tangential_damping: float = 5.0e2
     friction: float = 0.8
 
     num_states = 2  # tangential anchor x of heel and toe
 
-    def forces(self, fd: FootDynamics, anchors: np.ndarray, forces: np.ndarray,
-               anchor_rate: np.ndarray | None = None) -> None:
+    def forces(self, fd: FootDynamics, anchors: np.ndarray, forces: np.ndarray, anchor_rate: np.ndarray) -> None:
         """Ground reactions (f_heel_x, f_heel_z, f_toe_x, f_toe_z) and the anchors' rates."""
+        pos, vel = fd.pos.tolist(), fd.vel.tolist()
         for point in (HEEL, TOE):
-            depth = -fd.pos[2 * point + 1]
-            dx = fd.vel[2 * point]
-            fz = 0.0
-            if depth > 0.0:
-                fz = max(0.0, self.stiffness * depth - self.damping * fd.vel[2 * point + 1])
-            trial = -self.tangential_stiffness * (fd.pos[2 * point] - anchors[point]) - self.tangential_damping * dx
+            depth = -pos[2 * point + 1]
+            dx = vel[2 * point]
+            fz = max(0.0, self.stiffness * depth - self.damping * vel[2 * point + 1]) if depth > 0.0 else 0.0
+            trial = -self.tangential_stiffness * (pos[2 * point] - anchors[point]) - self.tangential_damping * dx
             limit = self.friction * fz
-            sliding = abs(trial) > limit
-            forces[2 * point] = np.clip(trial, -limit, limit)
+            if trial > limit:
+                forces[2 * point], anchor_rate[point] = limit, dx
+            elif trial < -limit:
+                forces[2 * point], anchor_rate[point] = -limit, dx
+            else:
+                forces[2 * point], anchor_rate[point] = trial, 0.0
             forces[2 * point + 1] = fz
-            if anchor_rate is not None:
-                anchor_rate[point] = dx if sliding else 0.0
 
     def spring_energy(self, fd: FootDynamics, anchors: np.ndarray) -> float:
         """Energy stored in the ground springs (J), for energy checks."""

@@ -30,6 +30,7 @@ class BipedPlant(System):
         self.dyn = FootDynamics(robot)
         self._qdd = np.zeros(self.nq)
         self._forces = np.zeros(4)
+        self._anchor_rate = np.zeros(2)
         self._stamp: tuple = (None, None)
         self.tau_port = self.declare_input_port("tau", 3)
         self.f_ext_port = self.declare_input_port("f_ext", 2)
@@ -81,7 +82,7 @@ class BipedPlant(System):
         if self.rigid:
             self.contact.solve(self.dyn, ctx.discrete, tau, f_ext, self._qdd, self._forces)
         else:
-            self.contact.forces(self.dyn, ctx.x[2 * self.nq:], self._forces)
+            self.contact.forces(self.dyn, ctx.x[2 * self.nq:], self._forces, self._anchor_rate)
             b = self.dyn.free_force(tau, f_ext)
             b += self._forces @ self.dyn.Jc
             self._qdd[:] = self.dyn.Minv @ b
@@ -94,8 +95,7 @@ class BipedPlant(System):
         out[:nq] = ctx.x[nq: 2 * nq]
         out[nq: 2 * nq] = self._qdd
         if not self.rigid:
-            rate = out[2 * nq:]
-            self.contact.forces(self.dyn, ctx.x[2 * nq:], self._forces, rate)
+            out[2 * nq:] = self._anchor_rate
 
     def _calc_state(self, ctx: Context, out: np.ndarray) -> None:
         out[:] = ctx.x[: 2 * self.nq]
@@ -108,8 +108,7 @@ class BipedPlant(System):
         out[0] = ctx.discrete.contact
 
     def _calc_mode_compliant(self, ctx: Context, out: np.ndarray) -> None:
-        self.dyn.update(ctx.x[: self.nq], ctx.x[self.nq: 2 * self.nq])
-        self.contact.forces(self.dyn, ctx.x[2 * self.nq:], self._forces)
+        self._solve(ctx)
         out[0] = CompliantContact.mode_of(self._forces)
 
     def accelerations(self, ctx: Context) -> np.ndarray:

@@ -1,0 +1,1 @@
+"""Data sets: the Parquet store (and, later, fault sampling, generation and calibration)."""

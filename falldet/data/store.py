@@ -1,0 +1,86 @@
+"""Dataset directories: ``trajectories.parquet``, ``samples.parquet`` and the config that made them.
+
+Files are written to a temporary name and renamed, so a crash never leaves a
+half-written table under the real name; reading checks the schema and names the
+file and column at fault.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from falldet.systems.logger import SAMPLE_COLUMNS
+
+TRAJECTORY_COLUMNS: tuple[str, ...] = (
+    "trajectory_id", "fault_type", "magnitude", "onset", "duration", "prepush_magnitude",
+    "fell", "t_fall", "heel_lift", "toe_lift", "seed",
+)
+SAMPLES_COLUMNS: tuple[str, ...] = ("trajectory_id", *SAMPLE_COLUMNS)
+
+
+class DatasetError(ValueError):
+    """A dataset directory or file is missing, truncated or has the wrong columns."""
+
+
+def write_table_atomic(frame: pd.DataFrame, path: Path) -> None:
+    """Write a Parquet file via a temporary file and an atomic rename."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    pq.write_table(pa.Table.from_pandas(frame, preserve_index=False), tmp)
+    os.replace(tmp, path)
+
+
+def write_text_atomic(text: str, path: Path) -> None:
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def read_table(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
+    """Read a Parquet file and check that it has the expected columns."""
+    path = Path(path)
+    if not path.is_file():
+        raise DatasetError(f"missing file: {path}")
+    try:
+        frame = pq.read_table(path).to_pandas()
+    except Exception as exc:  # pyarrow raises ArrowInvalid / OSError on truncated or corrupt files
+        raise DatasetError(f"corrupted or truncated Parquet file {path}: {exc}") from exc
+    missing = [c for c in columns if c not in frame.columns]
+    if missing:
+        raise DatasetError(f"{path} lacks columns {missing}")
+    return frame
+
+
+def write_dataset(directory: Path, trajectories: pd.DataFrame, samples: pd.DataFrame, config_yaml: str) -> Path:
+    """Write a dataset directory (schema of DESIGN.md section 5)."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    for name, frame, columns in (("trajectories", trajectories, TRAJECTORY_COLUMNS),
+                                 ("samples", samples, SAMPLES_COLUMNS)):
+        missing = [c for c in columns if c not in frame.columns]
+        if missing:
+            raise DatasetError(f"{name} table lacks columns {missing}")
+    write_table_atomic(samples[list(SAMPLES_COLUMNS)], directory / "samples.parquet")
+    write_text_atomic(config_yaml, directory / "config.yaml")
+    write_table_atomic(trajectories[list(TRAJECTORY_COLUMNS)], directory / "trajectories.parquet")
+    return directory
+
+
+def read_dataset(directory: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Read (trajectories, samples) of a dataset directory, checking both schemas."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise DatasetError(f"dataset directory not found: {directory}")
+    trajectories = read_table(directory / "trajectories.parquet", TRAJECTORY_COLUMNS)
+    samples = read_table(directory / "samples.parquet", SAMPLES_COLUMNS)
+    unknown = set(samples["trajectory_id"].unique()) - set(trajectories["trajectory_id"])
+    if unknown:
+        raise DatasetError(f"{directory}/samples.parquet has trajectory ids not in trajectories.parquet: "
+                           f"{sorted(unknown)[:5]}")
+    return trajectories, samples

@@ -1,0 +1,250 @@
+"""results.md tables in the layout of the paper's Tables I and II, and the figures (Fig. 2, lead-time histogram).
+
+``results`` everywhere is ``{scenario: {detector: [fold dict, ...]}}`` with scenarios
+``abrupt``, ``incipient``, ``both`` (trained and tested on that fault set) and fold
+dicts as :func:`falldet.evaluation.evaluate_detector` returns them (``Evaluation.folds``).
+Figures use :class:`matplotlib.figure.Figure` directly (no pyplot, no global backend
+change), which renders with Agg.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+SCENARIOS: tuple[str, ...] = ("abrupt", "incipient", "both")
+
+#: The paper's average test lead times (s) per fold 1-5, FPR = FNR = 0 (Tables I and II).
+PAPER_LEAD_TIME: dict[str, dict[str, tuple[float, ...]]] = {
+    "nn": {
+        "abrupt": (0.48, 0.46, 0.44, 0.43, 0.50),
+        "incipient": (0.93, 0.91, 0.90, 0.89, 0.89),
+        "both": (0.49, 0.49, 0.51, 0.51, 0.51),
+    },
+    "svm": {
+        "abrupt": (0.50, 0.47, 0.49, 0.44, 0.51),
+        "incipient": (1.0, 0.96, 0.98, 0.97, 0.96),
+        "both": (0.65, 0.66, 0.66, 0.65, 0.63),
+    },
+}
+#: The paper's "Average" rows (as printed; they round the fold means).
+PAPER_AVERAGE: dict[str, dict[str, float]] = {
+    "nn": {"abrupt": 0.46, "incipient": 0.91, "both": 0.50},
+    "svm": {"abrupt": 0.48, "incipient": 0.97, "both": 0.65},
+}
+PAPER_TABLE: dict[str, str] = {"nn": "Table I (nearest-neighbour)", "svm": "Table II (SVM)"}
+_ALIASES = {"nn": "nn", "ward": "nn", "nearest_neighbor": "nn", "nearest-neighbour": "nn", "svm": "svm"}
+
+
+def paper_key(detector: str) -> str | None:
+    """The paper's table for a detector name ('ward'/'nn' -> 'nn', 'svm' -> 'svm'), None if none."""
+    return _ALIASES.get(detector.lower())
+
+
+def _fmt(value: Any, digits: int = 2) -> str:
+    if value is None or (isinstance(value, float) and not np.isfinite(value)):
+        return "–"
+    return f"{value:.{digits}f}"
+
+
+def lead_time_table(
+    results: Mapping[str, Mapping[str, Sequence[Mapping[str, Any]]]],
+    detector: str,
+    *,
+    scenarios: Sequence[str] = SCENARIOS,
+) -> str:
+    """Markdown table: one row per fold and an Average row; per scenario our lead time, the paper's, FPR, FNR, TLT."""
+    key = paper_key(detector)
+    header = ["Fold"]
+    for s in scenarios:
+        header += [f"{s}: lead (s)", f"{s}: paper", f"{s}: FPR", f"{s}: FNR", f"{s}: TLT (s)"]
+    per_scenario = {s: pd.DataFrame(list(results.get(s, {}).get(detector, []))) for s in scenarios}
+    n_folds = max(
+        [len(f) for f in per_scenario.values()] + [len(PAPER_LEAD_TIME.get(key, {}).get(s, ())) for s in scenarios]
+    )
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for k in range(n_folds):
+        row = [str(k + 1)]
+        for s in scenarios:
+            folds = per_scenario[s]
+            fold = folds[folds["fold"] == k + 1].iloc[0] if len(folds) and (folds["fold"] == k + 1).any() else None
+            paper = PAPER_LEAD_TIME.get(key, {}).get(s, ())
+            row += [
+                _fmt(None if fold is None else fold["mean_lead_time"]),
+                _fmt(paper[k] if k < len(paper) else None),
+                _fmt(None if fold is None else fold["fpr"]),
+                _fmt(None if fold is None else fold["fnr"]),
+                _fmt(None if fold is None else fold["training_lead_time"]),
+            ]
+        lines.append("| " + " | ".join(row) + " |")
+    row = ["**Average**"]
+    for s in scenarios:
+        folds = per_scenario[s]
+        columns = ("mean_lead_time", "fpr", "fnr", "training_lead_time")
+        means = {c: float(folds[c].mean()) if len(folds) else None for c in columns}
+        row += [
+            _fmt(means["mean_lead_time"]),
+            _fmt(PAPER_AVERAGE.get(key, {}).get(s)),
+            _fmt(means["fpr"]),
+            _fmt(means["fnr"]),
+            _fmt(means["training_lead_time"]),
+        ]
+    lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
+def comparison_table(results: Mapping[str, Mapping[str, Sequence[Mapping[str, Any]]]]) -> str:
+    """Markdown: fold-average lead time / FPR / FNR / early-alarm rate per scenario and detector, with the paper's."""
+    lines = [
+        "| Scenario | Detector | lead (s) | paper lead (s) | FPR | FNR | early alarms | TLT (s) | all folds feasible |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for scenario, per_detector in results.items():
+        for detector, folds in per_detector.items():
+            f = pd.DataFrame(list(folds))
+            if f.empty:
+                continue
+            paper = PAPER_AVERAGE.get(paper_key(detector) or "", {}).get(scenario)
+            feasible = bool(f["tlt_feasible"].all()) if "tlt_feasible" in f else True
+            lines.append(
+                f"| {scenario} | {detector} | {_fmt(f['mean_lead_time'].mean())} | {_fmt(paper)} | "
+                f"{_fmt(f['fpr'].mean(), 3)} | {_fmt(f['fnr'].mean(), 3)} | {_fmt(f['early_alarm_rate'].mean(), 3)} | "
+                f"{_fmt(f['training_lead_time'].mean())} | {'yes' if feasible else 'no'} |"
+            )
+    return "\n".join(lines)
+
+
+DEFINITIONS = """\
+Trajectory level, on the test sets: a falling trajectory is a true positive when the first
+declaration (n_monitor consecutive faulty windows) comes before the fall and, for an abrupt fault, at
+or after the push; a declaration before the push is an *early* alarm and counts as a miss in the FNR
+(FNR = (FN + early) / falling); a safe trajectory with any declaration is a false positive
+(FPR = FP / safe). Lead time = t_fall - t_declare, averaged over true positives; the fold's row is that
+mean, the Average row the mean over folds. TLT is the training lead time chosen on train + validation.
+The paper's columns are its Tables I and II (FPR = FNR = 0 there); its robot (Atalante with a wearer,
+compliant ground) differs from ours, so the numbers are a reference, not a target."""
+
+
+def results_markdown(
+    results: Mapping[str, Mapping[str, Sequence[Mapping[str, Any]]]],
+    *,
+    title: str = "Fall prediction results",
+    notes: str | None = None,
+    figures: Sequence[str | Path] = (),
+) -> str:
+    """The whole results.md text: summary, one Table I/II-style table per detector, definitions, figures."""
+    detectors: list[str] = []
+    for per_detector in results.values():
+        detectors += [d for d in per_detector if d not in detectors]
+    # Always the paper's three column groups (a scenario not run shows dashes), then any others.
+    scenarios = list(SCENARIOS) + [s for s in results if s not in SCENARIOS]
+    parts = [f"# {title}", ""]
+    if notes:
+        parts += [notes.strip(), ""]
+    parts += ["## Summary (fold averages)", "", comparison_table(results), ""]
+    for detector in detectors:
+        key = paper_key(detector)
+        label = f" -- compare {PAPER_TABLE[key]}" if key else ""
+        parts += [f"## {detector}{label}", "", lead_time_table(results, detector, scenarios=scenarios), ""]
+    parts += ["## Definitions", "", DEFINITIONS, ""]
+    if figures:
+        parts += ["## Figures", ""] + [f"![{Path(p).stem}]({Path(p).as_posix()})" for p in figures] + [""]
+    return "\n".join(parts)
+
+
+def write_results_md(
+    path: str | Path,
+    results: Mapping[str, Mapping[str, Sequence[Mapping[str, Any]]]],
+    **kwargs: Any,
+) -> Path:
+    """Write :func:`results_markdown` to ``path`` (keyword arguments passed on); returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(results_markdown(results, **kwargs), encoding="utf-8")
+    return path
+
+
+# ----------------------------------------------------------------------------- figures
+def choose_trajectories(predictions: pd.DataFrame, n: int = 6, *, seed: int = 0) -> list[int]:
+    """Up to n test trajectories for a decision plot: half falling (TP first), half safe, seeded."""
+    rng = np.random.default_rng(seed)
+    falls = predictions[predictions["fell"].astype(bool)]
+    safe = predictions[~predictions["fell"].astype(bool)]
+    order = {"TP": 0, "early": 1, "FN": 2}
+    falls = falls.assign(_rank=falls["outcome"].map(order).fillna(3) + rng.random(len(falls))).sort_values("_rank")
+    picked = list(falls["trajectory_id"][: (n + 1) // 2])
+    picked += list(rng.permutation(safe["trajectory_id"].to_numpy())[: n - len(picked)])
+    return [int(i) for i in picked]
+
+
+def plot_decisions(
+    decisions: pd.DataFrame,
+    predictions: pd.DataFrame,
+    path: str | Path,
+    *,
+    detector: str | None = None,
+    fold: int | None = None,
+    trajectory_ids: Sequence[int] | None = None,
+    n: int = 6,
+    seed: int = 0,
+) -> Path:
+    """Decision value vs window end time for several test trajectories, like the paper's Fig. 2.
+
+    The red line is the threshold (0: above safe, at or below faulty), dashed verticals the
+    falls, crosses the declarations. ``decisions`` / ``predictions`` are
+    ``Evaluation.decisions`` / ``.predictions``; by default the first detector and fold.
+    """
+    detector = detector if detector is not None else str(decisions["detector"].iloc[0])
+    fold = fold if fold is not None else int(decisions.loc[decisions["detector"] == detector, "fold"].min())
+    dec = decisions[(decisions["detector"] == detector) & (decisions["fold"] == fold)]
+    pred = predictions[(predictions["detector"] == detector) & (predictions["fold"] == fold)]
+    ids = list(trajectory_ids) if trajectory_ids is not None else choose_trajectories(pred, n, seed=seed)
+    fig = Figure(figsize=(8, 4.5))
+    ax = fig.add_subplot()
+    colours = [f"C{i % 10}" for i in range(len(ids))]
+    for tid, colour in zip(ids, colours, strict=True):
+        d = dec[dec["trajectory_id"] == tid]
+        p = pred[pred["trajectory_id"] == tid].iloc[0]
+        label = f"{tid}: {p['fault_type']}, {'fell' if p['fell'] else 'safe'} ({p['outcome']})"
+        ax.plot(d["t_end"], d["decision"], ".", ms=3, color=colour, label=label)
+        if p["fell"]:
+            ax.axvline(p["t_fall"], color=colour, ls="--", lw=0.8)
+        if np.isfinite(p["t_declare"]):
+            hit = d.loc[np.isclose(d["t_end"], p["t_declare"]), "decision"]
+            ax.plot([p["t_declare"]], [hit.iloc[0] if len(hit) else 0.0], "x", ms=8, color=colour)
+    ax.axhline(0.0, color="red", lw=1.5, label="threshold")
+    ax.set_xlabel("time of the window's last sample (s)")
+    ax.set_ylabel("decision value (> 0 safe)")
+    ax.set_title(f"{detector}, fold {fold}: dashed = fall, x = declaration")
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    return path
+
+
+def plot_lead_time_histogram(predictions: pd.DataFrame, path: str | Path, *, bins: int = 20) -> Path:
+    """Histogram of test lead times (t_fall - t_declare over true positives), one series per detector."""
+    fig = Figure(figsize=(6, 4))
+    ax = fig.add_subplot()
+    tp = predictions[predictions["outcome"] == "TP"]
+    lead = tp["t_fall"] - tp["t_declare"]
+    edges = np.histogram_bin_edges(lead.to_numpy(dtype=float), bins=bins) if len(lead) else bins
+    for detector, group in tp.groupby("detector", sort=True):
+        values = (group["t_fall"] - group["t_declare"]).to_numpy(dtype=float)
+        ax.hist(values, bins=edges, alpha=0.6, label=f"{detector} (n={values.size}, mean {values.mean():.2f} s)")
+    ax.set_xlabel("lead time (s)")
+    ax.set_ylabel("true-positive trajectories")
+    if len(tp):
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    return path

@@ -1,0 +1,56 @@
+"""Hydra entry point: ``python -m falldet.run +experiment=NAME [overrides]``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from falldet import CONF_DIR
+from falldet.config import ScenarioConfig, register_configs
+from falldet.data.store import DatasetError
+from falldet.robot import URDFError
+from falldet.scenario import ConfigError
+
+register_configs()
+
+
+def run_dir() -> Path:
+    """The Hydra run (or multirun job) directory."""
+    return Path(HydraConfig.get().runtime.output_dir)
+
+
+def scenario_config(cfg: DictConfig) -> ScenarioConfig:
+    """The typed scenario part of the app config."""
+    plain = OmegaConf.to_object(cfg)
+    return ScenarioConfig(**{k: getattr(plain, k) for k in ScenarioConfig.__dataclass_fields__})
+
+
+def job_simulate(cfg: DictConfig) -> None:
+    from falldet.data.simulate_one import simulate_to_dataset
+
+    out = run_dir() / "dataset"
+    line = simulate_to_dataset(scenario_config(cfg), out, OmegaConf.to_yaml(cfg))
+    print(line)
+
+
+JOBS = {"simulate": job_simulate}
+
+
+@hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")
+def main(cfg: DictConfig) -> None:
+    if cfg.job == "none":
+        sys.exit(f"error: choose an experiment: +experiment=NAME with NAME one of {sorted(JOBS)}")
+    if cfg.job not in JOBS:
+        sys.exit(f"error: unknown job '{cfg.job}'; known: {sorted(JOBS)}")
+    try:
+        JOBS[cfg.job](cfg)
+    except (ConfigError, URDFError, DatasetError, ValueError) as exc:
+        sys.exit(f"error: {exc}")
+
+
+if __name__ == "__main__":
+    main()

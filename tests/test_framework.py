@@ -1,0 +1,137 @@
+"""The block-diagram framework on small blocks with known answers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from falldet.systems import Context, DiagramBuilder, DiagramError, Simulator, System
+
+
+class Constant(System):
+    def __init__(self, value: np.ndarray, name: str = "constant") -> None:
+        super().__init__(name)
+        self.value = np.asarray(value, dtype=float)
+        self.declare_output_port("y", self.value.size, self._calc, feedthrough=False)
+
+    def _calc(self, ctx: Context, out: np.ndarray) -> None:
+        out[:] = self.value
+
+
+class Gain(System):
+    def __init__(self, k: float, size: int = 1, name: str = "gain") -> None:
+        super().__init__(name)
+        self.k = k
+        self.declare_input_port("u", size)
+        self.declare_output_port("y", size, lambda ctx, out: np.multiply(ctx.inputs[0], self.k, out=out))
+
+
+class Oscillator(System):
+    """x'' = -w^2 x + u; output x (no feedthrough); a witness on x falling through zero."""
+
+    def __init__(self, w: float, name: str = "osc") -> None:
+        super().__init__(name)
+        self.w = w
+        self.declare_input_port("u", 1)
+        self.declare_continuous_state(2)
+        self.declare_output_port("x", 1, lambda ctx, out: out.__setitem__(0, ctx.x[0]), feedthrough=False)
+        self.declare_witnesses(("x_zero",), lambda ctx: ctx.x[:1].copy(), self._on_zero)
+
+    def initial_continuous_state(self) -> np.ndarray:
+        return np.array([1.0, 0.0])
+
+    def initial_discrete_state(self) -> list[float]:
+        return []
+
+    def _on_zero(self, ctx: Context, index: int) -> None:
+        ctx.discrete.append(ctx.time)
+        if len(ctx.discrete) == 2:
+            ctx.stop_requested = True
+
+    def calc_derivatives(self, ctx: Context, out: np.ndarray) -> None:
+        out[0] = ctx.x[1]
+        out[1] = -self.w**2 * ctx.x[0] + ctx.inputs[0][0]
+
+
+def test_block_alone_with_fixed_input() -> None:
+    gain = Gain(3.0, size=2)
+    ctx = gain.create_context()
+    ctx.fix_input("u", [1.0, -2.0])
+    np.testing.assert_allclose(ctx.eval_output("y"), [3.0, -6.0])
+    with pytest.raises(DiagramError, match="expects size 2"):
+        ctx.fix_input("u", [1.0])
+
+
+def test_size_mismatch_double_wiring_and_unconnected() -> None:
+    b = DiagramBuilder()
+    c = b.add(Constant(np.zeros(2)))
+    g = b.add(Gain(1.0, size=1))
+    with pytest.raises(DiagramError, match=r"size mismatch: constant.y\[2\] has size 2 but gain.u\[1\] has size 1"):
+        b.connect(c.output_port("y"), g.input_port("u"))
+    with pytest.raises(DiagramError, match="input gain.u.* is not connected"):
+        b.build()
+    c1 = b.add(Constant(np.zeros(1), name="c1"))
+    b.connect(c1.output_port("y"), g.input_port("u"))
+    with pytest.raises(DiagramError, match="already connected"):
+        b.connect(c1.output_port("y"), g.input_port("u"))
+    with pytest.raises(DiagramError, match="already in the diagram"):
+        b.add(Gain(1.0))
+
+
+def test_algebraic_loop_is_rejected_but_state_breaks_it() -> None:
+    b = DiagramBuilder()
+    g1, g2 = b.add(Gain(1.0, name="g1")), b.add(Gain(1.0, name="g2"))
+    b.connect(g1.output_port("y"), g2.input_port("u"))
+    b.connect(g2.output_port("y"), g1.input_port("u"))
+    with pytest.raises(DiagramError, match="algebraic loop: .*g1.y.*g2.y"):
+        b.build()
+    # the same loop through a block whose output depends only on its state is fine
+    b = DiagramBuilder()
+    osc, g = b.add(Oscillator(1.0)), b.add(Gain(0.0))
+    b.connect(osc.output_port("x"), g.input_port("u"))
+    b.connect(g.output_port("y"), osc.input_port("u"))
+    b.build()
+
+
+def test_integration_accuracy_and_event_location() -> None:
+    """A harmonic oscillator: x(t) = cos(w t); zero crossings at pi/(2w) and 5 pi/(2w)... falling ones only."""
+    w = 2.0
+    b = DiagramBuilder()
+    osc, g = b.add(Oscillator(w)), b.add(Gain(0.0))
+    b.connect(osc.output_port("x"), g.input_port("u"))
+    b.connect(g.output_port("y"), osc.input_port("u"))
+    sim = Simulator(b.build(), rtol=1e-9, atol=1e-12, max_step=0.05)
+    sim.initialize()
+    sim.advance_to(2.0)
+    assert sim.x[0] == pytest.approx(math.cos(w * 2.0), abs=1e-7)
+    t_stop = sim.advance_to(100.0)
+    crossings = sim.contexts["osc"].discrete
+    # falling zero crossings of cos(2t): t = pi/4 + k pi
+    assert crossings == pytest.approx([math.pi / 4, math.pi / 4 + math.pi], abs=1e-7)
+    assert t_stop == pytest.approx(crossings[-1])  # stopped at the event, not at a step end
+
+
+def test_periodic_events_hit_exact_times() -> None:
+    class Recorder(System):
+        def __init__(self) -> None:
+            super().__init__("rec")
+            self.declare_input_port("u", 1)
+            self.declare_periodic_event(0.03, lambda ctx: ctx.discrete.append((ctx.time, ctx.inputs[0][0])))
+
+        def initial_discrete_state(self):
+            return []
+
+    b = DiagramBuilder()
+    osc, g, rec = b.add(Oscillator(1.0)), b.add(Gain(0.0)), b.add(Recorder())
+    b.connect(osc.output_port("x"), g.input_port("u"))
+    b.connect(g.output_port("y"), osc.input_port("u"))
+    b.connect(osc.output_port("x"), rec.input_port("u"))
+    sim = Simulator(b.build(), rtol=1e-10, atol=1e-12)
+    sim.initialize()
+    sim.advance_to(0.3)
+    times = [t for t, _ in sim.contexts["rec"].discrete]
+    np.testing.assert_allclose(times, np.arange(11) * 0.03, atol=1e-12)
+    values = [x for _, x in sim.contexts["rec"].discrete]
+    np.testing.assert_allclose(values, np.cos(np.arange(11) * 0.03), atol=1e-8)

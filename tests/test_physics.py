@@ -1,0 +1,130 @@
+"""The plant against physics: equilibrium, momentum balance, energy, falls, model agreement."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from falldet.robot import Robot
+from falldet.scenario import build, simulate
+from falldet.systems import ContactMode
+
+G = 9.81
+
+
+def com_velocities(robot: Robot, samples) -> np.ndarray:
+    q = samples[["foot_x", "foot_z", "foot_angle", "ankle", "knee", "hip"]].to_numpy()
+    v = samples[[f"v_{n}" for n in ("foot_x", "foot_z", "foot_angle", "ankle", "knee", "hip")]].to_numpy()
+    return np.array([robot.com(qi, vi)[1] for qi, vi in zip(q, v)])
+
+
+@pytest.mark.parametrize("contact", ["rigid", "compliant"])
+def test_unpushed_standing_is_static_equilibrium(robot, make_cfg, contact) -> None:
+    t_final = 10.0 if contact == "rigid" else 4.0  # the compliant model is 5x slower; 4 s shows it settled
+    cfg = make_cfg(**{"fault.type": "none", "plant.contact": contact, "sim.t_final": t_final})
+    traj = simulate(cfg, robot)
+    s = traj.samples
+    assert not traj.fell and not traj.heel_lift and not traj.toe_lift
+    assert s["t"].iloc[-1] > t_final - cfg.sim.record_period  # ran to the end
+    assert (s["contact_mode"] == ContactMode.FLAT).all()
+    # the foot stays flat; on the compliant ground the loaded heel sinks a little deeper than the toe:
+    # (f_heel - f_toe) / k over the foot length, about 0.01 rad with the default stiffness
+    flat_tol = 1e-6 if contact == "rigid" else 2 * robot.mass * G / cfg.plant.stiffness / 0.266
+    assert np.abs(s["foot_angle"]).max() < flat_tol
+    last = s.iloc[-1]
+    # joints at the reference posture; on compliant ground the foot-flat feedback (k_foot * foot_angle)
+    # shifts the ankle by k_foot * angle / kp_ankle
+    c = cfg.controller
+    ankle_shift = abs(c.k_foot * last["foot_angle"] / c.kp[0])
+    np.testing.assert_allclose(last[["ankle", "knee", "hip"]], c.q_ref, atol=2e-3 + ankle_shift)
+    assert np.abs(last[["v_ankle", "v_knee", "v_hip"]].to_numpy()).max() < 1e-3  # joints settled
+    vertical = last["f_heel_z"] + last["f_toe_z"]
+    assert vertical == pytest.approx(robot.mass * G, rel=5e-3)  # weight within 0.5 %
+    assert abs(last["f_heel_x"] + last["f_toe_x"]) < 1e-3 * robot.mass * G
+
+
+@pytest.mark.parametrize("contact", ["rigid", "compliant"])
+def test_momentum_balance_on_fine_log(robot, make_cfg, contact) -> None:
+    """m dv_com = integral of (ground reaction + push + gravity) over each 1 ms log interval."""
+    cfg = make_cfg(**{"fault.magnitude": 600.0, "fault.onset": 0.3, "sim.t_final": 2.5, "sim.record_period": 0.001,
+                      "plant.contact": contact})
+    traj = simulate(cfg, robot)
+    assert traj.heel_lift  # the push is strong enough to rotate the foot: the hard case
+    s = traj.samples
+    vcom = com_velocities(robot, s)
+    force = np.column_stack([s.f_heel_x + s.f_toe_x + s.f_ext_x,
+                             s.f_heel_z + s.f_toe_z + s.f_ext_z - robot.mass * G])
+    dt = np.diff(s["t"].to_numpy())[:, None]
+    impulse = 0.5 * (force[1:] + force[:-1]) * dt
+    residual = robot.mass * np.diff(vcom, axis=0) - impulse
+    ground = np.column_stack([s.f_heel_x + s.f_toe_x, s.f_heel_z + s.f_toe_z])
+    total_ground_impulse = np.abs(0.5 * (ground[1:] + ground[:-1]) * dt).sum()
+    assert np.abs(residual).sum() < 0.01 * total_ground_impulse
+
+
+def test_energy_conserved_in_flight(robot, make_cfg) -> None:
+    cfg = make_cfg(**{"controller.enabled": False, "fault.type": "none", "monitor.stop_on_fall": False,
+                      "sim.t_final": 1.0, "sim.rtol": 1e-9, "sim.atol": 1e-11})
+    q0 = np.array([0.0, 8.0, 0.1, 0.2, -0.4, 0.3])  # high in the air: it does not land within 1 s
+    v0 = np.array([0.5, 1.0, 1.5, -2.0, 1.0, 0.5])
+    sim = build(cfg, robot, q0=q0, v0=v0)
+    plant = sim.diagram.system("plant")
+    e0 = plant.energy(sim.contexts["plant"])
+    sim.initialize()
+    sim.advance_to(1.0)
+    assert sim.contexts["plant"].discrete.contact == ContactMode.FLIGHT
+    assert plant.energy(sim.contexts["plant"]) == pytest.approx(e0, rel=1e-4)
+    assert np.all(sim.x[[0, 1]] != q0[[0, 1]])  # it did move
+
+
+@pytest.mark.parametrize("contact", ["rigid", "compliant"])
+def test_energy_never_increases_on_ground_without_control(robot, make_cfg, contact) -> None:
+    cfg = make_cfg(**{"controller.enabled": False, "fault.type": "none", "plant.contact": contact,
+                      "sim.t_final": 3.0})
+    sim = build(cfg, robot)
+    plant, ctx = sim.diagram.system("plant"), sim.contexts["plant"]
+    sim.initialize()
+    energies = [plant.energy(ctx)]
+    t = 0.0
+    while t < 3.0 and not sim.contexts["monitor"].stop_requested:
+        t = sim.advance_to(t + 0.01)
+        energies.append(plant.energy(ctx))
+    energies = np.array(energies)
+    assert sim.contexts["monitor"].discrete.fell  # it collapsed (no joint limits, no control)
+    assert np.max(np.diff(energies)) < 1e-6 * abs(energies[0])
+
+
+def _falls(robot, make_cfg, magnitude: float, contact: str = "rigid", fault: str = "abrupt"):
+    cfg = make_cfg(**{"fault.type": fault, "fault.magnitude": magnitude, "fault.onset": 0.3,
+                      "sim.t_final": 3.5 if fault == "abrupt" else 4.5, "plant.contact": contact})
+    return simulate(cfg, robot)
+
+
+def test_push_threshold_and_foot_rotation_without_fall(robot, make_cfg) -> None:
+    low, high = 10.0, 3000.0
+    assert not _falls(robot, make_cfg, low).fell
+    assert _falls(robot, make_cfg, high).fell
+    for _ in range(9):  # bisection for the fall threshold
+        mid = 0.5 * (low + high)
+        low, high = (low, mid) if _falls(robot, make_cfg, mid).fell else (mid, high)
+    threshold = high
+    assert _falls(robot, make_cfg, 3.0 * threshold).fell
+    lifted = [_falls(robot, make_cfg, f * threshold) for f in (0.8, 0.9, 0.97)]
+    assert any((t.heel_lift or t.toe_lift) and not t.fell for t in lifted)
+
+
+def test_rigid_and_compliant_agree_on_falls(robot, make_cfg) -> None:
+    """20 pushes over the interesting range (around the fall threshold), both fault types."""
+    magnitudes = {"abrupt": np.linspace(400.0, 1000.0, 10), "incipient": np.linspace(40.0, 100.0, 10)}
+    agree, total, outcomes = 0, 0, []
+    for fault, values in magnitudes.items():
+        for f in values:
+            rigid = _falls(robot, make_cfg, f, "rigid", fault).fell
+            compliant = _falls(robot, make_cfg, f, "compliant", fault).fell
+            outcomes.append((fault, f, rigid, compliant))
+            agree += rigid == compliant
+            total += 1
+    assert agree >= 0.9 * total, outcomes
+    # the range is interesting: each fault type has both outcomes
+    for fault in magnitudes:
+        assert {o[2] for o in outcomes if o[0] == fault} == {True, False}, outcomes

@@ -204,3 +204,28 @@ def test_fixed_training_lead_time(pendulum):
             EvalConfig(features=FEATURES, n_window=5),
             windows=windows,
         )
+
+
+# --------------------------------------------------------------------------- report
+def test_report_tables_and_figures(pendulum, tmp_path):
+    from falldet.report import plot_decisions, plot_lead_time_histogram, write_results_md
+
+    feats, traj, windows = pendulum
+    cfg = EvalConfig(features=FEATURES, n_folds=2, tlt=0.6)
+    ev = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, cfg, windows=windows)
+    results = {"abrupt": {"svm": ev.folds}}
+    md = write_results_md(tmp_path / "results.md", results, title="t", figures=["a.png"]).read_text()
+    lines = md.splitlines()
+    header = next(line for line in lines if line.startswith("| Fold"))
+    for scenario in ("abrupt", "incipient", "both"):
+        assert f"{scenario}: lead (s)" in header  # the paper's three column groups, even when not run
+    fold1 = next(line for line in lines if line.startswith("| 1 |")).split(" | ")
+    assert fold1[1] == f"{ev.folds[0]['mean_lead_time']:.2f}" and fold1[2] == "0.50"  # ours, then the paper's
+    assert fold1[6] == "–" and fold1[7] == "1.00"  # incipient: not run here; paper 1.0
+    average = next(line for line in lines if line.startswith("| **Average**")).split(" | ")
+    assert average[1] == f"{np.mean([f['mean_lead_time'] for f in ev.folds]):.2f}" and average[2] == "0.48"
+    assert sum(line.startswith("| 5 |") for line in lines) == 1  # five paper folds listed
+    fig = plot_decisions(ev.decisions, ev.predictions, tmp_path / "fig2.png", n=4)
+    hist = plot_lead_time_histogram(ev.predictions, tmp_path / "lead.png")
+    for path in (fig, hist):
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000

@@ -70,8 +70,9 @@ def validate(cfg: ScenarioConfig) -> None:
         if not value > 0:
             raise ConfigError(f"{key} must be > 0, got {value}")
     for key in ("q_ref", "kp", "kd", "torque_limit"):
-        if len(getattr(cfg.controller, key)) != 3:
-            raise ConfigError(f"controller.{key} needs 3 values (ankle, knee, hip), got {list(getattr(cfg.controller, key))}")
+        values = list(getattr(cfg.controller, key))
+        if len(values) != 3:
+            raise ConfigError(f"controller.{key} needs 3 values (ankle, knee, hip), got {values}")
     if any(t <= 0 for t in cfg.controller.torque_limit):
         raise ConfigError(f"controller.torque_limit must be > 0, got {list(cfg.controller.torque_limit)}")
 

@@ -15,7 +15,7 @@ G = 9.81
 def com_velocities(robot: Robot, samples) -> np.ndarray:
     q = samples[["foot_x", "foot_z", "foot_angle", "ankle", "knee", "hip"]].to_numpy()
     v = samples[[f"v_{n}" for n in ("foot_x", "foot_z", "foot_angle", "ankle", "knee", "hip")]].to_numpy()
-    return np.array([robot.com(qi, vi)[1] for qi, vi in zip(q, v)])
+    return np.array([robot.com(qi, vi)[1] for qi, vi in zip(q, v, strict=False)])
 
 
 @pytest.mark.parametrize("contact", ["rigid", "compliant"])

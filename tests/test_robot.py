@@ -12,7 +12,9 @@ from falldet.robot import Q_NAMES, Robot, URDFError, center_of_pressure
 
 H, M = 1.75, 75.0  # the body height and mass the URDF comment states
 # Winter's table: (mass fraction, doubled for the two lumped legs; length fraction of H)
-TABLE = {"foot": (2 * 0.0145, 0.152), "shank": (2 * 0.0465, 0.246), "thigh": (2 * 0.100, 0.245), "torso": (0.678, 0.470)}
+TABLE = {
+    "foot": (2 * 0.0145, 0.152), "shank": (2 * 0.0465, 0.246), "thigh": (2 * 0.100, 0.245), "torso": (0.678, 0.470),
+}
 
 
 def test_pinocchio_masses_and_coordinates(robot: Robot) -> None:

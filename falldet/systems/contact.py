@@ -196,7 +196,7 @@ class RigidContact:
         while mode.contact != ContactMode.FLIGHT:
             G = fd.Jc[mode.rows]
             impulse = lapack.dgesv(G @ fd.Minv @ G.T, -(G @ v))[2]
-            normal = dict(zip(mode.rows.tolist(), impulse))
+            normal = dict(zip(mode.rows.tolist(), impulse, strict=False))
             negative = [(normal[r], r) for r in mode.normal_rows.tolist() if normal[r] < 0]
             if not negative or mode.contact != ContactMode.FLAT:
                 v += fd.Minv @ (G.T @ impulse)
@@ -216,7 +216,7 @@ class RigidContact:
         fd.update(q, v)
         touching = (bool(fd.pos[1] <= self.ground_tol), bool(fd.pos[3] <= self.ground_tol))
         was = mode.active()
-        if any(t and not w for t, w in zip(touching, was)):
+        if any(t and not w for t, w in zip(touching, was, strict=False)):
             self.impact(fd, RigidMode(_ACTIVE_TO_MODE[touching], 0, fd.pos[0::2]), v)
             fd.update(q, v)
         candidates = [(h, t) for h in (True, False) for t in (True, False)

@@ -1,0 +1,95 @@
+"""Fault sampling as Section II.C: a pre-push at t = 0, then one abrupt or incipient push.
+
+Every draw of trajectory ``i`` comes from ``numpy.random.default_rng([seed, i])``, so a
+trajectory's fault depends only on the data set seed and its id, whatever the number
+of workers or the order they run in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class FaultRanges:
+    """Uniform ranges of one fault type (magnitudes in N, times in s)."""
+
+    magnitude: list[float]
+    onset: list[float]
+    duration: float
+
+
+@dataclass
+class DatasetConfig:
+    """What determines a data set (besides the scenario config)."""
+
+    n_per_fault: int = 400
+    seed: int = 0
+    n_jobs: int = 2
+    chunk_size: int = 25
+    fault_types: list[str] = field(default_factory=lambda: ["abrupt", "incipient"])
+    direction: str = "forward"  # forward | both (sign drawn per trajectory)
+    t_final: float = 8.0  # s: the 2 s transient cut plus the 6 s kept of safe trajectories
+    # Provisional ranges for our robot (paper: 0-320 N abrupt, 0-46 N incipient, 0-159 N pre-push):
+    # chosen around the measured fall thresholds (571 N abrupt, 61 N incipient at 0.075 s / 1 s)
+    # and heel-lift thresholds (467 N, 50 N) so about half fall and half of the safe ones lift.
+    abrupt: FaultRanges = field(default_factory=lambda: FaultRanges([360.0, 780.0], [2.5, 3.5], 0.075))
+    incipient: FaultRanges = field(default_factory=lambda: FaultRanges([40.0, 82.0], [2.0, 3.5], 1.0))
+    prepush_magnitude: list[float] = field(default_factory=lambda: [0.0, 150.0])
+    prepush_duration: float = 0.075
+    root: str = "outputs/datasets"  # cache directory, relative to the working directory
+
+
+@dataclass(frozen=True)
+class FaultDraw:
+    trajectory_id: int
+    fault_type: str
+    magnitude: float
+    onset: float
+    duration: float
+    prepush_magnitude: float
+
+
+def validate_dataset_config(cfg: DatasetConfig) -> None:
+    """Clear errors for counts, ranges and names that make no sense."""
+    if cfg.n_per_fault < 1:
+        raise ValueError(f"dataset.n_per_fault must be >= 1, got {cfg.n_per_fault}")
+    if cfg.chunk_size < 1:
+        raise ValueError(f"dataset.chunk_size must be >= 1, got {cfg.chunk_size}")
+    if cfg.t_final <= 0:
+        raise ValueError(f"dataset.t_final must be > 0, got {cfg.t_final}")
+    if cfg.direction not in ("forward", "both"):
+        raise ValueError(f"dataset.direction must be 'forward' or 'both', got '{cfg.direction}'")
+    for kind in cfg.fault_types:
+        if kind not in ("abrupt", "incipient"):
+            raise ValueError(f"dataset.fault_types: unknown fault type '{kind}' (abrupt, incipient)")
+    ranges = {"dataset.prepush_magnitude": cfg.prepush_magnitude}
+    for kind in ("abrupt", "incipient"):
+        r: FaultRanges = getattr(cfg, kind)
+        ranges[f"dataset.{kind}.magnitude"] = r.magnitude
+        ranges[f"dataset.{kind}.onset"] = r.onset
+        if r.duration <= 0:
+            raise ValueError(f"dataset.{kind}.duration must be > 0, got {r.duration}")
+    for key, (low, high) in ranges.items():
+        if low > high:
+            raise ValueError(f"{key}: range min {low} > max {high}")
+        if low < 0:
+            raise ValueError(f"{key}: range must be >= 0, got [{low}, {high}]")
+
+
+def sample_faults(cfg: DatasetConfig) -> list[FaultDraw]:
+    """All trajectories' faults: ids 0.. grouped by fault type in ``cfg.fault_types`` order."""
+    draws = []
+    for k, kind in enumerate(cfg.fault_types):
+        r: FaultRanges = getattr(cfg, kind)
+        for j in range(cfg.n_per_fault):
+            tid = k * cfg.n_per_fault + j
+            rng = np.random.default_rng([cfg.seed, tid])
+            magnitude = rng.uniform(*r.magnitude)
+            onset = rng.uniform(*r.onset)
+            prepush = rng.uniform(*cfg.prepush_magnitude)
+            sign = 1.0 if cfg.direction == "forward" else float(rng.choice([-1.0, 1.0]))
+            draws.append(FaultDraw(tid, kind, sign * magnitude, onset, float(r.duration), sign * prepush))
+    return draws

@@ -1,0 +1,150 @@
+"""Parallel, cached, resumable generation of a data set of pushed trajectories.
+
+The data set lives in ``<root>/<key>/`` where ``key`` hashes everything that determines
+the data (scenario config, data set config without ``n_jobs``, and the simulator's
+source and URDF). Trajectories are simulated in chunks by joblib workers; each chunk is
+written atomically to ``chunks/``, so a killed run loses at most the chunks in flight
+and a rerun simulates only what is missing. A chunk that does not read back is
+reported by name and simulated again.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import logging
+from dataclasses import asdict
+from pathlib import Path
+
+import pandas as pd
+from joblib import Parallel, delayed
+from tqdm import tqdm
+
+from falldet import PACKAGE_DIR
+from falldet.config import ScenarioConfig
+from falldet.data.faults import DatasetConfig, FaultDraw, sample_faults, validate_dataset_config
+from falldet.data.simulate_one import trajectory_row
+from falldet.data.store import (
+    SAMPLES_COLUMNS,
+    TRAJECTORY_COLUMNS,
+    DatasetError,
+    read_table,
+    write_table_atomic,
+    write_text_atomic,
+)
+from falldet.robot import Robot
+from falldet.scenario import simulate
+
+log = logging.getLogger(__name__)
+SIMULATOR_SOURCES = ("robot.py", "scenario.py", "config.py", "systems", "data/faults.py", "data/simulate_one.py")
+
+
+def code_version(urdf: Path) -> str:
+    """Hash of the simulator's source files and the URDF: new physics, new data set."""
+    digest = hashlib.sha256()
+    for name in SIMULATOR_SOURCES:
+        path = PACKAGE_DIR / name
+        for file in sorted(path.rglob("*.py")) if path.is_dir() else [path]:
+            digest.update(file.read_bytes())
+    digest.update(Path(urdf).read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def dataset_key(scenario: ScenarioConfig, dataset: DatasetConfig) -> str:
+    robot = Robot.from_urdf(scenario.robot.urdf or None)
+    identity = {
+        "scenario": {k: asdict(v) for k, v in vars(scenario).items() if k not in ("fault", "prepush")},
+        "dataset": {k: v for k, v in asdict(dataset).items() if k not in ("n_jobs", "root")},
+        "code": code_version(robot.urdf_path),
+    }
+    return hashlib.sha256(json.dumps(identity, sort_keys=True, default=str).encode()).hexdigest()[:12]
+
+
+def _simulate_chunk(scenario: ScenarioConfig, dataset: DatasetConfig, draws: list[FaultDraw],
+                    directory: Path, index: int) -> int:
+    """Simulate one chunk and write it atomically (samples first; the trajectories file marks completion)."""
+    robot = Robot.from_urdf(scenario.robot.urdf or None)
+    rows, samples = [], []
+    for draw in draws:
+        cfg = copy.deepcopy(scenario)
+        cfg.fault.type, cfg.fault.magnitude, cfg.fault.onset = draw.fault_type, draw.magnitude, draw.onset
+        cfg.fault.duration = draw.duration
+        cfg.prepush.magnitude, cfg.prepush.onset = draw.prepush_magnitude, 0.0
+        cfg.prepush.duration = dataset.prepush_duration
+        cfg.sim.t_final = dataset.t_final
+        traj = simulate(cfg, robot)
+        rows.append(trajectory_row(cfg, traj, draw.trajectory_id, dataset.seed))
+        s = traj.samples
+        s.insert(0, "trajectory_id", draw.trajectory_id)
+        samples.append(s)
+    write_table_atomic(pd.concat(samples, ignore_index=True), directory / f"chunk_{index:05d}.samples.parquet")
+    write_table_atomic(pd.DataFrame(rows), directory / f"chunk_{index:05d}.trajectories.parquet")
+    return index
+
+
+def _chunk_ok(directory: Path, index: int, expected_ids: list[int]) -> bool:
+    """A chunk counts only if both files read back with the right columns and ids."""
+    traj_file = directory / f"chunk_{index:05d}.trajectories.parquet"
+    if not traj_file.exists():
+        return False
+    try:
+        trajectories = read_table(traj_file, TRAJECTORY_COLUMNS)
+        samples = read_table(directory / f"chunk_{index:05d}.samples.parquet", SAMPLES_COLUMNS)
+    except DatasetError as exc:
+        log.warning("chunk %d is unusable and will be simulated again: %s", index, exc)
+        return False
+    if sorted(trajectories["trajectory_id"]) != expected_ids or not set(samples["trajectory_id"]) <= set(expected_ids):
+        log.warning("chunk %d holds the wrong trajectories and will be simulated again", index)
+        return False
+    return True
+
+
+def generate_dataset(scenario: ScenarioConfig, dataset: DatasetConfig, config_yaml: str = "",
+                     progress: bool = True) -> Path:
+    """Return the data set directory, simulating whatever is not already cached."""
+    validate_dataset_config(dataset)
+    root = Path(dataset.root)
+    directory = root / dataset_key(scenario, dataset)
+    final = directory / "trajectories.parquet"
+    if final.exists() and (directory / "samples.parquet").exists():
+        return directory
+    chunks_dir = directory / "chunks"
+    chunks_dir.mkdir(parents=True, exist_ok=True)
+    draws = sample_faults(dataset)
+    chunks = [draws[i: i + dataset.chunk_size] for i in range(0, len(draws), dataset.chunk_size)]
+    todo = [i for i, chunk in enumerate(chunks)
+            if not _chunk_ok(chunks_dir, i, [d.trajectory_id for d in chunk])]
+    if todo:
+        jobs = (delayed(_simulate_chunk)(scenario, dataset, chunks[i], chunks_dir, i) for i in todo)
+        runner = Parallel(n_jobs=dataset.n_jobs, return_as="generator_unordered")
+        bar = tqdm(total=sum(len(chunks[i]) for i in todo), unit="traj", desc="simulating", disable=not progress)
+        for index in runner(jobs):
+            bar.update(len(chunks[index]))
+        bar.close()
+    trajectories = pd.concat([pd.read_parquet(chunks_dir / f"chunk_{i:05d}.trajectories.parquet")
+                              for i in range(len(chunks))], ignore_index=True)
+    samples = pd.concat([pd.read_parquet(chunks_dir / f"chunk_{i:05d}.samples.parquet")
+                         for i in range(len(chunks))], ignore_index=True)
+    write_table_atomic(samples[list(SAMPLES_COLUMNS)], directory / "samples.parquet")
+    write_text_atomic(config_yaml, directory / "config.yaml")
+    write_table_atomic(trajectories[list(TRAJECTORY_COLUMNS)], final)
+    write_text_atomic(data_report(trajectories), directory / "report.txt")
+    return directory
+
+
+def data_report(trajectories: pd.DataFrame) -> str:
+    """Fall fraction and heel/toe-lift fraction of the safe trajectories, per fault type."""
+    lines = []
+    for kind, group in trajectories.groupby("fault_type"):
+        safe = group[~group["fell"]]
+        fall_fraction = group["fell"].mean()
+        lift = (safe["heel_lift"] | safe["toe_lift"]).mean() if len(safe) else float("nan")
+        to_fall = (group["t_fall"] - group["onset"])[group["fell"]]
+        lines.append(f"{kind}: n={len(group)} fall fraction {fall_fraction:.2f}, heel/toe lift among safe "
+                     f"{lift:.2f}, onset-to-fall median {to_fall.median():.2f} s "
+                     f"[{to_fall.min():.2f}, {to_fall.max():.2f}]")
+        for name, value in (("fall fraction", fall_fraction), ("lift fraction of safe", lift)):
+            if not 0.4 <= value <= 0.6:
+                lines.append(f"  warning: {kind} {name} {value:.2f} is outside 40-60 %")
+    return "\n".join(lines) + "\n"

@@ -8,6 +8,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from falldet.data.faults import DatasetConfig
+from falldet.features import FEATURES_MAIN
+
 FAULT_TYPES = ("abrupt", "incipient", "none")
 DEFAULT_DURATION = {"abrupt": 0.075, "incipient": 1.0, "none": 0.0}
 
@@ -69,8 +72,8 @@ class MonitorConfig:
 class SimConfig:
     t_final: float = 10.0
     record_period: float = 0.03
-    rtol: float = 1e-6
-    atol: float = 1e-8
+    rtol: float = 1e-5
+    atol: float = 1e-6
     max_step: float = 0.03
 
 
@@ -88,10 +91,50 @@ class ScenarioConfig:
 
 
 @dataclass
+class FeaturesConfig:
+    n_window: int = 10
+    names: list[str] = field(default_factory=lambda: list(FEATURES_MAIN))
+
+
+@dataclass
+class EvalSettings:
+    """Folds, bounds and the training-lead-time search (Section III.C)."""
+
+    n_folds: int = 5
+    n_monitor: int = 1
+    max_fpr: float = 0.0
+    max_fnr: float = 0.0
+    tlt_step: float = 0.03  # s, the sample period
+    tlt_max: float = 2.0
+    training_lead_time: float | None = None  # fix the TLT instead of searching
+    search: str = "coarse_to_fine"  # top_down | grid | coarse_to_fine
+    seed: int = 0
+
+
+@dataclass
+class SVMConfig:
+    C: float = 10.0
+    gamma: str = "scale"  # "scale", "auto" or a number as a string
+
+
+@dataclass
+class WardConfig:
+    ridge: float = 1e-6
+    max_dcor_samples: int = 3000
+
+
+@dataclass
 class RunConfig(ScenarioConfig):
-    """The whole app config: the scenario plus which job to run."""
+    """The whole app config: the scenario, data set, learning settings, and which job to run."""
 
     job: str = "none"  # set by +experiment=NAME
+    dataset: DatasetConfig = field(default_factory=DatasetConfig)
+    features: FeaturesConfig = field(default_factory=FeaturesConfig)
+    eval: EvalSettings = field(default_factory=EvalSettings)
+    svm: SVMConfig = field(default_factory=SVMConfig)
+    ward: WardConfig = field(default_factory=WardConfig)
+    detectors: list[str] = field(default_factory=lambda: ["svm", "ward"])
+    fault_types: list[str] = field(default_factory=lambda: ["abrupt", "incipient"])  # trajectories an experiment uses
 
 
 def register_configs() -> None:

@@ -37,7 +37,23 @@ def job_simulate(cfg: DictConfig) -> None:
     print(line)
 
 
-JOBS = {"simulate": job_simulate}
+def job_dataset(cfg: DictConfig) -> None:
+    from falldet.data.generate import generate_dataset
+
+    plain = OmegaConf.to_object(cfg)
+    directory = generate_dataset(scenario_config(cfg), plain.dataset, OmegaConf.to_yaml(cfg))
+    print((directory / "report.txt").read_text(), end="")
+    print(f"dataset: {directory.resolve()}")
+
+
+def job_experiment(cfg: DictConfig) -> None:
+    from falldet.experiment import run_experiment
+
+    run_experiment(OmegaConf.to_object(cfg), run_dir(), OmegaConf.to_yaml(cfg))
+
+
+JOBS = {"simulate": job_simulate, "dataset": job_dataset, "abrupt": job_experiment,
+        "incipient": job_experiment, "both": job_experiment}
 
 
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")

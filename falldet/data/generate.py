@@ -37,7 +37,7 @@ from falldet.robot import Robot
 from falldet.scenario import simulate
 
 log = logging.getLogger(__name__)
-SIMULATOR_SOURCES = ("robot.py", "scenario.py", "config.py", "systems", "data/faults.py", "data/simulate_one.py")
+SIMULATOR_SOURCES = ("robot.py", "scenario.py", "systems", "data/faults.py", "data/simulate_one.py")
 
 
 def code_version(urdf: Path) -> str:

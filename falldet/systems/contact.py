@@ -44,7 +44,8 @@ class FootDynamics:
         self.push_id = robot.frame_ids["push"]
         nv = self.model.nv
         self._zero = np.zeros(nv)
-        self.Minv = np.zeros((nv, nv))
+        self.q = np.zeros(nv)
+        self.M = np.zeros((nv, nv))
         self.nle = np.zeros(nv)
         self.Jc = np.zeros((4, nv))  # d(heel x, heel z, toe x, toe z)/dq
         self.drift = np.zeros(4)  # Jdot v of the same rows
@@ -62,12 +63,17 @@ class FootDynamics:
         Jc[2:4] = pin.getFrameJacobian(model, data, toe, LWA)[0:3:2]
         drift[0:2] = pin.getFrameClassicalAcceleration(model, data, heel, LWA).linear[0:3:2]
         drift[2:4] = pin.getFrameClassicalAcceleration(model, data, toe, LWA).linear[0:3:2]
-        pos[0:2] = data.oMf[heel].translation[0:3:2]
-        pos[2:4] = data.oMf[toe].translation[0:3:2]
+        pos[0:2] = pin.updateFramePlacement(model, data, heel).translation[0:3:2]
+        pos[2:4] = pin.updateFramePlacement(model, data, toe).translation[0:3:2]
         np.dot(Jc, v, out=self.vel)
         self.J_push[:] = pin.getFrameJacobian(model, data, self.push_id, LWA)[0:3:2]
-        self.Minv = pin.computeMinverse(model, data, q)
+        self.q[:] = q
+        self.M = pin.crba(model, data, q)
         self.nle = pin.nonLinearEffects(model, data, q, v)
+
+    def minv(self) -> np.ndarray:
+        """D(q)^-1 (Pinocchio's ABA-based computeMinverse), for impacts."""
+        return pin.computeMinverse(self.model, self.data, self.q)
 
     def free_force(self, tau: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
         """Generalized force without contact: B u + J_push^T f_ext - (C qd + G)."""
@@ -89,7 +95,8 @@ class RigidMode:
     mode, so they are worked out once here and not at every evaluation.
     """
 
-    __slots__ = ("contact", "slip", "anchor", "rows", "normal_rows", "tangent_rows", "heel_on", "toe_on")
+    __slots__ = ("contact", "slip", "anchor", "rows", "normal_rows", "tangent_rows", "heel_on", "toe_on", "kkt",
+                 "kkt_rhs")
 
     def __init__(self, contact: ContactMode, slip: int = 0, anchor_x: np.ndarray | None = None) -> None:
         self.contact = ContactMode(contact)
@@ -109,6 +116,8 @@ class RigidMode:
         self.rows = np.array(rows, dtype=int)
         self.normal_rows = np.array([r for r in rows if r % 2 == 1], dtype=int)
         self.tangent_rows = self.normal_rows - 1
+        self.kkt = np.zeros((6 + len(rows), 6 + len(rows)))  # scratch for the solve
+        self.kkt_rhs = np.zeros(6 + len(rows))
 
     def active(self) -> tuple[bool, bool]:
         return self.heel_on, self.toe_on
@@ -143,11 +152,11 @@ class RigidContact:
         """
         b = fd.free_force(tau, f_ext)
         forces[:] = 0.0
-        Minv_b = fd.Minv @ b
         rows = mode.rows
         if not rows.size:
-            qdd[:] = Minv_b
+            qdd[:] = lapack.dgesv(fd.M, b)[2]
             return
+        k = rows.size
         kp, kd = self.baumgarte**2, 2.0 * self.baumgarte
         rhs_all = mode.anchor - fd.pos
         rhs_all *= kp
@@ -155,9 +164,16 @@ class RigidContact:
         rhs_all -= fd.drift
         G = fd.Jc[rows]
         W = G if mode.slip == 0 else G - (self.friction * mode.slip) * fd.Jc[mode.tangent_rows]
-        Minv_Wt = fd.Minv @ W.T
-        lam = lapack.dgesv(G @ Minv_Wt, rhs_all[rows] - G @ Minv_b)[2]
-        np.add(Minv_b, Minv_Wt @ lam, out=qdd)
+        # one KKT solve: [[M, -W^T], [G, 0]] [qdd; lam] = [b; rhs]
+        kkt, rhs = mode.kkt, mode.kkt_rhs
+        kkt[:6, :6] = fd.M
+        kkt[:6, 6:] = -W.T
+        kkt[6:, :6] = G
+        rhs[:6] = b
+        rhs[6:] = rhs_all[rows]
+        sol = lapack.dgesv(kkt, rhs)[2]
+        qdd[:] = sol[:6]
+        lam = sol[6: 6 + k]
         forces[rows] = lam
         if mode.slip:
             forces[mode.tangent_rows] = -self.friction * mode.slip * forces[mode.normal_rows]
@@ -193,13 +209,14 @@ class RigidContact:
         A held point whose normal impulse comes out negative is released and the
         impact recomputed, so impulses are always compressive. Returns the mode used.
         """
+        Minv = fd.minv()
         while mode.contact != ContactMode.FLIGHT:
             G = fd.Jc[mode.rows]
-            impulse = lapack.dgesv(G @ fd.Minv @ G.T, -(G @ v))[2]
+            impulse = lapack.dgesv(G @ Minv @ G.T, -(G @ v))[2]
             normal = dict(zip(mode.rows.tolist(), impulse, strict=False))
             negative = [(normal[r], r) for r in mode.normal_rows.tolist() if normal[r] < 0]
             if not negative or mode.contact != ContactMode.FLAT:
-                v += fd.Minv @ (G.T @ impulse)
+                v += Minv @ (G.T @ impulse)
                 return mode
             released = min(negative)[1] // 2
             mode = RigidMode(ContactMode.TOE if released == HEEL else ContactMode.HEEL, 0, fd.pos[0::2])

@@ -30,6 +30,8 @@ class PDController(System):
         self.com_x_ref, self.k_com, self.d_com = float(com_x_ref), float(k_com), float(d_com)
         self.k_foot, self.d_foot = float(k_foot), float(d_foot)
         self.gravity_compensation = gravity_compensation
+        self._ref, self._kp, self._kd = self.q_ref.tolist(), self.kp.tolist(), self.kd.tolist()
+        self._limit = self.limit.tolist()
         self.enabled = enabled
         self.nq = robot.model.nq
         self.declare_input_port("state", 2 * self.nq)
@@ -41,16 +43,17 @@ class PDController(System):
             return
         x = ctx.inputs[0]
         q, v = x[: self.nq], x[self.nq:]
-        tau = self.q_ref - q[3:]
-        tau *= self.kp
-        tau -= self.kd * v[3:]
+        # three joints: plain floats are several times cheaper than numpy here (the hot path)
+        qs, vs = q.tolist(), v.tolist()
+        ref, kp, kd, limit = self._ref, self._kp, self._kd, self._limit
+        tau = [kp[i] * (ref[i] - qs[3 + i]) - kd[i] * vs[3 + i] for i in range(3)]
         if self.gravity_compensation:
-            tau += pin.computeGeneralizedGravity(self.model, self.data, q)[3:]
-        ankle = self.k_foot * q[2] + self.d_foot * v[2]
+            g = pin.computeGeneralizedGravity(self.model, self.data, q).tolist()
+            tau = [tau[i] + g[3 + i] for i in range(3)]
+        ankle = self.k_foot * qs[2] + self.d_foot * vs[2]
         if self.k_com or self.d_com:
-            pin.centerOfMass(self.model, self.data, q, v)
-            com_error = self.data.com[0][0] - q[0] - self.com_x_ref
-            ankle -= self.k_com * com_error + self.d_com * (self.data.vcom[0][0] - v[0])
+            com_x = pin.centerOfMass(self.model, self.data, q, v)[0]
+            com_error = com_x - qs[0] - self.com_x_ref
+            ankle -= self.k_com * com_error + self.d_com * (self.data.vcom[0][0] - vs[0])
         tau[0] += ankle
-        np.minimum(tau, self.limit, out=out)
-        np.maximum(out, -self.limit, out=out)
+        out[:] = [min(max(t, -lim), lim) for t, lim in zip(tau, limit, strict=True)]

@@ -475,7 +475,7 @@ class Simulator:
                 self.stats.events.append((t_event, f"{witness.system.name}.{witness.names[member]}"))
                 w_prev = self._witness_values(self.time, x)
                 self._fsal_valid = False
-                self._h = max(h * 0.1, 1e-6)
+                self._h = max(h * 0.25, 1e-6)  # the dynamics just changed: restart cautiously
             else:
                 x = x_new
                 self.time = t_new

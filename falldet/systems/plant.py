@@ -9,6 +9,7 @@ mode. The contact model (``rigid`` or ``compliant``) is chosen at construction.
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import lapack
 
 from falldet.robot import Robot
 from falldet.systems.contact import CompliantContact, ContactMode, FootDynamics, RigidContact, RigidMode
@@ -85,7 +86,7 @@ class BipedPlant(System):
             self.contact.forces(self.dyn, ctx.x[2 * self.nq:], self._forces, self._anchor_rate)
             b = self.dyn.free_force(tau, f_ext)
             b += self._forces @ self.dyn.Jc
-            self._qdd[:] = self.dyn.Minv @ b
+            self._qdd[:] = lapack.dgesv(self.dyn.M, b)[2]
         self._stamp = stamp
         self._stamp_x[:] = ctx.x
 

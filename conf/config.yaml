@@ -2,6 +2,7 @@
 # typed by the dataclasses in falldet/config.py, so a mistyped override is an error.
 defaults:
   - falldet_schema
+  - dataset: calibrated
   - _self_
 
 hydra:
@@ -12,3 +13,7 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  # After a multirun (-m), sweep_summary.csv / .png in the sweep dir (falldet/sweep.py).
+  callbacks:
+    sweep_summary:
+      _target_: falldet.sweep.SweepSummary

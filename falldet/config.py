@@ -74,7 +74,7 @@ class SimConfig:
     record_period: float = 0.03
     rtol: float = 1e-5
     atol: float = 1e-6
-    max_step: float = 0.03
+    max_step: float = 0.05
 
 
 @dataclass

@@ -25,6 +25,7 @@ separately. ``fpr = FP / n_safe``. Lead time ``t_fall - t_declare`` averaged ove
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
@@ -273,6 +274,8 @@ class _Trial:
     tlt: float
     metrics: dict[str, Any]
     feasible: bool
+    fit_s: float = 0.0  # wall time of this trial's fit (0 when its labels repeat an earlier trial's)
+    score_s: float = 0.0  # wall time of scoring train + validation
 
 
 @dataclass
@@ -320,11 +323,19 @@ def search_training_lead_time(
             metrics = {"fpr": nan, "fnr": nan, "mean_lead_time": nan, "n_train_faulty": int((y == FAULTY).sum())}
             trial = _Trial(float(grid[i]), metrics, False)
         else:
+            start = time.perf_counter()
             model = _new_detector(make_detector).fit(train.X, y)
+            fitted = time.perf_counter()
             faulty = faulty_from_decision(model.decision_function(evaluation.X))
             outcomes = trajectory_outcomes(evaluation, faulty, trajectories, eval_ids, n_monitor=cfg.n_monitor)
             metrics = outcome_metrics(outcomes) | {"n_train_faulty": int((y == FAULTY).sum())}
-            trial = _Trial(float(grid[i]), metrics, _meets(metrics, cfg.max_fpr, cfg.max_fnr))
+            trial = _Trial(
+                float(grid[i]),
+                metrics,
+                _meets(metrics, cfg.max_fpr, cfg.max_fnr),
+                fit_s=fitted - start,
+                score_s=time.perf_counter() - fitted,
+            )
         by_labels.setdefault(key, trial)
         trials[i] = trial
         if trial.feasible and model is not None and all(i > j for j in kept):
@@ -378,7 +389,10 @@ def search_training_lead_time(
         if np.unique(y).size < 2:
             raise ValueError("no training lead time gives both safe and faulty training windows")
         model = _new_detector(make_detector).fit(train.X, y)
-    rows = [{"tlt": t.tlt, "feasible": t.feasible} | t.metrics for _, t in sorted(trials.items())]
+    rows = [
+        {"tlt": t.tlt, "feasible": t.feasible} | t.metrics | {"fit_s": t.fit_s, "score_s": t.score_s}
+        for _, t in sorted(trials.items())
+    ]
     return TLTSearch(tlt=float(grid[best]), feasible=feasible, model=model, table=pd.DataFrame(rows))
 
 
@@ -395,6 +409,9 @@ class Evaluation:
     tlt_search: pd.DataFrame
     summary: dict[str, Any]
     config: EvalConfig
+    #: Per fold wall times (s): ``search_s`` (whole TLT search), ``n_fits`` and ``fit_s`` / ``score_s``
+    #: (summed over the search's fits, or the single fit at a fixed TLT), ``test_s`` (scoring the test set).
+    timings: list[dict[str, Any]] = field(default_factory=list)
 
     def __iter__(self):
         """Unpack as ``folds, predictions, models``."""
@@ -445,8 +462,9 @@ def evaluate_detector(
         if folds is not None
         else split_folds(trajectories, cfg.n_folds, val_fraction=cfg.val_fraction, seed=cfg.seed)
     )
-    fold_rows, predictions, decisions, searches, models = [], [], [], [], {}
+    fold_rows, predictions, decisions, searches, models, timings = [], [], [], [], {}, []
     for split in folds:
+        start = time.perf_counter()
         train = windows.for_trajectories(split.train)
         eval_ids = np.concatenate([split.train, split.val])
         if cfg.tlt is None:
@@ -455,15 +473,28 @@ def evaluate_detector(
             )
             tlt, feasible, model = search.tlt, search.feasible, search.model
             searches.append(search.table.assign(fold=split.fold))
+            fitted = search.table["fit_s"] > 0
+            timing = {
+                "fold": split.fold,
+                "search_s": time.perf_counter() - start,
+                "n_fits": int(fitted.sum()),
+                "fit_s": float(search.table["fit_s"].sum()),
+                "score_s": float(search.table["score_s"].sum()),
+            }
         else:
             tlt, feasible = float(cfg.tlt), True
             y = window_labels(train, trajectories, tlt)
             model = _new_detector(make_detector).fit(train.X, y)
+            fit_s = time.perf_counter() - start
+            timing = {"fold": split.fold, "search_s": 0.0, "n_fits": 1, "fit_s": fit_s, "score_s": 0.0}
+        tested = time.perf_counter()
         test = windows.for_trajectories(split.test)
         decision = model.decision_function(test.X)
         outcomes = trajectory_outcomes(
             test, faulty_from_decision(decision), trajectories, split.test, n_monitor=cfg.n_monitor
         )
+        timing["test_s"] = time.perf_counter() - tested
+        timings.append(timing)
         metrics = outcome_metrics(outcomes)
         fold_rows.append({"fold": split.fold, "training_lead_time": tlt, "tlt_feasible": feasible} | metrics)
         predictions.append(outcomes.assign(detector=name, fold=split.fold))
@@ -498,6 +529,7 @@ def evaluate_detector(
         tlt_search=pd.concat(searches, ignore_index=True) if searches else pd.DataFrame(),
         summary=summarize(fold_rows, pred),
         config=cfg,
+        timings=timings,
     )
 
 

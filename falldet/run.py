@@ -46,13 +46,32 @@ def job_dataset(cfg: DictConfig) -> None:
     print(f"dataset: {directory.resolve()}")
 
 
+def job_calibrate(cfg: DictConfig) -> None:
+    from falldet.data.calibrate import PAPER_RANGES, calibrate, calibration_yaml
+    from falldet.data.store import write_text_atomic
+
+    plain = OmegaConf.to_object(cfg)
+    proposal, measured = calibrate(scenario_config(cfg), plain.dataset, n_jobs=plain.dataset.n_jobs)
+    text = calibration_yaml(proposal, measured)
+    write_text_atomic(text, run_dir() / "calibrated.yaml")
+    target = CONF_DIR / "dataset" / "calibrated.yaml"
+    write_text_atomic(text, target)
+    print(f"{'range (N)':<12} {'ours':>16} {'paper':>10}")
+    for kind in ("abrupt", "incipient"):
+        low, high = getattr(proposal, kind).magnitude
+        print(f"{kind:<12} {f'{low:.0f}-{high:.0f}':>16} {f'0-{PAPER_RANGES[kind]:.0f}':>10}")
+    prepush = f"0-{proposal.prepush_magnitude[1]:.0f}"
+    print(f"{'pre-push':<12} {prepush:>16} {'0-' + str(int(PAPER_RANGES['prepush'])):>10}")
+    print(f"written to {target} (data set configs use it) and {run_dir() / 'calibrated.yaml'}")
+
+
 def job_experiment(cfg: DictConfig) -> None:
     from falldet.experiment import run_experiment
 
     run_experiment(OmegaConf.to_object(cfg), run_dir(), OmegaConf.to_yaml(cfg))
 
 
-JOBS = {"simulate": job_simulate, "dataset": job_dataset, "abrupt": job_experiment,
+JOBS = {"simulate": job_simulate, "dataset": job_dataset, "calibrate": job_calibrate, "abrupt": job_experiment,
         "incipient": job_experiment, "both": job_experiment}
 
 

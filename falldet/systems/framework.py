@@ -324,9 +324,11 @@ class SimulatorStats:
 class Simulator:
     """Integrates a diagram's continuous state with adaptive Dormand-Prince 5(4).
 
-    Periodic events and breakpoints are step boundaries (hit exactly). Witness zero
-    crossings are located by bisection on a cubic Hermite interpolant of the step, the
-    state is moved to the crossing, and the witness's handler runs there. A block may
+    Discrete updates and breakpoints are step boundaries (hit exactly); publish events
+    (the logger) run at their exact times on the step's cubic Hermite interpolant, so
+    they do not shorten the steps. Witness zero crossings are located by bisection on
+    the same interpolant, the state is moved to the crossing, and the witness's handler
+    runs there. A block may
     request a stop (``context.stop_requested``), which ends :meth:`advance_to`.
     """
 
@@ -432,9 +434,11 @@ class Simulator:
         return x_new, err
 
     def _next_stop(self, t_end: float) -> float:
+        """Where the step must end: t_end, the next discrete update, the next breakpoint (not publishes)."""
         stop = t_end
-        for tp in self._next_periodic:
-            stop = min(stop, tp)
+        for (event, _), tp in zip(self._periodic, self._next_periodic, strict=True):
+            if not event.publish_only:
+                stop = min(stop, tp)
         for tb in self._breakpoints:
             if tb > self.time + 1e-12:
                 stop = min(stop, tb)
@@ -462,6 +466,7 @@ class Simulator:
                 t_new = stop
             w_new = self._witness_values(t_new, x_new)
             crossed = self._first_crossing(w_prev, w_new, x, x_new, h)
+            self._publish_within(self.time, x, x_new, h, crossed[1] if crossed is not None else t_new)
             if crossed is not None:
                 index, t_event, x_event = crossed
                 x = x_event
@@ -486,21 +491,52 @@ class Simulator:
                 self.stats.steps += 1
                 factor = 5.0 if err == 0 else min(5.0, 0.9 * err**-0.2)
                 self._h = max(h * factor, 1e-7)
-            if self._run_due_periodic_events():
+            if self._run_due_periodic_events(updates_only=True):
                 x = self.x.copy()
                 w_prev = self._witness_values(self.time, x)
                 self._fsal_valid = False
         self.x[:] = x
         return self.time
 
+    def _publish_within(self, t0: float, x0: np.ndarray, x1: np.ndarray, h: float, t_last: float) -> None:
+        """Run the publish events due in (t0, t_last] at states from the step's Hermite interpolant.
+
+        Publishing only reads the diagram, so it needs no step boundary: the integrator's
+        steps stay as long as accuracy allows, whatever the recording period.
+        """
+        for i, (event, ctx) in enumerate(self._periodic):
+            if not event.publish_only:
+                continue
+            while self._next_periodic[i] <= t_last + 1e-12:
+                tp = self._next_periodic[i]
+                self.x[:] = self._hermite(x0, x1, h, (tp - t0) / h)
+                self._set_time(tp)
+                for calc, c, buf in self._all_plan:
+                    calc(c, buf)
+                event.callback(ctx)
+                k = round((tp - event.offset) / event.period) + 1
+                self._next_periodic[i] = event.offset + k * event.period
+        self.x[:] = x1
+
+    def _hermite(self, x0: np.ndarray, x1: np.ndarray, h: float, s: float) -> np.ndarray:
+        """Cubic Hermite interpolant of the step just taken, at fraction s of it."""
+        f0, f1 = self._k[0], self._k[6]
+        h00 = 2 * s**3 - 3 * s**2 + 1
+        h10 = s**3 - 2 * s**2 + s
+        h01 = -2 * s**3 + 3 * s**2
+        h11 = s**3 - s**2
+        return h00 * x0 + (h10 * h) * f0 + h01 * x1 + (h11 * h) * f1
+
     def _stop_requested(self) -> bool:
         return any(ctx.stop_requested for ctx in self.contexts.values())
 
-    def _run_due_periodic_events(self) -> bool:
+    def _run_due_periodic_events(self, updates_only: bool = False) -> bool:
         """Run the events due now; True if one of them may have changed the dynamics."""
         ran = False
         changed = False
         for i, (event, ctx) in enumerate(self._periodic):
+            if updates_only and event.publish_only:
+                continue
             if self._next_periodic[i] <= self.time + 1e-12:
                 if not ran:
                     self.evaluate_all_outputs()
@@ -528,15 +564,9 @@ class Simulator:
         if not candidates:
             return None
         t0 = self.time
-        f0 = self._k[0].copy()
-        f1 = self._k[6].copy()
 
-        def state_at(s: float) -> np.ndarray:  # cubic Hermite on [0, 1]
-            h00 = 2 * s**3 - 3 * s**2 + 1
-            h10 = s**3 - 2 * s**2 + s
-            h01 = -2 * s**3 + 3 * s**2
-            h11 = s**3 - s**2
-            return h00 * x0 + h10 * h * f0 + h01 * x1 + h11 * h * f1
+        def state_at(s: float) -> np.ndarray:
+            return self._hermite(x0, x1, h, s)
 
         best: tuple[int, float, np.ndarray] | None = None
         for i in candidates:

@@ -1,0 +1,382 @@
+"""The experiments ``+experiment=abrupt|incipient|both``: data set -> features -> windows -> detectors -> reports.
+
+:func:`run_experiment` runs the whole chain of Sections II.D-III on the cached data set
+(generated when missing) and writes into the run directory:
+
+- ``results.json``: ``{"experiment", "dataset", "fault_types", "n_trajectories",
+  "detectors": {name: {"folds": [...], "summary": {...}, "config": {...}}}}``, strict JSON
+  (NaN and infinities become ``null``);
+- ``results.md``: the paper's Tables I-II layout with the paper's numbers beside ours;
+- ``predictions.parquet``: one row per detector, fold and test trajectory (the columns of
+  :data:`falldet.evaluation.PREDICTION_COLUMNS`), from which every figure of the tables
+  can be recomputed; ``decisions.parquet``: the decision value of every test window;
+- ``tlt_search.csv``: every training lead time tried per detector and fold;
+- ``feature_relevance.csv``: distance correlation of every candidate feature with the
+  remaining lead time (falling trajectories, after the transient);
+- ``decisions_<detector>.png`` (the paper's Fig. 2) and ``lead_time_histogram.png``;
+- ``models/<detector>_fold<k>.skops`` (load with :func:`load_model`);
+- ``timings.json``: wall time of each stage and, per detector and fold, of the TLT search
+  (fits and scoring) and the test evaluation.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import logging
+import math
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import skops.io as sio
+from tqdm import tqdm
+
+from falldet.config import RunConfig, ScenarioConfig
+from falldet.detectors import SVMDetector, WardEffortDetector
+from falldet.evaluation import EvalConfig, Evaluation, evaluate_detector, prepare_windows, split_folds
+from falldet.features import FEATURES_ALL, compute_features, feature_relevance
+from falldet.report import plot_decisions, plot_lead_time_histogram, write_results_md
+from falldet.robot import Robot
+
+log = logging.getLogger(__name__)
+
+#: Fault types each experiment trains and tests on (the conf/experiment files set ``fault_types`` to these).
+EXPERIMENT_FAULT_TYPES: dict[str, tuple[str, ...]] = {
+    "abrupt": ("abrupt",),
+    "incipient": ("incipient",),
+    "both": ("abrupt", "incipient"),
+}
+DETECTORS: tuple[str, ...] = ("svm", "ward")
+#: The only types a saved model may contain beyond skops' defaults (see :func:`load_model`).
+TRUSTED_MODEL_TYPES: frozenset[str] = frozenset(
+    {"falldet.detectors.svm.SVMDetector", "falldet.detectors.ward.WardEffortDetector"}
+)
+#: dcor of the relevance table on at most this many samples (seeded subsample): O(n log n) per feature.
+MAX_RELEVANCE_SAMPLES = 20_000
+
+
+# ----------------------------------------------------------------------------- small helpers
+class Timings:
+    """Named wall-clock stage timings (seconds), in the order the stages ran."""
+
+    def __init__(self) -> None:
+        self.stages: dict[str, float] = {}
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.stages[name] = time.perf_counter() - start
+            log.info("stage %s: %.2f s", name, self.stages[name])
+
+
+def to_jsonable(value: Any) -> Any:
+    """Plain JSON types: numpy scalars and arrays converted, NaN / inf as None, tuples as lists."""
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return [to_jsonable(v) for v in value.tolist()]
+    if isinstance(value, np.bool_ | bool):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating | float):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+def write_json(obj: Any, path: Path) -> Path:
+    """Strict JSON (``allow_nan=False``: a NaN that slipped through is an error, not invalid JSON)."""
+    path.write_text(json.dumps(to_jsonable(obj), indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    return path
+
+
+def scenario_of(cfg: RunConfig) -> ScenarioConfig:
+    """The scenario part of the run config (what the data set's trajectories are simulated with)."""
+    return ScenarioConfig(**{k: getattr(cfg, k) for k in ScenarioConfig.__dataclass_fields__})
+
+
+def eval_config(cfg: RunConfig) -> EvalConfig:
+    """The evaluation settings from the run config's ``features`` and ``eval`` groups."""
+    e = cfg.eval
+    return EvalConfig(
+        features=tuple(cfg.features.names),
+        n_window=cfg.features.n_window,
+        n_monitor=e.n_monitor,
+        n_folds=e.n_folds,
+        seed=e.seed,
+        max_fpr=e.max_fpr,
+        max_fnr=e.max_fnr,
+        tlt=e.training_lead_time,
+        tlt_max=e.tlt_max,
+        tlt_step=e.tlt_step,
+        search=e.search,
+    )
+
+
+def _gamma(text: str) -> float | str:
+    """``svm.gamma``: "scale", "auto" or a positive number written as a string."""
+    if text in ("scale", "auto"):
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f"svm.gamma must be 'scale', 'auto' or a number, got '{text}'") from None
+    if value <= 0:
+        raise ValueError(f"svm.gamma must be > 0, got {value}")
+    return value
+
+
+def make_detector(name: str, cfg: RunConfig) -> SVMDetector | WardEffortDetector:
+    """An unfitted detector from its config group (``svm`` or ``ward``)."""
+    if name == "svm":
+        if cfg.svm.C <= 0:
+            raise ValueError(f"svm.C must be > 0, got {cfg.svm.C}")
+        return SVMDetector(C=cfg.svm.C, gamma=_gamma(cfg.svm.gamma))
+    if name == "ward":
+        return WardEffortDetector(
+            n_window=cfg.features.n_window,
+            ridge=cfg.ward.ridge,
+            max_dcor_samples=cfg.ward.max_dcor_samples,
+            random_state=cfg.eval.seed,
+        )
+    raise ValueError(f"unknown detector '{name}'; known: {list(DETECTORS)}")
+
+
+def check_config(cfg: RunConfig) -> None:
+    """Clear errors for settings the experiment cannot run with (before any expensive work)."""
+    unknown = [d for d in cfg.detectors if d not in DETECTORS]
+    if unknown or not cfg.detectors:
+        raise ValueError(f"detectors must be a non-empty list of {list(DETECTORS)}, got {list(cfg.detectors)}")
+    if len(set(cfg.detectors)) != len(cfg.detectors):
+        raise ValueError(f"detectors lists a detector twice: {list(cfg.detectors)}")
+    bad = [f for f in cfg.fault_types if f not in cfg.dataset.fault_types]
+    if bad or not cfg.fault_types:
+        raise ValueError(f"fault_types {list(cfg.fault_types)} must be a non-empty subset of dataset.fault_types "
+                         f"{list(cfg.dataset.fault_types)}")
+    unknown = [f for f in cfg.features.names if f not in FEATURES_ALL]
+    if unknown:
+        raise ValueError(f"features.names: unknown features {unknown}")
+    for name in cfg.detectors:
+        make_detector(name, cfg)
+    tlt = cfg.eval.training_lead_time
+    if tlt is not None and not 0 <= tlt <= cfg.eval.tlt_max:
+        raise ValueError(f"eval.training_lead_time must be in [0, eval.tlt_max={cfg.eval.tlt_max}], got {tlt}")
+    eval_config(cfg)  # EvalConfig's own checks (n_folds, n_monitor, search, ...)
+
+
+# ----------------------------------------------------------------------------- models
+def save_model(model: Any, path: Path) -> Path:
+    """Save a fitted detector with skops (no pickle)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    sio.dump(model, path)
+    return path
+
+
+def load_model(path: str | Path) -> Any:
+    """Load a detector saved by :func:`save_model`, trusting only the project's detector classes.
+
+    skops lists the types it does not trust by default; anything beyond
+    :data:`TRUSTED_MODEL_TYPES` (and skops' own defaults: numpy, scikit-learn) is refused.
+    """
+    untrusted = sio.get_untrusted_types(file=path)
+    unexpected = sorted(set(untrusted) - TRUSTED_MODEL_TYPES)
+    if unexpected:
+        raise ValueError(f"{path} holds types that are not trusted: {unexpected}")
+    return sio.load(path, trusted=untrusted)
+
+
+# ----------------------------------------------------------------------------- stages
+@contextmanager
+def dataset_lock(root: Path, key: str) -> Iterator[None]:
+    """An exclusive file lock per data set, so parallel sweep jobs do not simulate the same data twice."""
+    root.mkdir(parents=True, exist_ok=True)
+    with open(root / f".{key}.lock", "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def load_dataset(cfg: RunConfig, config_yaml: str) -> tuple[Path, pd.DataFrame, pd.DataFrame]:
+    """``(directory, trajectories, samples)`` of the experiment's fault types, generating the data set if missing."""
+    from falldet.data.generate import dataset_key, generate_dataset
+    from falldet.data.store import read_dataset
+
+    scenario = scenario_of(cfg)
+    root = Path(cfg.dataset.root)
+    with dataset_lock(root, dataset_key(scenario, cfg.dataset)):
+        directory = generate_dataset(scenario, cfg.dataset, config_yaml)
+    trajectories, samples = read_dataset(directory)
+    keep = trajectories["fault_type"].isin(list(cfg.fault_types))
+    trajectories = trajectories[keep].reset_index(drop=True)
+    samples = samples[samples["trajectory_id"].isin(trajectories["trajectory_id"])].reset_index(drop=True)
+    if trajectories.empty:
+        raise ValueError(f"the data set {directory} has no trajectories of fault types {list(cfg.fault_types)}")
+    return directory, trajectories, samples
+
+
+def relevance_table(
+    features_df: pd.DataFrame,
+    trajectories: pd.DataFrame,
+    *,
+    t_min: float,
+    max_samples: int = MAX_RELEVANCE_SAMPLES,
+    seed: int = 0,
+) -> pd.DataFrame:
+    """dcor of every candidate feature with the remaining lead time, on a seeded subsample of the falling samples."""
+    falls = trajectories.loc[trajectories["fell"].astype(bool), "trajectory_id"]
+    rows = features_df[features_df["trajectory_id"].isin(falls) & (features_df["t"] >= t_min)]
+    n_total = len(rows)
+    if n_total > max_samples:
+        rng = np.random.default_rng(seed)
+        rows = rows.iloc[np.sort(rng.choice(n_total, max_samples, replace=False))]
+    table = feature_relevance(rows, trajectories, [f for f in FEATURES_ALL if f in rows.columns], t_min=t_min)
+    table["in_detectors"] = False
+    return table.assign(n_samples=len(rows), n_samples_total=n_total)
+
+
+def summary_lines(evaluations: dict[str, Evaluation]) -> list[str]:
+    """One line per detector: fold-mean FPR, FNR, early-alarm rate, lead time and TLT."""
+    lines = [f"{'detector':<10}{'FPR':>8}{'FNR':>8}{'early':>8}{'lead (s)':>10}{'TLT (s)':>9}  feasible"]
+    for name, ev in evaluations.items():
+        s = ev.summary
+        lines.append(
+            f"{name:<10}{s['fpr']:>8.3f}{s['fnr']:>8.3f}{s['early_alarm_rate']:>8.3f}"
+            f"{s['mean_lead_time']:>10.3f}{s['training_lead_time']:>9.2f}  {'yes' if s['all_feasible'] else 'no'}"
+        )
+    return lines
+
+
+# ----------------------------------------------------------------------------- the experiment
+def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str, Any]:
+    """Run one experiment (``cfg.job``) and write its results into ``run_dir``; returns the results dict."""
+    start = time.perf_counter()
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    check_config(cfg)
+    ecfg = eval_config(cfg)
+    timings = Timings()
+
+    with timings.stage("dataset"):
+        directory, trajectories, samples = load_dataset(cfg, config_yaml)
+    counts = trajectories.groupby("fault_type")["fell"].agg(["size", "sum"])
+    log.info("data set %s: %s", directory, {k: f"{r['sum']}/{r['size']} fell" for k, r in counts.iterrows()})
+    with timings.stage("features"):
+        robot = Robot.from_urdf(cfg.robot.urdf or None)
+        features_df = compute_features(samples, robot)
+    with timings.stage("relevance"):
+        relevance = relevance_table(features_df, trajectories, t_min=ecfg.t_transient, seed=ecfg.seed)
+        relevance["in_detectors"] = relevance["feature"].isin(ecfg.features)
+        relevance.to_csv(run_dir / "feature_relevance.csv", index=False)
+    with timings.stage("windows"):
+        windows = prepare_windows(features_df, trajectories, ecfg)
+    log.info("%d windows of %d samples x %d features", len(windows), windows.n_window, windows.n_features)
+
+    folds = split_folds(trajectories, ecfg.n_folds, val_fraction=ecfg.val_fraction, seed=ecfg.seed)
+    evaluations: dict[str, Evaluation] = {}
+    detector_timings: dict[str, Any] = {}
+    for name in tqdm(list(cfg.detectors), desc="detectors", unit="detector"):
+        log.info("evaluating %s on %d folds", name, len(folds))
+        with timings.stage(f"evaluate_{name}"):
+            evaluations[name] = evaluate_detector(
+                name, make_detector(name, cfg), features_df, trajectories, ecfg, windows=windows, folds=folds
+            )
+        detector_timings[name] = {"total_s": timings.stages[f"evaluate_{name}"], "folds": evaluations[name].timings}
+
+    with timings.stage("write"):
+        results = write_outputs(cfg, run_dir, directory, trajectories, evaluations)
+    timings.stages["total"] = time.perf_counter() - start
+    write_json(
+        {"stages": timings.stages, "detectors": detector_timings, "n_windows": len(windows),
+         "n_trajectories": len(trajectories)},
+        run_dir / "timings.json",
+    )
+    for line in summary_lines(evaluations):
+        print(line)
+    print(f"run dir: {run_dir.resolve()}")
+    return results
+
+
+def write_outputs(
+    cfg: RunConfig,
+    run_dir: Path,
+    dataset_dir: Path,
+    trajectories: pd.DataFrame,
+    evaluations: dict[str, Evaluation],
+) -> dict[str, Any]:
+    """results.json, results.md, predictions / decisions / TLT-search tables, figures and models."""
+    results = {
+        "experiment": cfg.job,
+        "dataset": str(Path(dataset_dir).resolve()),
+        "fault_types": list(cfg.fault_types),
+        "n_trajectories": int(len(trajectories)),
+        "n_fell": int(trajectories["fell"].sum()),
+        "detectors": {name: ev.to_dict() for name, ev in evaluations.items()},
+        "svm": asdict(cfg.svm),
+        "ward": asdict(cfg.ward),
+    }
+    write_json(results, run_dir / "results.json")
+
+    predictions = pd.concat([ev.predictions for ev in evaluations.values()], ignore_index=True)
+    predictions.to_parquet(run_dir / "predictions.parquet", index=False)
+    decisions = pd.concat([ev.decisions for ev in evaluations.values()], ignore_index=True)
+    decisions.to_parquet(run_dir / "decisions.parquet", index=False)
+    searches = [ev.tlt_search.assign(detector=name) for name, ev in evaluations.items() if not ev.tlt_search.empty]
+    if searches:
+        pd.concat(searches, ignore_index=True).to_csv(run_dir / "tlt_search.csv", index=False)
+
+    figures = []
+    for name in evaluations:
+        figures.append(plot_decisions(decisions, predictions, run_dir / f"decisions_{name}.png", detector=name,
+                                      seed=cfg.eval.seed).name)
+    figures.append(plot_lead_time_histogram(predictions, run_dir / "lead_time_histogram.png").name)
+
+    for name, ev in evaluations.items():
+        for fold, model in ev.models.items():
+            save_model(model, run_dir / "models" / f"{name}_fold{fold}.skops")
+
+    tlt = cfg.eval.training_lead_time
+    notes = (
+        f"Experiment `{cfg.job}`: fault types {list(cfg.fault_types)}, {len(trajectories)} trajectories "
+        f"({int(trajectories['fell'].sum())} fell), {cfg.eval.n_folds} folds, "
+        + (f"training lead time fixed at {tlt} s." if tlt is not None else
+           f"training lead time searched on [0, {cfg.eval.tlt_max}] s in steps of {cfg.eval.tlt_step} s "
+           f"({cfg.eval.search}), bounds FPR <= {cfg.eval.max_fpr}, FNR <= {cfg.eval.max_fnr}.")
+        + f"\n\nData set: `{Path(dataset_dir).resolve()}`."
+    )
+    write_results_md(
+        run_dir / "results.md",
+        {cfg.job: {name: ev.folds for name, ev in evaluations.items()}},
+        title=f"Fall prediction results: {cfg.job}",
+        notes=notes,
+        figures=figures,
+    )
+    return results
+
+
+__all__ = [
+    "EXPERIMENT_FAULT_TYPES",
+    "TRUSTED_MODEL_TYPES",
+    "check_config",
+    "eval_config",
+    "load_dataset",
+    "load_model",
+    "make_detector",
+    "relevance_table",
+    "run_experiment",
+    "save_model",
+    "scenario_of",
+    "to_jsonable",
+]

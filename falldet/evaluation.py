@@ -451,6 +451,11 @@ def evaluate_detector(
     ``make_detector`` is an unfitted estimator (cloned per fit) or a zero-argument
     factory. ``windows`` / ``folds`` may be passed to share them between detectors.
     The fold's model is the one fitted on the training set at the chosen TLT.
+
+    A fixed TLT whose training labels hold a single class (TLT = 0 labels no window
+    faulty, see :mod:`falldet.labels`) trains no detector: that fold has no entry in
+    ``models``, NaN decision values, never declares (FPR 0, FNR 1) and
+    ``tlt_feasible=False``, so a sweep over TLT includes its left end instead of failing.
     """
     cfg = cfg if cfg is not None else EvalConfig()
     _check_trajectories(trajectories)
@@ -482,14 +487,20 @@ def evaluate_detector(
                 "score_s": float(search.table["score_s"].sum()),
             }
         else:
-            tlt, feasible = float(cfg.tlt), True
+            tlt = float(cfg.tlt)
             y = window_labels(train, trajectories, tlt)
-            model = _new_detector(make_detector).fit(train.X, y)
+            feasible = np.unique(y).size == 2
+            if feasible:
+                model = _new_detector(make_detector).fit(train.X, y)
+            else:
+                model = None
+                log.warning("%s fold %d: TLT %.2f s labels one class only; no detector, no declaration",
+                            name, split.fold, tlt)
             fit_s = time.perf_counter() - start
-            timing = {"fold": split.fold, "search_s": 0.0, "n_fits": 1, "fit_s": fit_s, "score_s": 0.0}
+            timing = {"fold": split.fold, "search_s": 0.0, "n_fits": int(feasible), "fit_s": fit_s, "score_s": 0.0}
         tested = time.perf_counter()
         test = windows.for_trajectories(split.test)
-        decision = model.decision_function(test.X)
+        decision = model.decision_function(test.X) if model is not None else np.full(len(test), np.nan)
         outcomes = trajectory_outcomes(
             test, faulty_from_decision(decision), trajectories, split.test, n_monitor=cfg.n_monitor
         )
@@ -509,7 +520,8 @@ def evaluate_detector(
                 }
             )
         )
-        models[split.fold] = model
+        if model is not None:
+            models[split.fold] = model
         log.info(
             "%s fold %d: TLT %.2f s, fpr %.3f, fnr %.3f, lead %.3f s",
             name,

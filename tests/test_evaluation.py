@@ -229,3 +229,15 @@ def test_report_tables_and_figures(pendulum, tmp_path):
     hist = plot_lead_time_histogram(ev.predictions, tmp_path / "lead.png")
     for path in (fig, hist):
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
+
+
+def test_fixed_tlt_zero_trains_nothing_and_never_declares(pendulum):
+    """TLT = 0 labels no window faulty: no detector, NaN decisions, every fall missed, no false alarm."""
+    feats, traj, windows = pendulum
+    cfg = EvalConfig(features=FEATURES, n_folds=2, tlt=0.0)
+    ev = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, cfg, windows=windows)
+    assert ev.models == {}
+    assert ev.decisions["decision"].isna().all()
+    assert set(ev.predictions["outcome"]) <= {"FN", "TN"} and ev.predictions["t_declare"].isna().all()
+    for fold in ev.folds:
+        assert fold["fnr"] == 1.0 and fold["fpr"] == 0.0 and not fold["tlt_feasible"]

@@ -1,0 +1,275 @@
+"""The experiments as a user runs them: the real CLI in a fresh working directory, on real simulator data.
+
+One small configuration (40 + 0 abrupt trajectories used of a 40 + 40 data set, 2 folds,
+TLT grid step 0.3 s) runs once per session; the tests then check its files against the
+definitions (recomputing every figure from predictions.parquet with code of their own),
+reload the saved models, and run a two-point TLT sweep with the joblib launcher on the
+cached data set.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import dcor
+import numpy as np
+import pandas as pd
+import pytest
+import skops.io as sio
+from sklearn.preprocessing import FunctionTransformer
+
+from falldet.data.store import read_dataset
+from falldet.evaluation import PREDICTION_COLUMNS, EvalConfig, prepare_windows
+from falldet.experiment import TRUSTED_MODEL_TYPES, dataset_lock, load_model, to_jsonable
+from falldet.features import FEATURES_ALL, FEATURES_MAIN, compute_features
+
+SMALL = ("dataset.n_per_fault=40", "eval.n_folds=2", "eval.tlt_step=0.3")
+FOLD_KEYS = {"fold", "training_lead_time", "fpr", "fnr", "early_alarm_rate", "mean_lead_time", "n_fall", "n_safe"}
+SUMMARY_KEYS = {"n_folds", "training_lead_time", "fpr", "fnr", "early_alarm_rate", "mean_lead_time", "all_feasible"}
+
+
+def run_app(cwd: Path, *args: str, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "falldet.run", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def strict_json(path: Path) -> dict:
+    """Parse JSON refusing NaN / Infinity (Python's json accepts them by default)."""
+    def refuse(token: str):
+        raise ValueError(f"non-standard JSON constant {token} in {path}")
+
+    return json.loads(path.read_text(encoding="utf-8"), parse_constant=refuse)
+
+
+@pytest.fixture(scope="session")
+def workdir(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("experiment")
+
+
+@pytest.fixture(scope="session")
+def small_run(workdir) -> dict:
+    """Run ``+experiment=abrupt`` in the small configuration once; the data set is cached under workdir/datasets."""
+    start = time.perf_counter()
+    result = run_app(workdir, "+experiment=abrupt", *SMALL, f"dataset.root={workdir / 'datasets'}")
+    wall = time.perf_counter() - start
+    assert result.returncode == 0, result.stderr[-3000:]
+    match = re.search(r"^run dir: (.+)$", result.stdout, re.MULTILINE)
+    assert match, result.stdout
+    run_dir = Path(match.group(1))
+    return {"dir": run_dir, "stdout": result.stdout, "wall": wall, "results": strict_json(run_dir / "results.json")}
+
+
+def test_small_configuration_writes_everything_in_time(small_run, workdir) -> None:
+    d = small_run["dir"]
+    assert d.parent == workdir / "outputs" / "abrupt"  # relative to the working directory
+    for name in ("results.json", "results.md", "predictions.parquet", "decisions.parquet", "timings.json",
+                 "feature_relevance.csv", "tlt_search.csv", "decisions_svm.png", "decisions_ward.png",
+                 "lead_time_histogram.png", ".hydra/config.yaml"):
+        assert (d / name).is_file(), name
+    for png in d.glob("*.png"):
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    assert sorted(p.name for p in (d / "models").iterdir()) == [
+        "svm_fold1.skops", "svm_fold2.skops", "ward_fold1.skops", "ward_fold2.skops"]
+    assert small_run["wall"] < 120, f"the small configuration took {small_run['wall']:.0f} s"
+    # The printed summary: a header, one line per detector, the run dir.
+    lines = small_run["stdout"].strip().splitlines()
+    assert lines[-4].split()[:3] == ["detector", "FPR", "FNR"]
+    assert [line.split()[0] for line in lines[-3:-1]] == ["svm", "ward"]
+
+
+def test_results_json_schema(small_run) -> None:
+    r = small_run["results"]
+    assert r["experiment"] == "abrupt" and r["fault_types"] == ["abrupt"]
+    assert Path(r["dataset"]).is_dir()
+    trajectories, _ = read_dataset(Path(r["dataset"]))
+    assert set(trajectories["fault_type"]) == {"abrupt", "incipient"}  # one cached data set serves all experiments
+    assert r["n_trajectories"] == (trajectories["fault_type"] == "abrupt").sum() == 40
+    assert set(r["detectors"]) == {"svm", "ward"}
+    for entry in r["detectors"].values():
+        assert [f["fold"] for f in entry["folds"]] == [1, 2]
+        for fold in entry["folds"]:
+            assert FOLD_KEYS <= set(fold)
+            assert 0 <= fold["training_lead_time"] <= 2.0
+            assert np.isclose(fold["training_lead_time"] / 0.3, round(fold["training_lead_time"] / 0.3))  # on the grid
+            for rate in ("fpr", "fnr", "early_alarm_rate"):
+                assert 0 <= fold[rate] <= 1
+        assert SUMMARY_KEYS <= set(entry["summary"])
+        assert entry["config"]["n_folds"] == 2 and entry["config"]["tlt_step"] == 0.3
+
+
+def _outcome(row: pd.Series) -> str:
+    """The metric definitions (DESIGN.md section 4), written out independently of falldet.evaluation."""
+    declared = not np.isnan(row.t_declare)
+    if row.fell:
+        if not declared or row.t_declare >= row.t_fall:
+            return "FN"
+        if row.fault_type == "abrupt" and row.t_declare < row.onset:
+            return "early"
+        return "TP"
+    return "FP" if declared else "TN"
+
+
+def test_every_figure_recomputes_from_predictions(small_run) -> None:
+    r = small_run["results"]
+    pred = pd.read_parquet(small_run["dir"] / "predictions.parquet")
+    assert list(pred.columns) == list(PREDICTION_COLUMNS)
+    trajectories, _ = read_dataset(Path(r["dataset"]))
+    abrupt_ids = set(trajectories.loc[trajectories["fault_type"] == "abrupt", "trajectory_id"])
+    for detector, entry in r["detectors"].items():
+        p = pred[pred["detector"] == detector]
+        assert sorted(p["trajectory_id"]) == sorted(abrupt_ids)  # every trajectory tested exactly once
+        assert (p.apply(_outcome, axis=1) == p["outcome"]).all()
+        # The fall / onset columns are the data set's.
+        merged = p.merge(trajectories, on="trajectory_id", suffixes=("", "_ds"))
+        assert (merged["fell"] == merged["fell_ds"]).all()
+        assert np.allclose(merged["onset"], merged["onset_ds"])
+        for fold in entry["folds"]:
+            f = p[p["fold"] == fold["fold"]]
+            safe, fall = f[~f["fell"]], f[f["fell"]]
+            tp = f[f["outcome"] == "TP"]
+            assert fold["n_safe"] == len(safe) and fold["n_fall"] == len(fall)
+            assert fold["fpr"] == pytest.approx(safe["t_declare"].notna().mean())
+            missed = fall["outcome"].isin(["FN", "early"]).mean()
+            assert fold["fnr"] == pytest.approx(missed)
+            lead = (tp["t_fall"] - tp["t_declare"]).mean()
+            if len(tp):
+                assert fold["mean_lead_time"] == pytest.approx(lead)
+                assert fold["mean_lead_time"] > 0
+            else:
+                assert fold["mean_lead_time"] is None  # NaN written as null
+        s = entry["summary"]
+        assert s["fpr"] == pytest.approx(np.mean([f["fpr"] for f in entry["folds"]]))
+        assert s["fnr"] == pytest.approx(np.mean([f["fnr"] for f in entry["folds"]]))
+
+
+def test_models_reload_with_skops_and_reproduce_decisions(small_run) -> None:
+    d, r = small_run["dir"], small_run["results"]
+    trajectories, samples = read_dataset(Path(r["dataset"]))
+    trajectories = trajectories[trajectories["fault_type"] == "abrupt"]
+    cfg = EvalConfig(**{k: v for k, v in r["detectors"]["svm"]["config"].items()})
+    windows = prepare_windows(compute_features(samples), trajectories, cfg)
+    decisions = pd.read_parquet(d / "decisions.parquet")
+    pred = pd.read_parquet(d / "predictions.parquet")
+    for path in sorted((d / "models").glob("*.skops")):
+        assert set(sio.get_untrusted_types(file=path)) <= TRUSTED_MODEL_TYPES
+        detector, fold = path.stem.split("_fold")
+        model = load_model(path)
+        assert type(model).__module__.startswith("falldet.detectors")
+        ids = pred.loc[(pred["detector"] == detector) & (pred["fold"] == int(fold)), "trajectory_id"]
+        test = windows.for_trajectories(ids.to_numpy())
+        saved = decisions[(decisions["detector"] == detector) & (decisions["fold"] == int(fold))]
+        assert np.array_equal(saved["trajectory_id"], test.trajectory_id)
+        assert np.allclose(saved["t_end"], test.t_end)
+        np.testing.assert_allclose(model.decision_function(test.X), saved["decision"], rtol=1e-9, atol=1e-9)
+        # n_monitor = 1: the declaration is the first window at or below 0.
+        first = saved[saved["decision"] <= 0].groupby("trajectory_id")["t_end"].min()
+        p = pred[(pred["detector"] == detector) & (pred["fold"] == int(fold))].set_index("trajectory_id")
+        np.testing.assert_allclose(first.reindex(p.index).to_numpy(float), p["t_declare"].to_numpy(float))
+
+
+def test_load_model_refuses_untrusted_types(tmp_path) -> None:
+    path = tmp_path / "evil.skops"
+    sio.dump(FunctionTransformer(func=os.system), path)
+    with pytest.raises(ValueError, match="not trusted"):
+        load_model(path)
+
+
+def test_feature_relevance_and_timings(small_run) -> None:
+    d, r = small_run["dir"], small_run["results"]
+    rel = pd.read_csv(d / "feature_relevance.csv")
+    assert sorted(rel["feature"]) == sorted(FEATURES_ALL)
+    assert rel["dcor"].between(0, 1).all() and rel["dcor"].is_monotonic_decreasing
+    assert set(rel.loc[rel["in_detectors"], "feature"]) == set(FEATURES_MAIN)
+    # Spot check against dcor on the falling trajectories' samples after the 2 s transient (small: no subsample).
+    trajectories, samples = read_dataset(Path(r["dataset"]))
+    falls = trajectories[(trajectories["fault_type"] == "abrupt") & trajectories["fell"]]
+    s = samples.merge(falls[["trajectory_id", "t_fall"]], on="trajectory_id")
+    s = s[(s["t"] >= 2.0) & (s["t"] <= s["t_fall"])]
+    assert (rel["n_samples"] == len(s)).all()
+    expected = dcor.distance_correlation(s["v_knee"].to_numpy(float), (s["t_fall"] - s["t"]).to_numpy(float))
+    assert rel.set_index("feature").loc["v_knee", "dcor"] == pytest.approx(expected, rel=1e-6)
+
+    t = strict_json(d / "timings.json")
+    assert {"dataset", "features", "relevance", "windows", "evaluate_svm", "evaluate_ward", "write", "total"} <= set(
+        t["stages"])
+    assert all(v >= 0 for v in t["stages"].values())
+    assert t["stages"]["total"] >= t["stages"]["evaluate_svm"] + t["stages"]["features"]
+    for name in ("svm", "ward"):
+        folds = t["detectors"][name]["folds"]
+        assert [f["fold"] for f in folds] == [1, 2]
+        assert all(f["n_fits"] >= 1 and f["search_s"] >= f["fit_s"] > 0 and f["test_s"] > 0 for f in folds)
+
+
+def test_results_md_has_the_paper_beside_ours(small_run) -> None:
+    text = (small_run["dir"] / "results.md").read_text()
+    r = small_run["results"]
+    assert "Table I (nearest-neighbour)" in text and "Table II (SVM)" in text
+    svm_rows = text.split("## svm")[1].split("## ward")[0]
+    fold1 = next(line for line in svm_rows.splitlines() if line.startswith("| 1 |"))
+    lead = r["detectors"]["svm"]["folds"][0]["mean_lead_time"]
+    assert fold1.split("|")[2].strip() == ("–" if lead is None else f"{lead:.2f}")
+    assert fold1.split("|")[3].strip() == "0.50"  # the paper's SVM, abrupt, fold 1 (Table II)
+    assert "![decisions_svm](decisions_svm.png)" in text
+
+
+def test_bad_detector_name_is_a_clear_error(tmp_path) -> None:
+    result = run_app(tmp_path, "+experiment=abrupt", "detectors=[svm,knn]", timeout=120)
+    assert result.returncode != 0
+    assert "detectors must be a non-empty list of ['svm', 'ward']" in result.stderr
+    assert not (tmp_path / "outputs" / "datasets").exists()  # refused before any simulation
+
+
+def test_to_jsonable_makes_strict_json() -> None:
+    obj = {"a": np.float64("nan"), "b": (np.int64(3), np.inf), "c": np.array([1.5, np.nan]), "d": np.bool_(True)}
+    assert json.dumps(to_jsonable(obj), allow_nan=False) == '{"a": null, "b": [3, null], "c": [1.5, null], "d": true}'
+
+
+def test_dataset_lock_is_exclusive(tmp_path) -> None:
+    events: list[str] = []
+    inside = threading.Event()
+
+    def other() -> None:
+        inside.wait(5)
+        with dataset_lock(tmp_path, "k"):
+            events.append("other")
+
+    thread = threading.Thread(target=other)
+    thread.start()
+    with dataset_lock(tmp_path, "k"):
+        inside.set()
+        time.sleep(0.3)
+        events.append("first")
+    thread.join(5)
+    assert events == ["first", "other"]
+
+
+def test_tlt_sweep_with_joblib_writes_the_summary(small_run, workdir) -> None:
+    """Two fixed training lead times in parallel; the callback's CSV holds what each job's results.json says."""
+    result = run_app(workdir, "-m", "+experiment=abrupt", *SMALL, f"dataset.root={workdir / 'datasets'}",
+                     "eval.training_lead_time=0.0,0.6", "hydra/launcher=joblib")
+    assert result.returncode == 0, result.stderr[-3000:]
+    [sweep] = list((workdir / "outputs" / "multirun" / "abrupt").iterdir())
+    table = pd.read_csv(sweep / "sweep_summary.csv")
+    assert (sweep / "sweep_summary.png").read_bytes()[:4] == b"\x89PNG"
+    assert len(table) == 4 and set(table["detector"]) == {"svm", "ward"}
+    assert sorted(table["training_lead_time"].unique()) == [0.0, 0.6]
+    for job in ("0", "1"):
+        hydra_cfg = (sweep / job / ".hydra" / "hydra.yaml").read_text()
+        assert "JoblibLauncher" in hydra_cfg
+        r = strict_json(sweep / job / "results.json")
+        assert r["dataset"] == small_run["results"]["dataset"]  # the cached data set, not a new one
+        for name, entry in r["detectors"].items():
+            tlt = entry["config"]["tlt"]
+            assert all(f["training_lead_time"] == tlt for f in entry["folds"])
+            row = table[(table["job"] == int(job)) & (table["detector"] == name)].iloc[0]
+            assert row["training_lead_time"] == tlt
+            assert row["fpr"] == pytest.approx(np.mean([f["fpr"] for f in entry["folds"]]))
+            assert row["fnr"] == pytest.approx(np.mean([f["fnr"] for f in entry["folds"]]))
+            assert f"eval.training_lead_time={tlt}" in row["overrides"]

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import dcor
 import numpy as np
 import pandas as pd
 import pinocchio as pin
@@ -226,6 +225,8 @@ def feature_relevance(
     for picking eq. (4)). ``t_min`` drops earlier samples (e.g. the 2 s transient).
     Constant features get dcor 0.
     """
+    import dcor  # imported here: its first import compiles numba kernels for seconds
+
     features = list(features) if features is not None else [f for f in FEATURES_ALL if f in features_df.columns]
     data = lead_time_samples(features_df, trajectories)
     if t_min is not None:

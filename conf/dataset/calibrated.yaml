@@ -1,8 +1,20 @@
 # @package dataset
-# Provisional ranges from single bisections at onset 0.3 s without pre-push (abrupt: lift 467 N,
-# fall 571 N; incipient: lift 50 N, fall 61 N). `+experiment=calibrate` rewrites this file.
+# Written by `python -m falldet.run +experiment=calibrate`.
+# Measured thresholds (N): fault_type onset prepush -> lift fall
+#   abrupt    2.50 s    0.0 ->   469.1   566.4
+#   abrupt    2.50 s  234.5 ->   469.1   566.4
+#   abrupt    3.00 s    0.0 ->   469.1   566.4
+#   abrupt    3.00 s  234.5 ->   463.6   605.5
+#   abrupt    3.50 s    0.0 ->   469.1   566.4
+#   abrupt    3.50 s  234.5 ->   468.3   605.5
+#   incipient 2.00 s    0.0 ->    50.1    60.5
+#   incipient 2.00 s  234.5 ->    50.1    60.5
+#   incipient 2.75 s    0.0 ->    50.2    63.0
+#   incipient 2.75 s  234.5 ->    50.1    60.5
+#   incipient 3.50 s    0.0 ->    50.1    60.5
+#   incipient 3.50 s  234.5 ->    50.5    61.0
 abrupt:
-  magnitude: [360.0, 780.0]
+  magnitude: [371.7, 761.1]
 incipient:
-  magnitude: [40.0, 82.0]
-prepush_magnitude: [0.0, 150.0]
+  magnitude: [39.7, 81.4]
+prepush_magnitude: [0.0, 234.5]

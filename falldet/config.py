@@ -72,8 +72,9 @@ class MonitorConfig:
 class SimConfig:
     t_final: float = 10.0
     record_period: float = 0.03
-    rtol: float = 1e-5
-    atol: float = 1e-6
+    # against a 1e-9 reference: fall times within 1 ms, joint angles within 3e-3 rad (benchmarks/)
+    rtol: float = 1e-4
+    atol: float = 1e-5
     max_step: float = 0.05
 
 
@@ -109,6 +110,8 @@ class EvalSettings:
     training_lead_time: float | None = None  # fix the TLT instead of searching
     search: str = "coarse_to_fine"  # top_down | grid | coarse_to_fine
     seed: int = 0
+    train_stride: int = 1  # fit on every k-th window of each training trajectory (1: all, as the paper)
+    n_jobs: int = 2  # folds evaluated in parallel (joblib processes; -1: all cores)
 
 
 @dataclass

@@ -135,3 +135,40 @@ def test_periodic_events_hit_exact_times() -> None:
     np.testing.assert_allclose(times, np.arange(11) * 0.03, atol=1e-12)
     values = [x for _, x in sim.contexts["rec"].discrete]
     np.testing.assert_allclose(values, np.cos(np.arange(11) * 0.03), atol=1e-8)
+
+
+def test_discrete_update_holds_its_value_between_samples() -> None:
+    """A zero-order hold updated every 0.1 s drives x' = u: x grows in a staircase of slopes."""
+
+    class Hold(System):
+        def __init__(self) -> None:
+            super().__init__("hold")
+            self.declare_input_port("t_in", 1)
+            self.declare_output_port("u", 1, lambda ctx, out: out.__setitem__(0, ctx.discrete[0]), feedthrough=False)
+            self.declare_periodic_event(0.1, self._sample, publish_only=False)
+
+        def initial_discrete_state(self):
+            return [0.0]
+
+        def _sample(self, ctx: Context) -> None:
+            ctx.discrete[0] = ctx.time  # hold the sampling time as the input
+
+    class Integrator(System):
+        def __init__(self) -> None:
+            super().__init__("integrator")
+            self.declare_input_port("u", 1)
+            self.declare_continuous_state(1)
+            self.declare_output_port("x", 1, lambda ctx, out: out.__setitem__(0, ctx.x[0]), feedthrough=False)
+
+        def calc_derivatives(self, ctx: Context, out: np.ndarray) -> None:
+            out[0] = ctx.inputs[0][0]
+
+    b = DiagramBuilder()
+    hold, integ = b.add(Hold()), b.add(Integrator())
+    b.connect(hold.output_port("u"), integ.input_port("u"))
+    b.connect(integ.output_port("x"), hold.input_port("t_in"))
+    sim = Simulator(b.build(), max_step=1.0)
+    sim.initialize()
+    sim.advance_to(0.55)
+    # x(0.55) = sum over held intervals of t_k * dt: 0*0.1 + 0.1*0.1 + 0.2*0.1 + 0.3*0.1 + 0.4*0.1 + 0.5*0.05
+    assert sim.x[0] == pytest.approx(0.01 + 0.02 + 0.03 + 0.04 + 0.025, abs=1e-12)

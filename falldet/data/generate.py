@@ -130,6 +130,7 @@ def generate_dataset(scenario: ScenarioConfig, dataset: DatasetConfig, config_ya
     write_text_atomic(config_yaml, directory / "config.yaml")
     write_table_atomic(trajectories[list(TRAJECTORY_COLUMNS)], final)
     write_text_atomic(data_report(trajectories), directory / "report.txt")
+    plot_report(trajectories, directory / "report.png")
     return directory
 
 
@@ -141,10 +142,30 @@ def data_report(trajectories: pd.DataFrame) -> str:
         fall_fraction = group["fell"].mean()
         lift = (safe["heel_lift"] | safe["toe_lift"]).mean() if len(safe) else float("nan")
         to_fall = (group["t_fall"] - group["onset"])[group["fell"]]
+        t_fall = group["t_fall"][group["fell"]]
         lines.append(f"{kind}: n={len(group)} fall fraction {fall_fraction:.2f}, heel/toe lift among safe "
-                     f"{lift:.2f}, onset-to-fall median {to_fall.median():.2f} s "
-                     f"[{to_fall.min():.2f}, {to_fall.max():.2f}]")
+                     f"{lift:.2f}, t_fall median {t_fall.median():.2f} s [{t_fall.min():.2f}, {t_fall.max():.2f}], "
+                     f"onset-to-fall median {to_fall.median():.2f} s [{to_fall.min():.2f}, {to_fall.max():.2f}]")
         for name, value in (("fall fraction", fall_fraction), ("lift fraction of safe", lift)):
             if not 0.4 <= value <= 0.6:
                 lines.append(f"  warning: {kind} {name} {value:.2f} is outside 40-60 %")
     return "\n".join(lines) + "\n"
+
+
+def plot_report(trajectories: pd.DataFrame, path: Path) -> Path:
+    """Histograms of t_fall and of the time from onset to fall, per fault type."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(9, 3.5), layout="constrained")
+    axes = fig.subplots(1, 2)
+    for kind, group in trajectories.groupby("fault_type"):
+        fell = group[group["fell"]]
+        axes[0].hist(fell["t_fall"], bins=20, alpha=0.6, label=f"{kind} ({len(fell)}/{len(group)} fell)")
+        axes[1].hist(fell["t_fall"] - fell["onset"], bins=20, alpha=0.6, label=kind)
+    axes[0].set(xlabel="t_fall (s)", ylabel="trajectories", title="fall time")
+    axes[1].set(xlabel="t_fall - onset (s)", title="onset to fall")
+    axes[0].legend()
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp, dpi=100)
+    tmp.replace(path)
+    return path

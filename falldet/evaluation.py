@@ -32,8 +32,10 @@ from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
+from joblib import Parallel, delayed
 from sklearn.base import clone
 from sklearn.model_selection import StratifiedKFold, train_test_split
+from tqdm import tqdm
 
 from falldet.features import FEATURES_MAIN
 from falldet.labels import FAULTY, SAFE, trajectory_arrays, window_labels
@@ -82,10 +84,17 @@ class EvalConfig:
     safe_duration: float | None = 6.0
     incipient_from_onset: bool = True
     on_short: Literal["raise", "drop"] = "drop"
+    #: Fit on every train_stride-th window of each training trajectory (1: all, as the paper); scoring
+    #: (validation, test) always uses every window.
+    train_stride: int = 1
+    #: Folds evaluated in parallel (joblib processes; -1: all cores).
+    n_jobs: int = 1
 
     def __post_init__(self) -> None:
         if self.n_monitor < 1 or self.n_window < 1 or self.n_folds < 2:
             raise ValueError("need n_monitor >= 1, n_window >= 1, n_folds >= 2")
+        if self.train_stride < 1 or self.n_jobs == 0:
+            raise ValueError(f"need train_stride >= 1 and n_jobs != 0, got {self.train_stride}, {self.n_jobs}")
         if not 0 < self.val_fraction < 1:
             raise ValueError(f"val_fraction must be in (0, 1), got {self.val_fraction}")
         if self.tlt_step <= 0 or self.tlt_max < 0:
@@ -445,12 +454,15 @@ def evaluate_detector(
     *,
     windows: Windows | None = None,
     folds: Sequence[FoldSplit] | None = None,
+    progress: bool = False,
 ) -> Evaluation:
     """Per fold: choose the TLT on train+val (or use ``cfg.tlt``), then score the test trajectories.
 
     ``make_detector`` is an unfitted estimator (cloned per fit) or a zero-argument
     factory. ``windows`` / ``folds`` may be passed to share them between detectors.
-    The fold's model is the one fitted on the training set at the chosen TLT.
+    The fold's model is the one fitted on the training set at the chosen TLT. Folds run
+    in ``cfg.n_jobs`` joblib workers (same results as sequential: every fit is seeded);
+    ``progress`` shows a tqdm bar over folds.
 
     A fixed TLT whose training labels hold a single class (TLT = 0 labels no window
     faulty, see :mod:`falldet.labels`) trains no detector: that fold has no entry in
@@ -467,69 +479,34 @@ def evaluate_detector(
         if folds is not None
         else split_folds(trajectories, cfg.n_folds, val_fraction=cfg.val_fraction, seed=cfg.seed)
     )
+    jobs = (delayed(_evaluate_fold)(name, make_detector, windows, trajectories, split, cfg) for split in folds)
+    if cfg.n_jobs == 1 or len(folds) == 1:
+        results = (job[0](*job[1], **job[2]) for job in jobs)
+    else:
+        results = Parallel(n_jobs=cfg.n_jobs, return_as="generator")(jobs)
     fold_rows, predictions, decisions, searches, models, timings = [], [], [], [], {}, []
-    for split in folds:
-        start = time.perf_counter()
-        train = windows.for_trajectories(split.train)
-        eval_ids = np.concatenate([split.train, split.val])
-        if cfg.tlt is None:
-            search = search_training_lead_time(
-                make_detector, train, windows.for_trajectories(eval_ids), trajectories, eval_ids, cfg
-            )
-            tlt, feasible, model = search.tlt, search.feasible, search.model
-            searches.append(search.table.assign(fold=split.fold))
-            fitted = search.table["fit_s"] > 0
-            timing = {
-                "fold": split.fold,
-                "search_s": time.perf_counter() - start,
-                "n_fits": int(fitted.sum()),
-                "fit_s": float(search.table["fit_s"].sum()),
-                "score_s": float(search.table["score_s"].sum()),
-            }
+    for r in tqdm(results, total=len(folds), desc=f"{name} folds", unit="fold", disable=not progress):
+        metrics = r["row"]
+        fold_rows.append(metrics)
+        predictions.append(r["outcomes"])
+        decisions.append(r["decisions"])
+        if r["search"] is not None:
+            searches.append(r["search"])
+        if r["model"] is not None:
+            models[metrics["fold"]] = r["model"]
         else:
-            tlt = float(cfg.tlt)
-            y = window_labels(train, trajectories, tlt)
-            feasible = np.unique(y).size == 2
-            if feasible:
-                model = _new_detector(make_detector).fit(train.X, y)
-            else:
-                model = None
-                log.warning("%s fold %d: TLT %.2f s labels one class only; no detector, no declaration",
-                            name, split.fold, tlt)
-            fit_s = time.perf_counter() - start
-            timing = {"fold": split.fold, "search_s": 0.0, "n_fits": int(feasible), "fit_s": fit_s, "score_s": 0.0}
-        tested = time.perf_counter()
-        test = windows.for_trajectories(split.test)
-        decision = model.decision_function(test.X) if model is not None else np.full(len(test), np.nan)
-        outcomes = trajectory_outcomes(
-            test, faulty_from_decision(decision), trajectories, split.test, n_monitor=cfg.n_monitor
-        )
-        timing["test_s"] = time.perf_counter() - tested
-        timings.append(timing)
-        metrics = outcome_metrics(outcomes)
-        fold_rows.append({"fold": split.fold, "training_lead_time": tlt, "tlt_feasible": feasible} | metrics)
-        predictions.append(outcomes.assign(detector=name, fold=split.fold))
-        decisions.append(
-            pd.DataFrame(
-                {
-                    "detector": name,
-                    "fold": split.fold,
-                    "trajectory_id": test.trajectory_id,
-                    "t_end": test.t_end,
-                    "decision": decision,
-                }
-            )
-        )
-        if model is not None:
-            models[split.fold] = model
+            log.warning("%s fold %d: TLT %.2f s labels one class only; no detector, no declaration",
+                        name, metrics["fold"], metrics["training_lead_time"])
+        timings.append(r["timing"])
         log.info(
-            "%s fold %d: TLT %.2f s, fpr %.3f, fnr %.3f, lead %.3f s",
+            "%s fold %d: TLT %.2f s, fpr %.3f, fnr %.3f, lead %.3f s (%.1f s)",
             name,
-            split.fold,
-            tlt,
+            metrics["fold"],
+            metrics["training_lead_time"],
             metrics["fpr"],
             metrics["fnr"],
             metrics["mean_lead_time"],
+            r["timing"]["total_s"],
         )
     pred = pd.concat(predictions, ignore_index=True)[list(PREDICTION_COLUMNS)]
     return Evaluation(
@@ -543,6 +520,76 @@ def evaluate_detector(
         config=cfg,
         timings=timings,
     )
+
+
+def thin_windows(windows: Windows, stride: int) -> Windows:
+    """Every ``stride``-th window of each trajectory, counted back from its last (the one nearest the fall).
+
+    Consecutive windows share ``n_window - 1`` samples, so a detector fitted on the
+    thinned set sees nearly the same data at a fraction of the cost (SVC fits grow
+    faster than linearly with the number of windows).
+    """
+    if stride < 1:
+        raise ValueError(f"stride must be >= 1, got {stride}")
+    if stride == 1 or len(windows) == 0:
+        return windows
+    tid = windows.trajectory_id
+    last = np.r_[tid[1:] != tid[:-1], True]
+    # Position counted from the trajectory's last window: reverse cumulative count within each trajectory.
+    end_index = np.flatnonzero(last)
+    owner_end = end_index[np.searchsorted(end_index, np.arange(len(tid)))]
+    return windows.subset((owner_end - np.arange(len(tid))) % stride == 0)
+
+
+def _evaluate_fold(
+    name: str, make_detector: Any, windows: Windows, trajectories: pd.DataFrame, split: FoldSplit, cfg: EvalConfig
+) -> dict[str, Any]:
+    """One fold: TLT search (or fixed TLT) and fit on train, then the test outcomes (runs in a worker)."""
+    start = time.perf_counter()
+    train = thin_windows(windows.for_trajectories(split.train), cfg.train_stride)
+    eval_ids = np.concatenate([split.train, split.val])
+    search_table = None
+    if cfg.tlt is None:
+        search = search_training_lead_time(
+            make_detector, train, windows.for_trajectories(eval_ids), trajectories, eval_ids, cfg
+        )
+        tlt, feasible, model = search.tlt, search.feasible, search.model
+        search_table = search.table.assign(fold=split.fold)
+        timing = {
+            "fold": split.fold,
+            "search_s": time.perf_counter() - start,
+            "n_fits": int((search.table["fit_s"] > 0).sum()),
+            "fit_s": float(search.table["fit_s"].sum()),
+            "score_s": float(search.table["score_s"].sum()),
+        }
+    else:
+        tlt = float(cfg.tlt)
+        y = window_labels(train, trajectories, tlt)
+        feasible = np.unique(y).size == 2
+        model = _new_detector(make_detector).fit(train.X, y) if feasible else None
+        timing = {"fold": split.fold, "search_s": 0.0, "n_fits": int(feasible),
+                  "fit_s": time.perf_counter() - start, "score_s": 0.0}
+    timing["n_train_windows"] = len(train)
+    tested = time.perf_counter()
+    test = windows.for_trajectories(split.test)
+    decision = model.decision_function(test.X) if model is not None else np.full(len(test), np.nan)
+    outcomes = trajectory_outcomes(test, faulty_from_decision(decision), trajectories, split.test,
+                                   n_monitor=cfg.n_monitor)
+    timing["test_s"] = time.perf_counter() - tested
+    timing["total_s"] = time.perf_counter() - start
+    metrics = outcome_metrics(outcomes)
+    decisions = pd.DataFrame(
+        {"detector": name, "fold": split.fold, "trajectory_id": test.trajectory_id, "t_end": test.t_end,
+         "decision": decision}
+    )
+    return {
+        "row": {"fold": split.fold, "training_lead_time": tlt, "tlt_feasible": feasible} | metrics,
+        "outcomes": outcomes.assign(detector=name, fold=split.fold),
+        "decisions": decisions,
+        "search": search_table,
+        "model": model,
+        "timing": timing,
+    }
 
 
 __all__ = [
@@ -563,5 +610,6 @@ __all__ = [
     "split_folds",
     "stratification_key",
     "summarize",
+    "thin_windows",
     "trajectory_outcomes",
 ]

@@ -121,6 +121,8 @@ def eval_config(cfg: RunConfig) -> EvalConfig:
         tlt_max=e.tlt_max,
         tlt_step=e.tlt_step,
         search=e.search,
+        train_stride=e.train_stride,
+        n_jobs=e.n_jobs,
     )
 
 
@@ -291,7 +293,8 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
         log.info("evaluating %s on %d folds", name, len(folds))
         with timings.stage(f"evaluate_{name}"):
             evaluations[name] = evaluate_detector(
-                name, make_detector(name, cfg), features_df, trajectories, ecfg, windows=windows, folds=folds
+                name, make_detector(name, cfg), features_df, trajectories, ecfg, windows=windows, folds=folds,
+                progress=True,
             )
         detector_timings[name] = {"total_s": timings.stages[f"evaluate_{name}"], "folds": evaluations[name].timings}
 

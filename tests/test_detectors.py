@@ -119,6 +119,18 @@ def test_svm_sign_convention():
     assert np.array_equal(det.predict(X), y)
 
 
+@pytest.mark.parametrize("gamma", ["scale", "auto", 0.7])
+def test_svm_blocked_decision_equals_libsvm(gamma):
+    """The BLAS path of decision_function gives libsvm's own values (several blocks, shifted features)."""
+    rng = np.random.default_rng(7)
+    X = rng.normal(size=(3000, 12)) * rng.uniform(0.1, 50.0, 12) + rng.uniform(-100.0, 100.0, 12)
+    y = np.where(np.sin(X[:, 0] / 10.0) + 0.3 * rng.normal(size=3000) > 0, 1, -1)
+    det = SVMDetector(C=10.0, gamma=gamma).fit(X[:2000], y[:2000])
+    test = np.r_[X[2000:], X[2000:] * 1.5]  # also points outside the training range
+    np.testing.assert_allclose(det.decision_function(test), det.pipeline_.decision_function(test), atol=1e-8)
+    assert np.array_equal(det.decision_function(test) > 0, det.predict(test) == 1)
+
+
 # --------------------------------------------------------------------------- online vs offline
 @pytest.fixture(scope="module")
 def trained():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -19,6 +21,7 @@ from falldet.evaluation import (
     prepare_windows,
     search_training_lead_time,
     split_folds,
+    thin_windows,
     trajectory_outcomes,
 )
 from falldet.windows import Windows
@@ -241,3 +244,28 @@ def test_fixed_tlt_zero_trains_nothing_and_never_declares(pendulum):
     assert set(ev.predictions["outcome"]) <= {"FN", "TN"} and ev.predictions["t_declare"].isna().all()
     for fold in ev.folds:
         assert fold["fnr"] == 1.0 and fold["fpr"] == 0.0 and not fold["tlt_feasible"]
+
+
+def test_thin_windows_keeps_every_kth_counted_from_the_last():
+    tid = np.array([7, 7, 7, 7, 7, 9, 9, 9])
+    t_end = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 1.0, 2.0, 3.0])
+    w = Windows(X=t_end[:, None], trajectory_id=tid, t_start=t_end, t_end=t_end, feature_names=("a",), n_window=1)
+    thin = thin_windows(w, 2)
+    assert list(zip(thin.trajectory_id, thin.t_end, strict=True)) == [(7, 1.0), (7, 3.0), (7, 5.0), (9, 1.0), (9, 3.0)]
+    assert thin_windows(w, 1) is w
+    assert list(thin_windows(w, 10).t_end) == [5.0, 3.0]  # the last window of each trajectory always stays
+
+
+def test_parallel_folds_and_thinning(pendulum):
+    """Folds in 2 joblib workers give the sequential answer; a training stride fits on fewer windows."""
+    feats, traj, windows = pendulum
+    cfg = EvalConfig(features=FEATURES, n_folds=3, max_fnr=0.2, search="coarse_to_fine", seed=2)
+    seq = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, cfg, windows=windows)
+    par = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, replace(cfg, n_jobs=2), windows=windows)
+    pd.testing.assert_frame_equal(par.predictions, seq.predictions)
+    assert [f["training_lead_time"] for f in par.folds] == [f["training_lead_time"] for f in seq.folds]
+    thin = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, replace(cfg, train_stride=3), windows=windows)
+    for a, b in zip(thin.timings, seq.timings, strict=True):
+        assert a["n_train_windows"] < 0.4 * b["n_train_windows"]
+    assert len(thin.decisions) == len(seq.decisions)  # every test window is still scored
+    assert thin.summary["mean_lead_time"] > 0.1  # still predicts falls ahead of time

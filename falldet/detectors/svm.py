@@ -59,10 +59,30 @@ class SVMDetector(ClassifierMixin, BaseEstimator):
         return self
 
     def decision_function(self, X) -> np.ndarray:
-        """Signed distance to the margin: > 0 safe (classes_[1]), < 0 faulty."""
+        """Signed distance to the margin: > 0 safe (classes_[1]), < 0 faulty.
+
+        Binary problems are scored in blocks with BLAS (``|s - x|^2`` expanded, one matrix
+        product per block): about twice libsvm's speed on the TLT search's large
+        validation sets, and the same value to ~1e-10 (see the tests).
+        """
         check_is_fitted(self)
         X = validate_data(self, X, dtype=np.float64, reset=False)
-        return self.pipeline_.decision_function(X)
+        if len(self.classes_) != 2:
+            return self.pipeline_.decision_function(X)
+        scaler: MinMaxScaler = self.pipeline_.named_steps["scale"]
+        svc: SVC = self.pipeline_.named_steps["svc"]
+        sv = svc.support_vectors_
+        sv_sq = np.einsum("ij,ij->i", sv, sv)
+        coef, intercept, gamma = svc.dual_coef_[0], float(svc.intercept_[0]), float(svc._gamma)
+        out = np.empty(X.shape[0])
+        block = max(1, min(4096, (1 << 24) // max(1, sv.shape[0])))  # <= 128 MB of kernel values per block
+        for start in range(0, X.shape[0], block):
+            z = X[start : start + block] * scaler.scale_ + scaler.min_
+            dist = (sv_sq[None, :] - 2.0 * (z @ sv.T)) + np.einsum("ij,ij->i", z, z)[:, None]
+            np.maximum(dist, 0.0, out=dist)
+            np.multiply(dist, -gamma, out=dist)
+            out[start : start + block] = np.exp(dist, out=dist) @ coef + intercept
+        return out
 
     def predict(self, X) -> np.ndarray:
         """Class labels."""

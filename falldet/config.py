@@ -76,6 +76,7 @@ class SimConfig:
     rtol: float = 1e-4
     atol: float = 1e-5
     max_step: float = 0.05
+    method: str = "dopri5"  # dopri5 | bosh3
 
 
 @dataclass

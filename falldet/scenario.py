@@ -128,7 +128,7 @@ def build(cfg: ScenarioConfig, robot: Robot | None = None, q0: np.ndarray | None
     builder.connect(controller.output_port("tau"), logger.input_port("tau"))
     builder.connect(disturbance.output_port("f_ext"), logger.input_port("f_ext"))
     diagram = builder.build()
-    return Simulator(diagram, rtol=cfg.sim.rtol, atol=cfg.sim.atol, max_step=cfg.sim.max_step)
+    return Simulator(diagram, rtol=cfg.sim.rtol, atol=cfg.sim.atol, max_step=cfg.sim.max_step, method=cfg.sim.method)
 
 
 def simulate(cfg: ScenarioConfig, robot: Robot | None = None, **initial) -> Trajectory:

@@ -95,14 +95,15 @@ def test_algebraic_loop_is_rejected_but_state_breaks_it() -> None:
     b.build()
 
 
-def test_integration_accuracy_and_event_location() -> None:
+@pytest.mark.parametrize("method", ["dopri5", "bosh3"])
+def test_integration_accuracy_and_event_location(method: str) -> None:
     """A harmonic oscillator: x(t) = cos(w t); zero crossings at pi/(2w) and 5 pi/(2w)... falling ones only."""
     w = 2.0
     b = DiagramBuilder()
     osc, g = b.add(Oscillator(w)), b.add(Gain(0.0))
     b.connect(osc.output_port("x"), g.input_port("u"))
     b.connect(g.output_port("y"), osc.input_port("u"))
-    sim = Simulator(b.build(), rtol=1e-9, atol=1e-12, max_step=0.05)
+    sim = Simulator(b.build(), rtol=1e-9, atol=1e-12, max_step=0.05, method=method)
     sim.initialize()
     sim.advance_to(2.0)
     assert sim.x[0] == pytest.approx(math.cos(w * 2.0), abs=1e-7)

@@ -295,20 +295,41 @@ class Diagram:
 
 
 # --------------------------------------------------------------------------- simulator
-# Dormand-Prince 5(4) coefficients (Dormand & Prince 1980; Hairer, Norsett & Wanner, Table 5.2).
-_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
-_A = [
-    np.array([]),
-    np.array([1 / 5]),
-    np.array([3 / 40, 9 / 40]),
-    np.array([44 / 45, -56 / 15, 32 / 9]),
-    np.array([19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729]),
-    np.array([9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]),
-    np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84]),
-]
-_B5 = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
-_B4 = np.array([5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40])
-_E = _B5 - _B4
+@dataclass(frozen=True)
+class Tableau:
+    """An explicit embedded Runge-Kutta pair whose last stage is at the new state (FSAL)."""
+
+    name: str
+    c: np.ndarray
+    a: tuple[np.ndarray, ...]
+    b: np.ndarray  # the propagated solution's weights
+    e: np.ndarray  # b - b_embedded: the local error estimate's weights
+    error_order: int  # order of the embedded solution + 1, for the step-size exponent
+
+
+# Dormand & Prince 1980, Hairer, Norsett & Wanner, Table 5.2: order 5 with an order-4 estimate.
+_DP5_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
+DOPRI5 = Tableau(
+    "dopri5",
+    np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0]),
+    (np.array([]), np.array([1 / 5]), np.array([3 / 40, 9 / 40]), np.array([44 / 45, -56 / 15, 32 / 9]),
+     np.array([19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729]),
+     np.array([9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]), _DP5_B[:6]),
+    _DP5_B,
+    _DP5_B - np.array([5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40]),
+    5,
+)
+# Bogacki & Shampine 1989: order 3 with an order-2 estimate, three new stages per step.
+_BS3_B = np.array([2 / 9, 1 / 3, 4 / 9, 0.0])
+BOSH3 = Tableau(
+    "bosh3",
+    np.array([0.0, 1 / 2, 3 / 4, 1.0]),
+    (np.array([]), np.array([1 / 2]), np.array([0.0, 3 / 4]), _BS3_B[:3]),
+    _BS3_B,
+    _BS3_B - np.array([7 / 24, 1 / 4, 1 / 3, 1 / 8]),
+    3,
+)
+TABLEAUS = {t.name: t for t in (DOPRI5, BOSH3)}
 
 
 @dataclass
@@ -322,7 +343,10 @@ class SimulatorStats:
 
 
 class Simulator:
-    """Integrates a diagram's continuous state with adaptive Dormand-Prince 5(4).
+    """Integrates a diagram's continuous state with an adaptive embedded Runge-Kutta pair.
+
+    ``method`` is ``"dopri5"`` (Dormand-Prince 5(4), the default) or ``"bosh3"``
+    (Bogacki-Shampine 3(2): cheaper steps, for loose tolerances).
 
     Discrete updates and breakpoints are step boundaries (hit exactly); publish events
     (the logger) run at their exact times on the step's cubic Hermite interpolant, so
@@ -340,7 +364,12 @@ class Simulator:
         atol: float = 1e-8,
         max_step: float = 0.02,
         event_time_tol: float = 1e-9,
+        method: str = "dopri5",
     ) -> None:
+        if method not in TABLEAUS:
+            raise ValueError(f"unknown integration method '{method}', choose from {sorted(TABLEAUS)}")
+        self.tableau = TABLEAUS[method]
+        self._exponent = -1.0 / self.tableau.error_order
         self.diagram = diagram
         self.rtol, self.atol, self.max_step, self.event_time_tol = rtol, atol, max_step, event_time_tol
         self.contexts: dict[str, Context] = {s.name: s.create_context() for s in diagram.systems}
@@ -375,7 +404,7 @@ class Simulator:
         self._breakpoints = sorted({t for s in diagram.systems for t in s.breakpoints})
         self.time = 0.0
         self._h = 1e-3
-        self._k = np.zeros((7, n))
+        self._k = np.zeros((len(self.tableau.c), n))
         self._fsal_valid = False
         self.stats = SimulatorStats()
         self._next_periodic = [e.offset for e, _ in self._periodic]
@@ -425,10 +454,11 @@ class Simulator:
         k = self._k
         if not self._fsal_valid:
             self._derivatives(t, x, k[0])
-        for i in range(1, 7):
-            self._derivatives(t + _C[i] * h, x + h * (_A[i] @ k[:i]), k[i])
-        x_new = x + h * (_B5 @ k)
-        err_vec = h * (_E @ k)
+        tab = self.tableau
+        for i in range(1, len(tab.c)):
+            self._derivatives(t + tab.c[i] * h, x + h * (tab.a[i] @ k[:i]), k[i])
+        x_new = x + h * (tab.b @ k)
+        err_vec = h * (tab.e @ k)
         scale = self.atol + self.rtol * np.maximum(np.abs(x), np.abs(x_new))
         err = float(np.sqrt(np.mean((err_vec / scale) ** 2))) if x.size else 0.0
         return x_new, err
@@ -458,7 +488,7 @@ class Simulator:
             x_new, err = self._try_step(self.time, x, h)
             if err > 1.0:
                 self.stats.rejected += 1
-                self._h = h * max(0.2, 0.9 * err**-0.2)
+                self._h = h * max(0.2, 0.9 * err**self._exponent)
                 self._fsal_valid = True  # k[0] is still the derivative at (t, x)
                 continue
             t_new = self.time + h
@@ -485,11 +515,11 @@ class Simulator:
                 x = x_new
                 self.time = t_new
                 self.x[:] = x
-                self._k[0] = self._k[6]
+                self._k[0] = self._k[-1]
                 self._fsal_valid = True
                 w_prev = w_new
                 self.stats.steps += 1
-                factor = 5.0 if err == 0 else min(5.0, 0.9 * err**-0.2)
+                factor = 5.0 if err == 0 else min(5.0, 0.9 * err**self._exponent)
                 self._h = max(h * factor, 1e-7)
             if self._run_due_periodic_events(updates_only=True):
                 x = self.x.copy()
@@ -520,7 +550,7 @@ class Simulator:
 
     def _hermite(self, x0: np.ndarray, x1: np.ndarray, h: float, s: float) -> np.ndarray:
         """Cubic Hermite interpolant of the step just taken, at fraction s of it."""
-        f0, f1 = self._k[0], self._k[6]
+        f0, f1 = self._k[0], self._k[-1]
         h00 = 2 * s**3 - 3 * s**2 + 1
         h10 = s**3 - 2 * s**2 + s
         h01 = -2 * s**3 + 3 * s**2

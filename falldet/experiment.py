@@ -34,7 +34,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import skops.io as sio
 from tqdm import tqdm
 
 from falldet.config import RunConfig, ScenarioConfig
@@ -180,6 +179,8 @@ def check_config(cfg: RunConfig) -> None:
 # ----------------------------------------------------------------------------- models
 def save_model(model: Any, path: Path) -> Path:
     """Save a fitted detector with skops (no pickle)."""
+    import skops.io as sio  # lazily (2 s): a config error should not wait for it
+
     path.parent.mkdir(parents=True, exist_ok=True)
     sio.dump(model, path)
     return path
@@ -191,6 +192,8 @@ def load_model(path: str | Path) -> Any:
     skops lists the types it does not trust by default; anything beyond
     :data:`TRUSTED_MODEL_TYPES` (and skops' own defaults: numpy, scikit-learn) is refused.
     """
+    import skops.io as sio
+
     untrusted = sio.get_untrusted_types(file=path)
     unexpected = sorted(set(untrusted) - TRUSTED_MODEL_TYPES)
     if unexpected:

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import dcor
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.multiclass import check_classification_targets, type_of_target
@@ -31,6 +30,8 @@ def distance_correlation_matrix(samples: np.ndarray) -> np.ndarray:
     Uses dcor's O(n log n) ``method="avl"`` for each 1-D pair. A constant column is
     uncorrelated with everything (0 off the diagonal).
     """
+    import dcor  # lazily: its numba kernels take seconds to import
+
     samples = np.asarray(samples, dtype=float)
     d = samples.shape[1]
     r = np.eye(d)

@@ -128,3 +128,20 @@ def test_rigid_and_compliant_agree_on_falls(robot, make_cfg) -> None:
     # the range is interesting: each fault type has both outcomes
     for fault in magnitudes:
         assert {o[2] for o in outcomes if o[0] == fault} == {True, False}, outcomes
+
+
+def test_coulomb_cone_holds_and_the_foot_slides_on_a_slippery_floor(robot, make_cfg) -> None:
+    """mu = 0.15: the ground force stays in the friction cone; at the bound the foot slides (and balances momentum)."""
+    mu = 0.15
+    cfg = make_cfg(**{"plant.friction": mu, "fault.magnitude": 700.0, "fault.onset": 0.3, "sim.t_final": 3.0,
+                      "sim.record_period": 0.001})
+    traj = simulate(cfg, robot)
+    s = traj.samples
+    tangential = np.abs(s.f_heel_x + s.f_toe_x)
+    normal = s.f_heel_z + s.f_toe_z
+    assert np.all(tangential <= mu * normal + 1e-6 * robot.mass * G)
+    at_bound = np.isclose(tangential, mu * normal, rtol=1e-9, atol=1e-9) & (normal > 1.0)
+    assert at_bound.sum() > 10  # it did slide
+    assert any("friction_limit" in name for _, name in traj.simulator.stats.events)
+    sliding = s[at_bound & (s.contact_mode == 0)]  # flat and sliding: the whole foot moves along x
+    assert len(sliding) and (np.abs(sliding["v_foot_x"]) > 1e-4).mean() > 0.9

@@ -223,12 +223,17 @@ class RigidContact:
         return mode
 
     def select_mode(self, fd: FootDynamics, mode: RigidMode, q: np.ndarray, v: np.ndarray,
-                    tau: np.ndarray, f_ext: np.ndarray) -> RigidMode:
+                    tau: np.ndarray, f_ext: np.ndarray, event: int | None = None) -> RigidMode:
         """After an event: impact the points that touch down, then pick a consistent mode.
 
         Candidates are the subsets of the touching points, largest first; a candidate is
         consistent when its normal forces are compressive, its released points do not
         accelerate into the ground, and friction is inside the cone (else it slides).
+        ``event`` is the index of the witness that fired (see :meth:`witness_values`): at
+        the crossing its value is zero to round-off, so the state it rules out (the
+        unloading point held, sticking at the friction limit) is excluded outright;
+        otherwise round-off could keep it, with the witness no longer armed to see the
+        force turn tensile or the friction leave the cone.
         """
         fd.update(q, v)
         touching = (bool(fd.pos[1] <= self.ground_tol), bool(fd.pos[3] <= self.ground_tol))
@@ -239,10 +244,16 @@ class RigidContact:
         candidates = [(h, t) for h in (True, False) for t in (True, False)
                       if (touching[HEEL] or not h) and (touching[TOE] or not t)]
         candidates.sort(key=lambda c: -(c[0] + c[1]))
+        if event == 0:  # the heel's normal force reached zero: it lets go
+            candidates = [c for c in candidates if not c[0]]
+        elif event == 1:
+            candidates = [c for c in candidates if not c[1]]
         qdd, forces = np.zeros_like(v), np.zeros(4)
         for heel_on, toe_on in candidates:
             contact = _ACTIVE_TO_MODE[(heel_on, toe_on)]
             for slip in self._slip_options(mode, contact):
+                if event == 4 and slip == 0 and contact == mode.contact:
+                    continue  # at the friction limit: this contact slides
                 trial = RigidMode(contact, slip, fd.pos[0::2])
                 self.solve(fd, trial, tau, f_ext, qdd, forces)
                 if self._consistent(fd, trial, qdd, forces, touching):

@@ -60,13 +60,17 @@ class Witness:
     ``function(context)`` returns one value per name (a group is evaluated in one call,
     so a block can share work between them). ``direction`` is +1 (rising through
     zero), -1 (falling) or 0 (either). ``handler(context, index)`` runs at the crossing
-    of ``names[index]`` and may change discrete and continuous state (an impact map).
+    of ``names[index]`` and may change discrete and continuous state (an impact map);
+    if it returns True, the simulator brings every output up to date and calls it again
+    (until it returns False, at most five times), so a decision that depends on inputs
+    computed from the new state (a mode chosen with the PD torque after an impact) is
+    made with those inputs.
     """
 
     system: System
     names: tuple[str, ...]
     function: Callable[[Context], np.ndarray]
-    handler: Callable[[Context, int], None]
+    handler: Callable[[Context, int], bool | None]
     direction: int = -1
 
 
@@ -151,7 +155,7 @@ class System:
         self,
         names: tuple[str, ...],
         function: Callable[[Context], np.ndarray],
-        handler: Callable[[Context, int], None],
+        handler: Callable[[Context, int], bool | None],
         direction: int = -1,
     ) -> None:
         """Declare a group of witness functions evaluated together (see :class:`Witness`)."""
@@ -505,7 +509,12 @@ class Simulator:
                 group, member = self._witness_index[index]
                 witness, ctx = self._witnesses[group]
                 self.evaluate_all_outputs()
-                witness.handler(ctx, member)
+                # A handler that changed state (an impact map, a mode) returns True to run again once
+                # the outputs reflect that change: feedthrough inputs such as a PD torque depend on it.
+                for _ in range(5):
+                    if not witness.handler(ctx, member):
+                        break
+                    self.evaluate_all_outputs()
                 x = self.x.copy()  # the handler may apply an impact map
                 self.stats.events.append((t_event, f"{witness.system.name}.{witness.names[member]}"))
                 w_prev = self._witness_values(self.time, x)

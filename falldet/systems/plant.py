@@ -122,9 +122,17 @@ class BipedPlant(System):
         self._solve(ctx)
         return self.contact.witness_values(self.dyn, ctx.discrete, self._forces)
 
-    def _on_rigid_event(self, ctx: Context, index: int) -> None:
+    def _on_rigid_event(self, ctx: Context, index: int) -> bool:
+        """Impact and new mode; True (ask to be called again) while the mode or velocity changes.
+
+        The mode's consistency check uses the torque input, which depends on the velocity
+        an impact just changed; the second call sees the torque of the post-impact state.
+        """
         q, v = ctx.x[: self.nq], ctx.x[self.nq: 2 * self.nq]
-        ctx.discrete = self.contact.select_mode(self.dyn, ctx.discrete, q, v, ctx.inputs[0], ctx.inputs[1])
+        before, v_before = ctx.discrete, v.copy()
+        ctx.discrete = self.contact.select_mode(self.dyn, before, q, v, ctx.inputs[0], ctx.inputs[1], index)
+        changed = (ctx.discrete.contact, ctx.discrete.slip) != (before.contact, before.slip)
+        return changed or not np.array_equal(v, v_before)
 
     def _heights(self, ctx: Context) -> np.ndarray:
         self.dyn.update(ctx.x[: self.nq], ctx.x[self.nq: 2 * self.nq])

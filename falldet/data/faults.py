@@ -32,12 +32,13 @@ class DatasetConfig:
     fault_types: list[str] = field(default_factory=lambda: ["abrupt", "incipient"])
     direction: str = "forward"  # forward | both (sign drawn per trajectory)
     t_final: float = 8.0  # s: the 2 s transient cut plus the 6 s kept of safe trajectories
-    # Provisional ranges for our robot (paper: 0-320 N abrupt, 0-46 N incipient, 0-159 N pre-push):
-    # chosen around the measured fall thresholds (571 N abrupt, 61 N incipient at 0.075 s / 1 s)
-    # and heel-lift thresholds (467 N, 50 N) so about half fall and half of the safe ones lift.
-    abrupt: FaultRanges = field(default_factory=lambda: FaultRanges([360.0, 780.0], [2.5, 3.5], 0.075))
-    incipient: FaultRanges = field(default_factory=lambda: FaultRanges([40.0, 82.0], [2.0, 3.5], 1.0))
-    prepush_magnitude: list[float] = field(default_factory=lambda: [0.0, 150.0])
+    # Ranges for our robot (paper: 0-320 N abrupt, 0-46 N incipient, 0-159 N pre-push), as
+    # `+experiment=calibrate` found them (conf/dataset/calibrated.yaml, which the app uses):
+    # around the fall thresholds (610 N abrupt, 61 N incipient) and heel-lift thresholds
+    # (467 N, 50 N) so that about half fall and half of the safe ones lift.
+    abrupt: FaultRanges = field(default_factory=lambda: FaultRanges([323.7, 896.4], [2.5, 3.5], 0.075))
+    incipient: FaultRanges = field(default_factory=lambda: FaultRanges([39.7, 82.0], [2.0, 3.5], 1.0))
+    prepush_magnitude: list[float] = field(default_factory=lambda: [0.0, 233.7])
     prepush_duration: float = 0.075
     root: str = "outputs/datasets"  # cache directory, relative to the working directory
 

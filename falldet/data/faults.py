@@ -36,8 +36,8 @@ class DatasetConfig:
     # `+experiment=calibrate` found them (conf/dataset/calibrated.yaml, which the app uses):
     # around the fall thresholds (610 N abrupt, 61 N incipient) and heel-lift thresholds
     # (467 N, 50 N) so that about half fall and half of the safe ones lift.
-    abrupt: FaultRanges = field(default_factory=lambda: FaultRanges([323.7, 896.4], [2.5, 3.5], 0.075))
-    incipient: FaultRanges = field(default_factory=lambda: FaultRanges([39.7, 82.0], [2.0, 3.5], 1.0))
+    abrupt: FaultRanges = field(default_factory=lambda: FaultRanges([324.2, 896.5], [2.5, 3.5], 0.075))
+    incipient: FaultRanges = field(default_factory=lambda: FaultRanges([40.1, 82.0], [2.0, 3.5], 1.0))
     prepush_magnitude: list[float] = field(default_factory=lambda: [0.0, 233.7])
     prepush_duration: float = 0.075
     root: str = "outputs/datasets"  # cache directory, relative to the working directory

@@ -76,8 +76,8 @@ class EvalConfig:
     tlt_step: float = 0.03
     #: "top_down": scan the grid from tlt_max down, stop at the first feasible value (exact grid answer);
     #: "grid": evaluate every grid value (exact, and gives the whole FPR/FNR curve);
-    #: "coarse_to_fine": every coarse_factor-th value, then refine above the best (assumes the feasible
-    #: TLTs form an interval at least one coarse step wide).
+    #: "coarse_to_fine": every coarse_factor-th value from the top, then bisect above the best feasible one
+    #: (exact when the feasible TLTs form an interval at least one coarse step wide).
     search: Literal["top_down", "grid", "coarse_to_fine"] = "top_down"
     coarse_factor: int = 5
     t_transient: float = 2.0
@@ -365,7 +365,7 @@ def search_training_lead_time(
                 break
     else:
         step = max(1, int(cfg.coarse_factor))
-        coarse = sorted(set(range(0, top + 1, step)) | {top})
+        coarse = sorted(set(range(top, -1, -step)) | {0})  # aligned on the top: no near-duplicate there
         for i in reversed(coarse):
             if run(i).feasible:
                 best = i
@@ -376,11 +376,16 @@ def search_training_lead_time(
                     best = i
                     break
         else:
-            upper = min((c for c in coarse if c > best), default=best + 1)
-            for i in range(upper - 1, best, -1):
-                if run(i).feasible:
-                    best = i
-                    break
+            # Bisect between the best feasible coarse point and the next (infeasible) one: under the
+            # interval assumption, feasibility there is a step from feasible to infeasible.
+            lo, hi = best, min((c for c in coarse if c > best), default=best + 1)
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if run(mid).feasible:
+                    lo = mid
+                else:
+                    hi = mid
+            best = lo
     feasible = best is not None
     if best is None:
         for i in range(top + 1):

@@ -237,10 +237,15 @@ def relevance_table(
     trajectories: pd.DataFrame,
     *,
     t_min: float,
+    selected: tuple[str, ...] = (),
     max_samples: int = MAX_RELEVANCE_SAMPLES,
     seed: int = 0,
 ) -> pd.DataFrame:
-    """dcor of every candidate feature with the remaining lead time, on a seeded subsample of the falling samples."""
+    """dcor of every candidate feature with the remaining lead time, on a seeded subsample of the falling samples.
+
+    Columns ``feature, dcor, in_detectors`` (the feature is in ``selected``), ``n_samples``
+    (used) and ``n_samples_total`` (falling samples after ``t_min``).
+    """
     falls = trajectories.loc[trajectories["fell"].astype(bool), "trajectory_id"]
     rows = features_df[features_df["trajectory_id"].isin(falls) & (features_df["t"] >= t_min)]
     n_total = len(rows)
@@ -248,8 +253,7 @@ def relevance_table(
         rng = np.random.default_rng(seed)
         rows = rows.iloc[np.sort(rng.choice(n_total, max_samples, replace=False))]
     table = feature_relevance(rows, trajectories, [f for f in FEATURES_ALL if f in rows.columns], t_min=t_min)
-    table["in_detectors"] = False
-    return table.assign(n_samples=len(rows), n_samples_total=n_total)
+    return table.assign(in_detectors=table["feature"].isin(selected), n_samples=len(rows), n_samples_total=n_total)
 
 
 def summary_lines(evaluations: dict[str, Evaluation]) -> list[str]:
@@ -282,8 +286,8 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
         robot = Robot.from_urdf(cfg.robot.urdf or None)
         features_df = compute_features(samples, robot)
     with timings.stage("relevance"):
-        relevance = relevance_table(features_df, trajectories, t_min=ecfg.t_transient, seed=ecfg.seed)
-        relevance["in_detectors"] = relevance["feature"].isin(ecfg.features)
+        relevance = relevance_table(features_df, trajectories, t_min=ecfg.t_transient, selected=ecfg.features,
+                                    seed=ecfg.seed)
         relevance.to_csv(run_dir / "feature_relevance.csv", index=False)
     with timings.stage("windows"):
         windows = prepare_windows(features_df, trajectories, ecfg)

@@ -111,7 +111,7 @@ class EvalSettings:
     training_lead_time: float | None = None  # fix the TLT instead of searching
     search: str = "coarse_to_fine"  # top_down | grid | coarse_to_fine
     seed: int = 0
-    train_stride: int = 1  # fit on every k-th window of each training trajectory (1: all, as the paper)
+    train_stride: int = 2  # fit on every k-th window per training trajectory (1: all, the paper); docs/results.md
     n_jobs: int = 2  # folds evaluated in parallel (joblib processes; -1: all cores)
 
 

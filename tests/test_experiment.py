@@ -49,21 +49,36 @@ def strict_json(path: Path) -> dict:
 
 
 @pytest.fixture(scope="session")
-def workdir(tmp_path_factory) -> Path:
-    return tmp_path_factory.mktemp("experiment")
+def workdir(tmp_path_factory, request) -> Path:
+    """One working directory for the session, shared by pytest-xdist workers (their base temp dirs are siblings)."""
+    base = tmp_path_factory.getbasetemp()
+    root = base.parent if hasattr(request.config, "workerinput") else base
+    path = root / "experiment"
+    path.mkdir(exist_ok=True)
+    return path
 
 
 @pytest.fixture(scope="session")
 def small_run(workdir) -> dict:
-    """Run ``+experiment=abrupt`` in the small configuration once; the data set is cached under workdir/datasets."""
-    start = time.perf_counter()
-    result = run_app(workdir, "+experiment=abrupt", *SMALL, f"dataset.root={workdir / 'datasets'}")
-    wall = time.perf_counter() - start
-    assert result.returncode == 0, result.stderr[-3000:]
-    match = re.search(r"^run dir: (.+)$", result.stdout, re.MULTILINE)
-    assert match, result.stdout
-    run_dir = Path(match.group(1))
-    return {"dir": run_dir, "stdout": result.stdout, "wall": wall, "results": strict_json(run_dir / "results.json")}
+    """Run ``+experiment=abrupt`` in the small configuration once (per session, across xdist workers).
+
+    The data set is cached under workdir/datasets; a file lock makes the other workers wait
+    for the first one's run and reuse it.
+    """
+    with dataset_lock(workdir, "small_run"):
+        marker = workdir / "small_run.json"
+        if not marker.exists():
+            start = time.perf_counter()
+            result = run_app(workdir, "+experiment=abrupt", *SMALL, f"dataset.root={workdir / 'datasets'}")
+            wall = time.perf_counter() - start
+            assert result.returncode == 0, result.stderr[-3000:]
+            match = re.search(r"^run dir: (.+)$", result.stdout, re.MULTILINE)
+            assert match, result.stdout
+            marker.write_text(json.dumps({"dir": match.group(1), "stdout": result.stdout, "wall": wall}))
+        info = json.loads(marker.read_text())
+    run_dir = Path(info["dir"])
+    return {"dir": run_dir, "stdout": info["stdout"], "wall": info["wall"],
+            "results": strict_json(run_dir / "results.json")}
 
 
 def test_small_configuration_writes_everything_in_time(small_run, workdir) -> None:

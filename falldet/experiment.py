@@ -21,7 +21,6 @@
 
 from __future__ import annotations
 
-import fcntl
 import json
 import logging
 import math
@@ -202,27 +201,12 @@ def load_model(path: str | Path) -> Any:
 
 
 # ----------------------------------------------------------------------------- stages
-@contextmanager
-def dataset_lock(root: Path, key: str) -> Iterator[None]:
-    """An exclusive file lock per data set, so parallel sweep jobs do not simulate the same data twice."""
-    root.mkdir(parents=True, exist_ok=True)
-    with open(root / f".{key}.lock", "w") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-
-
 def load_dataset(cfg: RunConfig, config_yaml: str) -> tuple[Path, pd.DataFrame, pd.DataFrame]:
     """``(directory, trajectories, samples)`` of the experiment's fault types, generating the data set if missing."""
-    from falldet.data.generate import dataset_key, generate_dataset
+    from falldet.data.generate import generate_dataset
     from falldet.data.store import read_dataset
 
-    scenario = scenario_of(cfg)
-    root = Path(cfg.dataset.root)
-    with dataset_lock(root, dataset_key(scenario, cfg.dataset)):
-        directory = generate_dataset(scenario, cfg.dataset, config_yaml)
+    directory = generate_dataset(scenario_of(cfg), cfg.dataset, config_yaml)
     trajectories, samples = read_dataset(directory)
     keep = trajectories["fault_type"].isin(list(cfg.fault_types))
     trajectories = trajectories[keep].reset_index(drop=True)

@@ -25,9 +25,10 @@ import pytest
 import skops.io as sio
 from sklearn.preprocessing import FunctionTransformer
 
+from falldet.data.generate import dataset_lock
 from falldet.data.store import read_dataset
 from falldet.evaluation import PREDICTION_COLUMNS, EvalConfig, prepare_windows
-from falldet.experiment import TRUSTED_MODEL_TYPES, dataset_lock, load_model, to_jsonable
+from falldet.experiment import TRUSTED_MODEL_TYPES, load_model, to_jsonable
 from falldet.features import FEATURES_ALL, FEATURES_MAIN, compute_features
 
 SMALL = ("dataset.n_per_fault=40", "eval.n_folds=2", "eval.tlt_step=0.3")

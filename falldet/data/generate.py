@@ -11,9 +11,12 @@ reported by name and simulated again.
 from __future__ import annotations
 
 import copy
+import fcntl
 import hashlib
 import json
 import logging
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
 
@@ -100,12 +103,34 @@ def _chunk_ok(directory: Path, index: int, expected_ids: list[int]) -> bool:
     return True
 
 
+@contextmanager
+def dataset_lock(root: Path, key: str) -> Iterator[None]:
+    """An exclusive file lock per data set, so parallel jobs (a sweep) do not simulate the same data twice."""
+    root.mkdir(parents=True, exist_ok=True)
+    with open(root / f".{key}.lock", "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
 def generate_dataset(scenario: ScenarioConfig, dataset: DatasetConfig, config_yaml: str = "",
                      progress: bool = True) -> Path:
-    """Return the data set directory, simulating whatever is not already cached."""
+    """Return the data set directory, simulating whatever is not already cached.
+
+    Holds the data set's lock throughout: a second process asking for the same data waits,
+    then finds it cached.
+    """
     validate_dataset_config(dataset)
     root = Path(dataset.root)
-    directory = root / dataset_key(scenario, dataset)
+    key = dataset_key(scenario, dataset)
+    with dataset_lock(root, key):
+        return _generate_locked(scenario, dataset, root / key, config_yaml, progress)
+
+
+def _generate_locked(scenario: ScenarioConfig, dataset: DatasetConfig, directory: Path, config_yaml: str,
+                     progress: bool) -> Path:
     final = directory / "trajectories.parquet"
     if final.exists() and (directory / "samples.parquet").exists():
         return directory

@@ -22,7 +22,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from falldet import CONF_DIR
-from falldet.config import ScenarioConfig, register_configs
+from falldet.config import register_configs
 from falldet.data.faults import sample_faults
 from falldet.data.generate import generate_dataset
 from falldet.data.store import read_dataset
@@ -62,7 +62,7 @@ def main() -> None:
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
         cfg = OmegaConf.to_object(compose("config", overrides=[
             "+experiment=dataset", f"dataset.n_per_fault={args.n_per_fault}", f"dataset.n_jobs={args.n_jobs}"]))
-    scenario = ScenarioConfig(**{k: getattr(cfg, k) for k in ScenarioConfig.__dataclass_fields__})
+    scenario = cfg.scenario()
     dataset = cfg.dataset
     with tempfile.TemporaryDirectory() as tmp:
         dataset.root = tmp

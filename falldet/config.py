@@ -140,6 +140,10 @@ class RunConfig(ScenarioConfig):
     detectors: list[str] = field(default_factory=lambda: ["svm", "ward"])
     fault_types: list[str] = field(default_factory=lambda: ["abrupt", "incipient"])  # trajectories an experiment uses
 
+    def scenario(self) -> ScenarioConfig:
+        """The scenario part alone: what each trajectory is simulated with."""
+        return ScenarioConfig(**{k: getattr(self, k) for k in ScenarioConfig.__dataclass_fields__})
+
 
 def register_configs() -> None:
     """Register the schema with Hydra's ConfigStore (conf/config.yaml extends it)."""

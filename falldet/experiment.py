@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from falldet.config import RunConfig, ScenarioConfig
+from falldet.config import RunConfig
 from falldet.detectors import SVMDetector, WardEffortDetector
 from falldet.evaluation import EvalConfig, Evaluation, evaluate_detector, prepare_windows, split_folds
 from falldet.features import FEATURES_ALL, compute_features, feature_relevance
@@ -97,11 +97,6 @@ def write_json(obj: Any, path: Path) -> Path:
     """Strict JSON (``allow_nan=False``: a NaN that slipped through is an error, not invalid JSON)."""
     path.write_text(json.dumps(to_jsonable(obj), indent=2, allow_nan=False) + "\n", encoding="utf-8")
     return path
-
-
-def scenario_of(cfg: RunConfig) -> ScenarioConfig:
-    """The scenario part of the run config (what the data set's trajectories are simulated with)."""
-    return ScenarioConfig(**{k: getattr(cfg, k) for k in ScenarioConfig.__dataclass_fields__})
 
 
 def eval_config(cfg: RunConfig) -> EvalConfig:
@@ -206,7 +201,7 @@ def load_dataset(cfg: RunConfig, config_yaml: str) -> tuple[Path, pd.DataFrame, 
     from falldet.data.generate import generate_dataset
     from falldet.data.store import read_dataset
 
-    directory = generate_dataset(scenario_of(cfg), cfg.dataset, config_yaml)
+    directory = generate_dataset(cfg.scenario(), cfg.dataset, config_yaml)
     trajectories, samples = read_dataset(directory)
     keep = trajectories["fault_type"].isin(list(cfg.fault_types))
     trajectories = trajectories[keep].reset_index(drop=True)
@@ -371,6 +366,5 @@ __all__ = [
     "relevance_table",
     "run_experiment",
     "save_model",
-    "scenario_of",
     "to_jsonable",
 ]

@@ -10,7 +10,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from falldet import CONF_DIR
-from falldet.config import ScenarioConfig, register_configs
+from falldet.config import RunConfig, register_configs
 from falldet.data.store import DatasetError
 from falldet.robot import URDFError
 from falldet.scenario import ConfigError
@@ -23,35 +23,25 @@ def run_dir() -> Path:
     return Path(HydraConfig.get().runtime.output_dir)
 
 
-def scenario_config(cfg: DictConfig) -> ScenarioConfig:
-    """The typed scenario part of the app config."""
-    plain = OmegaConf.to_object(cfg)
-    return ScenarioConfig(**{k: getattr(plain, k) for k in ScenarioConfig.__dataclass_fields__})
-
-
-def job_simulate(cfg: DictConfig) -> None:
+def job_simulate(cfg: RunConfig, config_yaml: str) -> None:
     from falldet.data.simulate_one import simulate_to_dataset
 
-    out = run_dir() / "dataset"
-    line = simulate_to_dataset(scenario_config(cfg), out, OmegaConf.to_yaml(cfg))
-    print(line)
+    print(simulate_to_dataset(cfg.scenario(), run_dir() / "dataset", config_yaml))
 
 
-def job_dataset(cfg: DictConfig) -> None:
+def job_dataset(cfg: RunConfig, config_yaml: str) -> None:
     from falldet.data.generate import generate_dataset
 
-    plain = OmegaConf.to_object(cfg)
-    directory = generate_dataset(scenario_config(cfg), plain.dataset, OmegaConf.to_yaml(cfg))
+    directory = generate_dataset(cfg.scenario(), cfg.dataset, config_yaml)
     print((directory / "report.txt").read_text(), end="")
     print(f"dataset: {directory.resolve()}")
 
 
-def job_calibrate(cfg: DictConfig) -> None:
+def job_calibrate(cfg: RunConfig, config_yaml: str) -> None:
     from falldet.data.calibrate import PAPER_RANGES, calibrate, calibration_yaml
     from falldet.data.store import write_text_atomic
 
-    plain = OmegaConf.to_object(cfg)
-    proposal, measured = calibrate(scenario_config(cfg), plain.dataset, n_jobs=plain.dataset.n_jobs)
+    proposal, measured = calibrate(cfg.scenario(), cfg.dataset, n_jobs=cfg.dataset.n_jobs)
     text = calibration_yaml(proposal, measured)
     write_text_atomic(text, run_dir() / "calibrated.yaml")
     target = CONF_DIR / "dataset" / "calibrated.yaml"
@@ -65,10 +55,10 @@ def job_calibrate(cfg: DictConfig) -> None:
     print(f"written to {target} (data set configs use it) and {run_dir() / 'calibrated.yaml'}")
 
 
-def job_experiment(cfg: DictConfig) -> None:
+def job_experiment(cfg: RunConfig, config_yaml: str) -> None:
     from falldet.experiment import run_experiment
 
-    run_experiment(OmegaConf.to_object(cfg), run_dir(), OmegaConf.to_yaml(cfg))
+    run_experiment(cfg, run_dir(), config_yaml)
 
 
 JOBS = {"simulate": job_simulate, "dataset": job_dataset, "calibrate": job_calibrate, "abrupt": job_experiment,
@@ -82,7 +72,7 @@ def main(cfg: DictConfig) -> None:
     if cfg.job not in JOBS:
         sys.exit(f"error: unknown job '{cfg.job}'; known: {sorted(JOBS)}")
     try:
-        JOBS[cfg.job](cfg)
+        JOBS[cfg.job](OmegaConf.to_object(cfg), OmegaConf.to_yaml(cfg))
     except (ConfigError, URDFError, DatasetError, ValueError) as exc:
         sys.exit(f"error: {exc}")
 

@@ -88,6 +88,11 @@ _ACTIVE_TO_MODE = {(True, True): ContactMode.FLAT, (True, False): ContactMode.HE
                    (False, True): ContactMode.TOE, (False, False): ContactMode.FLIGHT}
 
 
+def mode_of_contacts(heel_on: bool, toe_on: bool) -> ContactMode:
+    """The contact mode in which exactly these points touch the ground."""
+    return _ACTIVE_TO_MODE[(heel_on, toe_on)]
+
+
 class RigidMode:
     """Discrete state of the rigid contact: held points, slip direction, anchors.
 
@@ -335,4 +340,4 @@ class CompliantContact:
 
     @staticmethod
     def mode_of(forces: np.ndarray) -> ContactMode:
-        return _ACTIVE_TO_MODE[(bool(forces[1] > 0.0), bool(forces[3] > 0.0))]
+        return mode_of_contacts(bool(forces[1] > 0.0), bool(forces[3] > 0.0))

@@ -12,7 +12,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from falldet.robot import Robot
-from falldet.systems.contact import CompliantContact, ContactMode, FootDynamics, RigidContact, RigidMode
+from falldet.systems.contact import CompliantContact, FootDynamics, RigidContact, RigidMode, mode_of_contacts
 from falldet.systems.framework import Context, System
 
 
@@ -60,12 +60,7 @@ class BipedPlant(System):
             return None
         self.dyn.update(self.q0, self.v0)
         heel_down, toe_down = (bool(self.dyn.pos[i] <= self.contact.ground_tol) for i in (1, 3))
-        table = {(True, True): ContactMode.FLAT, (True, False): ContactMode.HEEL,
-                 (False, True): ContactMode.TOE, (False, False): ContactMode.FLIGHT}
-        return RigidMode(table[(heel_down, toe_down)], 0, self.dyn.pos[0::2])
-
-    def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return x[: self.nq], x[self.nq: 2 * self.nq]
+        return RigidMode(mode_of_contacts(heel_down, toe_down), 0, self.dyn.pos[0::2])
 
     # ------------------------------------------------------------------ dynamics
     def _solve(self, ctx: Context) -> None:

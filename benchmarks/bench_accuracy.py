@@ -13,9 +13,8 @@ import time
 
 import numpy as np
 
-from falldet.config import ScenarioConfig
-from falldet.robot import Robot
-from falldet.scenario import simulate
+from falldet.model import Robot
+from falldet.sim.scenario import ScenarioConfig, simulate
 
 CASES = [(520, "abrupt", 3.0), (580, "abrupt", 2.7), (700, "abrupt", 3.3),
          (55, "incipient", 2.5), (62, "incipient", 3.0), (75, "incipient", 2.2)]

@@ -22,11 +22,11 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from falldet import CONF_DIR
-from falldet.config import register_configs
 from falldet.data.faults import sample_faults
 from falldet.data.generate import generate_dataset
 from falldet.data.store import read_dataset
-from falldet.scenario import simulate
+from falldet.experiments.config import register_configs
+from falldet.sim.scenario import simulate
 
 
 def tree_rss_bytes(root_pid: int) -> int:

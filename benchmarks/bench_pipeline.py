@@ -8,7 +8,7 @@ run. Prints
 - the stage table from the run's ``timings.json`` (data set, features, relevance,
   windows; per detector and fold: TLT search wall time, number of fits, time in fits,
   time scoring train + validation, test evaluation);
-- the per-sample time of :class:`falldet.detectors.OnlineDetector` (median, 90th and
+- the per-sample time of :class:`falldet.learn.detectors.OnlineDetector` (median, 90th and
   99th percentile over every sample of the fold-1 test trajectories), for each detector,
   streaming the real feature samples through the saved fold-1 model, and checks that
   the streamed declarations equal ``predictions.parquet``.
@@ -34,11 +34,11 @@ import numpy as np
 import pandas as pd
 
 from falldet.data.store import read_dataset
-from falldet.detectors import OnlineDetector
-from falldet.evaluation import EvalConfig
-from falldet.experiment import load_model
-from falldet.features import compute_features
-from falldet.windows import select_samples
+from falldet.experiments.runner import load_model
+from falldet.learn.detectors import OnlineDetector
+from falldet.learn.evaluation import EvalConfig
+from falldet.learn.features import compute_features
+from falldet.learn.windows import select_samples
 
 TARGET_US = {"svm": 1000.0, "ward": 50.0}
 

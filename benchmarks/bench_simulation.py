@@ -16,8 +16,7 @@ import time
 import numpy as np
 
 from falldet import DEFAULT_URDF
-from falldet.config import ScenarioConfig
-from falldet.scenario import simulate
+from falldet.sim.scenario import ScenarioConfig, simulate
 
 
 def run_falldet(contact: str, magnitude: float, t_final: float) -> tuple[float, str]:

@@ -16,4 +16,4 @@ hydra:
   # After a multirun (-m), sweep_summary.csv / .png in the sweep dir (falldet/sweep.py).
   callbacks:
     sweep_summary:
-      _target_: falldet.sweep.SweepSummary
+      _target_: falldet.experiments.sweep.SweepSummary

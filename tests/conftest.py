@@ -6,8 +6,8 @@ import copy
 
 import pytest
 
-from falldet.config import ScenarioConfig
-from falldet.robot import Robot
+from falldet.model import Robot
+from falldet.sim.scenario import ScenarioConfig
 
 
 @pytest.fixture(scope="session")

@@ -9,7 +9,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from falldet.data.store import SAMPLES_COLUMNS, TRAJECTORY_COLUMNS, read_dataset
+from falldet.data.store import read_dataset
+from falldet.schema import SAMPLES_COLUMNS, TRAJECTORY_COLUMNS
 
 
 def run_app(tmp_path: Path, *overrides: str) -> subprocess.CompletedProcess:

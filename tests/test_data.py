@@ -14,10 +14,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from falldet.config import ScenarioConfig
 from falldet.data.faults import DatasetConfig, sample_faults
 from falldet.data.generate import dataset_key, generate_dataset
-from falldet.data.store import DatasetError, read_dataset, read_table
+from falldet.data.store import read_dataset, read_table
+from falldet.errors import DatasetError
+from falldet.sim.scenario import ScenarioConfig
 
 SMALL = {"n_per_fault": 3, "chunk_size": 2, "t_final": 4.5}
 

@@ -10,10 +10,10 @@ import pytest
 from conftest_learning import FEATURES, make_dataset
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from falldet.detectors import OnlineDetector, SVMDetector, WardEffortDetector
-from falldet.detectors.ward import distance_correlation_matrix, regularized_inverse
-from falldet.evaluation import EvalConfig, declaration_index, faulty_from_decision, prepare_windows
-from falldet.labels import window_labels
+from falldet.learn.detectors import OnlineDetector, SVMDetector, WardEffortDetector
+from falldet.learn.detectors.ward import distance_correlation_matrix, regularized_inverse
+from falldet.learn.evaluation import EvalConfig, declaration_index, faulty_from_decision, prepare_windows
+from falldet.learn.labels import window_labels
 
 
 # --------------------------------------------------------------------------- scikit-learn conformance

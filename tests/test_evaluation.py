@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 from conftest_learning import FEATURES, make_dataset
 
-from falldet.detectors import SVMDetector, WardEffortDetector
-from falldet.evaluation import (
+from falldet.learn.detectors import SVMDetector, WardEffortDetector
+from falldet.learn.evaluation import (
     PREDICTION_COLUMNS,
     EvalConfig,
     classify_outcomes,
@@ -24,7 +24,7 @@ from falldet.evaluation import (
     thin_windows,
     trajectory_outcomes,
 )
-from falldet.windows import Windows
+from falldet.learn.windows import Windows
 
 
 # --------------------------------------------------------------------------- declarations
@@ -211,7 +211,7 @@ def test_fixed_training_lead_time(pendulum):
 
 # --------------------------------------------------------------------------- report
 def test_report_tables_and_figures(pendulum, tmp_path):
-    from falldet.report import plot_decisions, plot_lead_time_histogram, write_results_md
+    from falldet.experiments.report import plot_decisions, plot_lead_time_histogram, write_results_md
 
     feats, traj, windows = pendulum
     cfg = EvalConfig(features=FEATURES, n_folds=2, tlt=0.6)

@@ -27,9 +27,10 @@ from sklearn.preprocessing import FunctionTransformer
 
 from falldet.data.generate import dataset_lock
 from falldet.data.store import read_dataset
-from falldet.evaluation import PREDICTION_COLUMNS, EvalConfig, prepare_windows
-from falldet.experiment import TRUSTED_MODEL_TYPES, load_model, to_jsonable
-from falldet.features import FEATURES_ALL, FEATURES_MAIN, compute_features
+from falldet.experiments.runner import TRUSTED_MODEL_TYPES, load_model, to_jsonable
+from falldet.learn.evaluation import EvalConfig, prepare_windows
+from falldet.learn.features import FEATURES_ALL, FEATURES_MAIN, compute_features
+from falldet.schema import PREDICTION_COLUMNS
 
 SMALL = ("dataset.n_per_fault=40", "eval.n_folds=2", "eval.tlt_step=0.3")
 FOLD_KEYS = {"fold", "training_lead_time", "fpr", "fnr", "early_alarm_rate", "mean_lead_time", "n_fall", "n_safe"}
@@ -121,7 +122,7 @@ def test_results_json_schema(small_run) -> None:
 
 
 def _outcome(row: pd.Series) -> str:
-    """The metric definitions (DESIGN.md section 4), written out independently of falldet.evaluation."""
+    """The metric definitions (DESIGN.md section 4), written out independently of falldet.learn.evaluation."""
     declared = not np.isnan(row.t_declare)
     if row.fell:
         if not declared or row.t_declare >= row.t_fall:
@@ -177,7 +178,7 @@ def test_models_reload_with_skops_and_reproduce_decisions(small_run) -> None:
         assert set(sio.get_untrusted_types(file=path)) <= TRUSTED_MODEL_TYPES
         detector, fold = path.stem.split("_fold")
         model = load_model(path)
-        assert type(model).__module__.startswith("falldet.detectors")
+        assert type(model).__module__.startswith("falldet.learn.detectors")
         ids = pred.loc[(pred["detector"] == detector) & (pred["fold"] == int(fold)), "trajectory_id"]
         test = windows.for_trajectories(ids.to_numpy())
         saved = decisions[(decisions["detector"] == detector) & (decisions["fold"] == int(fold))]

@@ -7,15 +7,14 @@ import pandas as pd
 import pinocchio as pin
 import pytest
 
-from falldet.features import (
+from falldet.learn.features import (
     FEATURES_ALL,
     FEATURES_MAIN,
-    V_NAMES,
-    center_of_pressure_x,
     compute_features,
     feature_relevance,
 )
-from falldet.robot import Q_NAMES, Robot
+from falldet.model import Robot, center_of_pressure
+from falldet.schema import Q_NAMES, V_NAMES
 
 Q0 = np.array([0.0, 0.0, 0.0, 0.05, -0.1, 0.1])
 AMPLITUDE = np.array([0.02, 0.01, 0.2, 0.1, 0.2, 0.3])
@@ -160,7 +159,7 @@ def test_center_of_pressure():
     toe = np.array([0.216, 0.216, 0.216, 0.3, 0.4])
     fh = np.array([100.0, 0.0, 0.0, -5.0, 30.0])
     ft = np.array([300.0, 50.0, 0.0, 10.0, 0.0])
-    cop = center_of_pressure_x(heel, toe, fh, ft)
+    cop = center_of_pressure(heel, toe, fh, ft)
     loaded = np.isfinite(cop)
     np.testing.assert_array_equal(loaded, [True, True, False, True, True])
     # The vertical forces have no moment about the CoP (a negative, pulling force counts as 0).

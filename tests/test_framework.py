@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from falldet.systems import Context, DiagramBuilder, DiagramError, Simulator, System
+from falldet.errors import DiagramError
+from falldet.sim import Context, DiagramBuilder, Simulator, System
 
 
 class Constant(System):

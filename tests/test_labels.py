@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from falldet.labels import window_labels
-from falldet.windows import make_windows, select_samples, unflatten
+from falldet.learn.labels import window_labels
+from falldet.learn.windows import make_windows, select_samples, unflatten
 
 PERIOD = 0.03
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from falldet.robot import Robot
-from falldet.scenario import build, simulate
-from falldet.systems import ContactMode
+from falldet.model import Robot
+from falldet.schema import ContactMode
+from falldet.sim.scenario import build, simulate
 
 G = 9.81
 

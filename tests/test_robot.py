@@ -8,7 +8,9 @@ import pytest
 import yourdfpy
 
 from falldet import DEFAULT_URDF
-from falldet.robot import Q_NAMES, Robot, URDFError, center_of_pressure
+from falldet.errors import URDFError
+from falldet.model import Robot, center_of_pressure
+from falldet.schema import Q_NAMES
 
 H, M = 1.75, 75.0  # the body height and mass the URDF comment states
 # Winter's table: (mass fraction, doubled for the two lumped legs; length fraction of H)

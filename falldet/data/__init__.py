@@ -1,1 +1,3 @@
-"""Data sets: the Parquet store (and, later, fault sampling, generation and calibration)."""
+"""The data layer: fault sampling, parallel cached generation of simulated data sets,
+the Parquet store and the calibration of the push ranges. Depends on :mod:`falldet.sim`.
+"""

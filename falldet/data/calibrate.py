@@ -17,10 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 from joblib import Parallel, delayed
 
-from falldet.config import ScenarioConfig
 from falldet.data.faults import DatasetConfig
-from falldet.robot import Robot
-from falldet.scenario import simulate
+from falldet.errors import ConfigError
+from falldet.model import Robot
+from falldet.sim.scenario import ScenarioConfig, simulate
 
 PAPER_RANGES = {"abrupt": 320.0, "incipient": 46.0, "prepush": 159.0}
 
@@ -49,7 +49,7 @@ def bisect(predicate, low: float, high: float, tol: float) -> float:
     if predicate(low):
         return low
     if not predicate(high):
-        raise ValueError(f"no threshold below {high}: raise the search bound")
+        raise ConfigError(f"no threshold below {high}: raise the search bound")
     while high - low > tol:
         mid = 0.5 * (low + high)
         low, high = (low, mid) if predicate(mid) else (mid, high)

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from falldet.errors import ConfigError
+
 
 @dataclass
 class FaultRanges:
@@ -56,28 +58,28 @@ class FaultDraw:
 def validate_dataset_config(cfg: DatasetConfig) -> None:
     """Clear errors for counts, ranges and names that make no sense."""
     if cfg.n_per_fault < 1:
-        raise ValueError(f"dataset.n_per_fault must be >= 1, got {cfg.n_per_fault}")
+        raise ConfigError(f"dataset.n_per_fault must be >= 1, got {cfg.n_per_fault}")
     if cfg.chunk_size < 1:
-        raise ValueError(f"dataset.chunk_size must be >= 1, got {cfg.chunk_size}")
+        raise ConfigError(f"dataset.chunk_size must be >= 1, got {cfg.chunk_size}")
     if cfg.t_final <= 0:
-        raise ValueError(f"dataset.t_final must be > 0, got {cfg.t_final}")
+        raise ConfigError(f"dataset.t_final must be > 0, got {cfg.t_final}")
     if cfg.direction not in ("forward", "both"):
-        raise ValueError(f"dataset.direction must be 'forward' or 'both', got '{cfg.direction}'")
+        raise ConfigError(f"dataset.direction must be 'forward' or 'both', got '{cfg.direction}'")
     for kind in cfg.fault_types:
         if kind not in ("abrupt", "incipient"):
-            raise ValueError(f"dataset.fault_types: unknown fault type '{kind}' (abrupt, incipient)")
+            raise ConfigError(f"dataset.fault_types: unknown fault type '{kind}' (abrupt, incipient)")
     ranges = {"dataset.prepush_magnitude": cfg.prepush_magnitude}
     for kind in ("abrupt", "incipient"):
         r: FaultRanges = getattr(cfg, kind)
         ranges[f"dataset.{kind}.magnitude"] = r.magnitude
         ranges[f"dataset.{kind}.onset"] = r.onset
         if r.duration <= 0:
-            raise ValueError(f"dataset.{kind}.duration must be > 0, got {r.duration}")
+            raise ConfigError(f"dataset.{kind}.duration must be > 0, got {r.duration}")
     for key, (low, high) in ranges.items():
         if low > high:
-            raise ValueError(f"{key}: range min {low} > max {high}")
+            raise ConfigError(f"{key}: range min {low} > max {high}")
         if low < 0:
-            raise ValueError(f"{key}: range must be >= 0, got [{low}, {high}]")
+            raise ConfigError(f"{key}: range must be >= 0, got [{low}, {high}]")
 
 
 def sample_faults(cfg: DatasetConfig) -> list[FaultDraw]:

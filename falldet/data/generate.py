@@ -1,4 +1,5 @@
-"""Parallel, cached, resumable generation of a data set of pushed trajectories.
+"""Simulated data sets: one trajectory as a one-row data set, and the parallel, cached,
+resumable generation of a data set of pushed trajectories.
 
 The data set lives in ``<root>/<key>/`` where ``key`` hashes everything that determines
 the data (scenario config, data set config without ``n_jobs``, and the simulator's
@@ -25,22 +26,15 @@ from joblib import Parallel, delayed
 from tqdm import tqdm
 
 from falldet import PACKAGE_DIR
-from falldet.config import ScenarioConfig
 from falldet.data.faults import DatasetConfig, FaultDraw, sample_faults, validate_dataset_config
-from falldet.data.simulate_one import trajectory_row
-from falldet.data.store import (
-    SAMPLES_COLUMNS,
-    TRAJECTORY_COLUMNS,
-    DatasetError,
-    read_table,
-    write_table_atomic,
-    write_text_atomic,
-)
-from falldet.robot import Robot
-from falldet.scenario import simulate
+from falldet.data.store import read_table, write_dataset, write_table_atomic, write_text_atomic
+from falldet.errors import DatasetError
+from falldet.model import Robot
+from falldet.schema import SAMPLES_COLUMNS, TRAJECTORY_COLUMNS
+from falldet.sim.scenario import ScenarioConfig, Trajectory, fault_duration, simulate
 
 log = logging.getLogger(__name__)
-SIMULATOR_SOURCES = ("robot.py", "scenario.py", "systems", "data/faults.py", "data/simulate_one.py")
+SIMULATOR_SOURCES = ("model.py", "schema.py", "sim", "data/faults.py", "data/generate.py")
 
 
 def code_version(urdf: Path) -> str:
@@ -62,6 +56,25 @@ def dataset_key(scenario: ScenarioConfig, dataset: DatasetConfig) -> str:
         "code": code_version(robot.urdf_path),
     }
     return hashlib.sha256(json.dumps(identity, sort_keys=True, default=str).encode()).hexdigest()[:12]
+
+
+def trajectory_row(cfg: ScenarioConfig, traj: Trajectory, trajectory_id: int = 0, seed: int = -1) -> dict:
+    """The trajectories-table row of one simulated trajectory."""
+    return {
+        "trajectory_id": trajectory_id, "fault_type": str(cfg.fault.type), "magnitude": float(cfg.fault.magnitude),
+        "onset": float(cfg.fault.onset), "duration": fault_duration(cfg.fault),
+        "prepush_magnitude": float(cfg.prepush.magnitude), "fell": bool(traj.fell), "t_fall": float(traj.t_fall),
+        "heel_lift": bool(traj.heel_lift), "toe_lift": bool(traj.toe_lift), "seed": int(seed),
+    }
+
+
+def simulate_to_dataset(cfg: ScenarioConfig, directory: Path, config_yaml: str) -> str:
+    """Simulate one trajectory, write it as a one-trajectory data set directory, return the summary line."""
+    traj = simulate(cfg)
+    samples = traj.samples.copy()
+    samples.insert(0, "trajectory_id", 0)
+    write_dataset(directory, pd.DataFrame([trajectory_row(cfg, traj)]), samples, config_yaml)
+    return f"{traj.summary_line()}  ->  {directory}"
 
 
 def _simulate_chunk(scenario: ScenarioConfig, dataset: DatasetConfig, draws: list[FaultDraw],

@@ -14,17 +14,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from falldet.systems.logger import SAMPLE_COLUMNS
-
-TRAJECTORY_COLUMNS: tuple[str, ...] = (
-    "trajectory_id", "fault_type", "magnitude", "onset", "duration", "prepush_magnitude",
-    "fell", "t_fall", "heel_lift", "toe_lift", "seed",
-)
-SAMPLES_COLUMNS: tuple[str, ...] = ("trajectory_id", *SAMPLE_COLUMNS)
-
-
-class DatasetError(ValueError):
-    """A dataset directory or file is missing, truncated or has the wrong columns."""
+from falldet.errors import DatasetError
+from falldet.schema import SAMPLES_COLUMNS, TRAJECTORY_COLUMNS
 
 
 def write_table_atomic(frame: pd.DataFrame, path: Path) -> None:

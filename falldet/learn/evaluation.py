@@ -37,24 +37,15 @@ from sklearn.base import clone
 from sklearn.model_selection import StratifiedKFold, train_test_split
 from tqdm import tqdm
 
-from falldet.features import FEATURES_MAIN
-from falldet.labels import FAULTY, SAFE, trajectory_arrays, window_labels
-from falldet.windows import Windows, _check_trajectories, make_windows, select_samples
+from falldet.errors import ConfigError, DatasetError
+from falldet.learn.features import FEATURES_MAIN
+from falldet.learn.labels import FAULTY, SAFE, trajectory_arrays, window_labels
+from falldet.learn.windows import Windows, _check_trajectories, make_windows, select_samples
+from falldet.schema import PREDICTION_COLUMNS
 
 log = logging.getLogger(__name__)
 
 OUTCOMES: tuple[str, ...] = ("TP", "FN", "early", "FP", "TN")
-PREDICTION_COLUMNS: tuple[str, ...] = (
-    "detector",
-    "fold",
-    "trajectory_id",
-    "fault_type",
-    "fell",
-    "onset",
-    "t_fall",
-    "t_declare",
-    "outcome",
-)
 
 
 @dataclass(frozen=True)
@@ -92,15 +83,15 @@ class EvalConfig:
 
     def __post_init__(self) -> None:
         if self.n_monitor < 1 or self.n_window < 1 or self.n_folds < 2:
-            raise ValueError("need n_monitor >= 1, n_window >= 1, n_folds >= 2")
+            raise ConfigError("need n_monitor >= 1, n_window >= 1, n_folds >= 2")
         if self.train_stride < 1 or self.n_jobs == 0:
-            raise ValueError(f"need train_stride >= 1 and n_jobs != 0, got {self.train_stride}, {self.n_jobs}")
+            raise ConfigError(f"need train_stride >= 1 and n_jobs != 0, got {self.train_stride}, {self.n_jobs}")
         if not 0 < self.val_fraction < 1:
-            raise ValueError(f"val_fraction must be in (0, 1), got {self.val_fraction}")
+            raise ConfigError(f"val_fraction must be in (0, 1), got {self.val_fraction}")
         if self.tlt_step <= 0 or self.tlt_max < 0:
-            raise ValueError("need tlt_step > 0 and tlt_max >= 0")
+            raise ConfigError("need tlt_step > 0 and tlt_max >= 0")
         if self.search not in ("top_down", "grid", "coarse_to_fine"):
-            raise ValueError(f"unknown search {self.search!r}")
+            raise ConfigError(f"unknown search {self.search!r}")
         object.__setattr__(self, "features", tuple(self.features))
 
     def tlt_grid(self) -> np.ndarray:
@@ -174,11 +165,11 @@ def trajectory_outcomes(
     """
     _check_trajectories(trajectories)
     if len(faulty) != len(windows):
-        raise ValueError(f"{len(faulty)} decisions for {len(windows)} windows")
+        raise DatasetError(f"{len(faulty)} decisions for {len(windows)} windows")
     ids = np.unique(windows.trajectory_id) if trajectory_ids is None else np.asarray(trajectory_ids)
     table = trajectories.set_index("trajectory_id").reindex(ids)
     if table["fell"].isna().any():
-        raise ValueError("trajectory ids not in the trajectories table")
+        raise DatasetError("trajectory ids not in the trajectories table")
     table = table.reset_index()[["trajectory_id", "fault_type", "fell", "onset", "t_fall"]]
     table["fell"] = table["fell"].astype(bool)
     t_dec = declaration_times(windows, faulty, n_monitor)
@@ -401,7 +392,7 @@ def search_training_lead_time(
     if model is None:  # fallback choice, or labels shared with another TLT: refit
         y = window_labels(train, trajectories, float(grid[best]), info=info)
         if np.unique(y).size < 2:
-            raise ValueError("no training lead time gives both safe and faulty training windows")
+            raise ConfigError("no training lead time gives both safe and faulty training windows")
         model = _new_detector(make_detector).fit(train.X, y)
     rows = [
         {"tlt": t.tlt, "feasible": t.feasible} | t.metrics | {"fit_s": t.fit_s, "score_s": t.score_s}
@@ -470,7 +461,7 @@ def evaluate_detector(
     ``progress`` shows a tqdm bar over folds.
 
     A fixed TLT whose training labels hold a single class (TLT = 0 labels no window
-    faulty, see :mod:`falldet.labels`) trains no detector: that fold has no entry in
+    faulty, see :mod:`falldet.learn.labels`) trains no detector: that fold has no entry in
     ``models``, NaN decision values, never declares (FPR 0, FNR 1) and
     ``tlt_feasible=False``, so a sweep over TLT includes its left end instead of failing.
     """
@@ -478,7 +469,7 @@ def evaluate_detector(
     _check_trajectories(trajectories)
     windows = windows if windows is not None else prepare_windows(features_df, trajectories, cfg)
     if windows.n_window != cfg.n_window or windows.feature_names != cfg.features:
-        raise ValueError("windows were made with a different n_window or feature list than cfg")
+        raise ConfigError("windows were made with a different n_window or feature list than cfg")
     folds = (
         list(folds)
         if folds is not None
@@ -535,7 +526,7 @@ def thin_windows(windows: Windows, stride: int) -> Windows:
     faster than linearly with the number of windows).
     """
     if stride < 1:
-        raise ValueError(f"stride must be >= 1, got {stride}")
+        raise ConfigError(f"stride must be >= 1, got {stride}")
     if stride == 1 or len(windows) == 0:
         return windows
     tid = windows.trajectory_id

@@ -5,7 +5,7 @@
   ``t_fall - TLT``, i.e. when its last sample ``t_end > t_fall - TLT``.
 - For an abrupt fault the training lead time is only defined after the push: a window
   holding no sample at or after the onset (``t_end < onset``) stays +1.
-- Samples after the fall are dropped beforehand (see :func:`falldet.windows.select_samples`);
+- Samples after the fall are dropped beforehand (see :func:`falldet.learn.windows.select_samples`);
   windows reaching past ``t_fall`` are rejected here.
 
 So TLT = 0 labels nothing faulty, and TLT >= (t_fall - first kept sample) labels every
@@ -17,7 +17,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from falldet.windows import Windows, _check_trajectories
+from falldet.errors import ConfigError, DatasetError
+from falldet.learn.windows import Windows, _check_trajectories
 
 SAFE, FAULTY = 1, -1
 
@@ -28,7 +29,7 @@ def trajectory_arrays(trajectory_id: np.ndarray, trajectories: pd.DataFrame) -> 
     info = trajectories.set_index("trajectory_id")
     missing = np.setdiff1d(np.unique(trajectory_id), info.index.to_numpy())
     if missing.size:
-        raise ValueError(f"windows of trajectories not in the trajectories table: {missing[:5].tolist()}")
+        raise DatasetError(f"windows of trajectories not in the trajectories table: {missing[:5].tolist()}")
     return {
         "fell": info["fell"].astype(bool).reindex(trajectory_id).to_numpy(dtype=bool),
         "t_fall": info["t_fall"].astype(float).reindex(trajectory_id).to_numpy(dtype=float),
@@ -50,12 +51,12 @@ def window_labels(
     (the TLT search relabels the same windows many times).
     """
     if not np.isfinite(training_lead_time) or training_lead_time < 0:
-        raise ValueError(f"training_lead_time must be finite and >= 0, got {training_lead_time}")
+        raise ConfigError(f"training_lead_time must be finite and >= 0, got {training_lead_time}")
     info = info if info is not None else trajectory_arrays(windows.trajectory_id, trajectories)
     t_end = windows.t_end
     fell = info["fell"]
     if np.any(fell & (t_end > info["t_fall"])):
-        raise ValueError("windows reach past t_fall; drop samples after the fall first (select_samples)")
+        raise DatasetError("windows reach past t_fall; drop samples after the fall first (select_samples)")
     faulty = fell & (t_end > info["t_fall"] - training_lead_time)
     faulty &= ~info["abrupt"] | (t_end >= info["onset"])
     return np.where(faulty, FAULTY, SAFE)

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from falldet.robot import Robot
-from falldet.systems.framework import Context, System
+from falldet.model import Robot
+from falldet.sim.framework import Context, System
 
 LINK_POINTS = ("ankle", "knee", "hip", "head")
 

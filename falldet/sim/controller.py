@@ -10,8 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from falldet.robot import Robot
-from falldet.systems.framework import Context, System
+from falldet.errors import ConfigError
+from falldet.model import Robot
+from falldet.sim.framework import Context, System
 
 
 class PDController(System):
@@ -26,7 +27,7 @@ class PDController(System):
         self.kp, self.kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
         self.limit = np.asarray(torque_limit, dtype=float)
         if np.any(self.limit <= 0):
-            raise ValueError(f"controller torque limits must be > 0, got {self.limit.tolist()}")
+            raise ConfigError(f"controller torque limits must be > 0, got {self.limit.tolist()}")
         self.com_x_ref, self.k_com, self.d_com = float(com_x_ref), float(k_com), float(d_com)
         self.k_foot, self.d_foot = float(k_foot), float(d_foot)
         self.gravity_compensation = gravity_compensation

@@ -5,7 +5,7 @@ so the last ``n_window`` samples are always one contiguous slice, oldest first: 
 copy, no allocation per sample beyond the detector's own arithmetic. A window is faulty
 when its decision value is <= 0 (the sign convention of both detectors); the
 declaration latches after ``n_monitor`` consecutive faulty windows, until :meth:`reset`.
-This reproduces the offline path (:func:`falldet.evaluation.declaration_index`) exactly.
+This reproduces the offline path (:func:`falldet.learn.metrics.declaration_index`) exactly.
 """
 
 from __future__ import annotations
@@ -13,6 +13,8 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+
+from falldet.errors import ConfigError
 
 
 def make_scorer(detector, n_window: int, n_features: int) -> Callable[[np.ndarray], float]:
@@ -31,10 +33,10 @@ class OnlineDetector:
 
     def __init__(self, detector, n_window: int, n_features: int, n_monitor: int = 1) -> None:
         if n_window < 1 or n_features < 1 or n_monitor < 1:
-            raise ValueError(f"need n_window, n_features, n_monitor >= 1, got {n_window}, {n_features}, {n_monitor}")
+            raise ConfigError(f"need n_window, n_features, n_monitor >= 1, got {n_window}, {n_features}, {n_monitor}")
         expected = getattr(detector, "n_features_in_", n_window * n_features)
         if expected != n_window * n_features:
-            raise ValueError(
+            raise ConfigError(
                 f"detector was fitted on {expected} columns, not n_window * n_features = {n_window * n_features}"
             )
         self.detector = detector

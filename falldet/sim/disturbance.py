@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from falldet.systems.framework import Context, System
+from falldet.errors import ConfigError
+from falldet.sim.framework import Context, System
 
 
 @dataclass(frozen=True)
@@ -19,9 +20,9 @@ class Pulse:
 
     def __post_init__(self) -> None:
         if self.duration < 0:
-            raise ValueError(f"pulse duration must be >= 0, got {self.duration}")
+            raise ConfigError(f"pulse duration must be >= 0, got {self.duration}")
         if self.onset < 0:
-            raise ValueError(f"pulse onset must be >= 0, got {self.onset}")
+            raise ConfigError(f"pulse onset must be >= 0, got {self.onset}")
 
 
 class Disturbance(System):

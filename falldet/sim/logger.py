@@ -4,14 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from falldet.robot import Q_NAMES
-from falldet.systems.framework import Context, System
-
-TORQUE_COLUMNS = ("tau_ankle", "tau_knee", "tau_hip")
-FORCE_COLUMNS = ("f_heel_x", "f_heel_z", "f_toe_x", "f_toe_z")
-SAMPLE_COLUMNS: tuple[str, ...] = (
-    ("t", *Q_NAMES, *(f"v_{n}" for n in Q_NAMES), *TORQUE_COLUMNS, "f_ext_x", "f_ext_z", *FORCE_COLUMNS, "contact_mode")
-)
+from falldet.errors import ConfigError
+from falldet.schema import SAMPLE_COLUMNS
+from falldet.sim.framework import Context, System
 
 
 class Logger(System):
@@ -24,7 +19,7 @@ class Logger(System):
     def __init__(self, period: float = 0.03, name: str = "logger") -> None:
         super().__init__(name)
         if period <= 0:
-            raise ValueError(f"sim.record_period must be > 0, got {period}")
+            raise ConfigError(f"sim.record_period must be > 0, got {period}")
         self.period = float(period)
         self.declare_input_port("state", 12)
         self.declare_input_port("tau", 3)

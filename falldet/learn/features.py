@@ -19,10 +19,9 @@ import numpy as np
 import pandas as pd
 import pinocchio as pin
 
-from falldet.robot import Q_NAMES, Robot
-
-#: Contact modes of the samples table.
-MODE_FLAT, MODE_HEEL_PIVOT, MODE_TOE_PIVOT, MODE_FLIGHT = 0, 1, 2, 3
+from falldet.errors import DatasetError
+from falldet.model import Robot, center_of_pressure
+from falldet.schema import Q_NAMES, V_NAMES, ContactMode
 
 #: The seven features of eq. (4), in the paper's order.
 FEATURES_MAIN: tuple[str, ...] = (
@@ -34,8 +33,6 @@ FEATURES_MAIN: tuple[str, ...] = (
     "heel_minus_toe_z",
     "L_sum_signed",
 )
-
-V_NAMES: tuple[str, ...] = tuple(f"v_{name}" for name in Q_NAMES)
 
 #: Further candidates computed by :func:`compute_features` (joint angles and rates are copied from the samples).
 FEATURES_EXTRA: tuple[str, ...] = (
@@ -109,23 +106,6 @@ def kinematics(q: np.ndarray, v: np.ndarray, robot: Robot) -> dict[str, np.ndarr
     }
 
 
-def center_of_pressure_x(
-    heel_x: np.ndarray, toe_x: np.ndarray, f_heel_z: np.ndarray, f_toe_z: np.ndarray, *, min_load: float = 1e-6
-) -> np.ndarray:
-    """Vectorised centre of pressure (x) from the vertical contact forces; NaN where unloaded.
-
-    Applied to the contact points' z instead of x it gives the CoP height. The vertical
-    forces are clipped at zero (a contact cannot pull), so a noisy negative force does
-    not push the CoP outside the foot.
-    """
-    fh = np.clip(np.asarray(f_heel_z, dtype=float), 0.0, None)
-    ft = np.clip(np.asarray(f_toe_z, dtype=float), 0.0, None)
-    total = fh + ft
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cop = (np.asarray(heel_x) * fh + np.asarray(toe_x) * ft) / total
-    return np.where(total > min_load, cop, np.nan)
-
-
 def compute_features(samples: pd.DataFrame, robot: Robot | None = None, *, min_load: float = 1e-6) -> pd.DataFrame:
     """Per-sample feature table: ``trajectory_id, t, contact_mode`` and every name in FEATURES_ALL.
 
@@ -134,7 +114,7 @@ def compute_features(samples: pd.DataFrame, robot: Robot | None = None, *, min_l
     """
     missing = [c for c in REQUIRED_COLUMNS if c not in samples.columns]
     if missing:
-        raise ValueError(f"samples table lacks columns {missing}")
+        raise DatasetError(f"samples table lacks columns {missing}")
     robot = robot if robot is not None else Robot.from_urdf()
     q = samples[list(Q_NAMES)].to_numpy(dtype=float)
     v = samples[list(V_NAMES)].to_numpy(dtype=float)
@@ -143,20 +123,20 @@ def compute_features(samples: pd.DataFrame, robot: Robot | None = None, *, min_l
 
     heel_x, heel_z, toe_x, toe_z = k["p_heel_x"], k["p_heel_z"], k["p_toe_x"], k["p_toe_z"]
     fmid_x, fmid_z = 0.5 * (heel_x + toe_x), 0.5 * (heel_z + toe_z)
-    cop_x = center_of_pressure_x(
+    cop_x = center_of_pressure(
         heel_x, toe_x, samples["f_heel_z"].to_numpy(float), samples["f_toe_z"].to_numpy(float), min_load=min_load
     )
     # CoP height: the same force-weighted blend of the contact points' heights (ground level when flat).
-    cop_z = center_of_pressure_x(
+    cop_z = center_of_pressure(
         heel_z, toe_z, samples["f_heel_z"].to_numpy(float), samples["f_toe_z"].to_numpy(float), min_load=min_load
     )
     loaded = np.isfinite(cop_x)
     contact_x = np.where(loaded, cop_x, fmid_x)
     contact_z = np.where(loaded, cop_z, fmid_z)
-    contact_x = np.select([mode == MODE_HEEL_PIVOT, mode == MODE_TOE_PIVOT], [heel_x, toe_x], contact_x)
-    contact_z = np.select([mode == MODE_HEEL_PIVOT, mode == MODE_TOE_PIVOT], [heel_z, toe_z], contact_z)
-    contact_x = np.where(mode == MODE_FLIGHT, fmid_x, contact_x)
-    contact_z = np.where(mode == MODE_FLIGHT, fmid_z, contact_z)
+    contact_x = np.select([mode == ContactMode.HEEL, mode == ContactMode.TOE], [heel_x, toe_x], contact_x)
+    contact_z = np.select([mode == ContactMode.HEEL, mode == ContactMode.TOE], [heel_z, toe_z], contact_z)
+    contact_x = np.where(mode == ContactMode.FLIGHT, fmid_x, contact_x)
+    contact_z = np.where(mode == ContactMode.FLIGHT, fmid_z, contact_z)
 
     com_x, com_z, vcom_x, vcom_z, l_com = k["p_com_x"], k["p_com_z"], k["v_com_x"], k["v_com_z"], k["L_com"]
     # Angular momentum about a fixed point p: L_p = L_com + ((c - p) x m v_c)_y.
@@ -232,7 +212,7 @@ def feature_relevance(
     if t_min is not None:
         data = data[data["t"] >= t_min]
     if len(data) < 2:
-        raise ValueError("feature_relevance needs at least two samples of falling trajectories")
+        raise DatasetError("feature_relevance needs at least two samples of falling trajectories")
     lead = data["lead_time"].to_numpy(dtype=float)
     rows = []
     for name in features:

@@ -11,9 +11,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import lapack
 
-from falldet.robot import Robot
-from falldet.systems.contact import CompliantContact, FootDynamics, RigidContact, RigidMode, mode_of_contacts
-from falldet.systems.framework import Context, System
+from falldet.model import Robot
+from falldet.schema import ContactMode
+from falldet.sim.contact import CompliantContact, FootDynamics, RigidContact, RigidMode
+from falldet.sim.framework import Context, System
 
 
 class BipedPlant(System):
@@ -60,7 +61,7 @@ class BipedPlant(System):
             return None
         self.dyn.update(self.q0, self.v0)
         heel_down, toe_down = (bool(self.dyn.pos[i] <= self.contact.ground_tol) for i in (1, 3))
-        return RigidMode(mode_of_contacts(heel_down, toe_down), 0, self.dyn.pos[0::2])
+        return RigidMode(ContactMode.of_contacts(heel_down, toe_down), 0, self.dyn.pos[0::2])
 
     # ------------------------------------------------------------------ dynamics
     def _solve(self, ctx: Context) -> None:

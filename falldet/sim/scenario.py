@@ -1,33 +1,114 @@
-"""The standing scenario: build the block diagram from config, run one trajectory."""
+"""The standing scenario: its typed config, the block diagram built from it, one trajectory run.
+
+The dataclasses here are the ``robot``, ``plant``, ``controller``, ``fault``, ``prepush``,
+``monitor`` and ``sim`` groups of the app config (:mod:`falldet.experiments.config`
+assembles them); they fix the keys and types, so a mistyped override is an error.
+"""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 
-from falldet.config import DEFAULT_DURATION, FAULT_TYPES, ScenarioConfig
-from falldet.robot import Robot
-from falldet.systems import (
-    SAMPLE_COLUMNS,
-    BipedPlant,
-    CompliantContact,
-    DiagramBuilder,
-    Disturbance,
-    FallMonitor,
-    Logger,
-    PDController,
-    Pulse,
-    RigidContact,
-    Simulator,
-)
+from falldet.errors import ConfigError
+from falldet.model import Robot
+from falldet.schema import SAMPLE_COLUMNS, FaultType
+from falldet.sim.contact import CompliantContact, RigidContact
+from falldet.sim.controller import PDController
+from falldet.sim.disturbance import Disturbance, Pulse
+from falldet.sim.framework import DiagramBuilder
+from falldet.sim.logger import Logger
+from falldet.sim.monitor import FallMonitor
+from falldet.sim.plant import BipedPlant
+from falldet.sim.simulator import Simulator
+
+FAULT_TYPES = tuple(f.value for f in FaultType)
+DEFAULT_DURATION = {"abrupt": 0.075, "incipient": 1.0, "none": 0.0}
 
 
-class ConfigError(ValueError):
-    """A scenario setting is out of range or unknown."""
+# ----------------------------------------------------------------------------- config
+@dataclass
+class RobotConfig:
+    urdf: str = ""  # empty: the packaged urdf/biped4.urdf
 
+
+@dataclass
+class PlantConfig:
+    contact: str = "rigid"  # rigid | compliant
+    friction: float = 0.8
+    baumgarte: float = 20.0
+    stiffness: float = 2.0e5
+    damping: float = 5.0e2
+    tangential_stiffness: float = 2.0e5
+    tangential_damping: float = 5.0e2
+
+
+@dataclass
+class ControllerConfig:
+    enabled: bool = True
+    q_ref: list[float] = field(default_factory=lambda: [0.05, -0.10, 0.05])  # ankle, knee, hip (rad)
+    kp: list[float] = field(default_factory=lambda: [800.0, 600.0, 400.0])
+    kd: list[float] = field(default_factory=lambda: [30.0, 20.0, 12.0])
+    torque_limit: list[float] = field(default_factory=lambda: [250.0, 300.0, 300.0])
+    com_x_ref: float = 0.04  # m ahead of the ankle, inside the support polygon [-0.05, 0.216]
+    k_com: float = 0.0
+    d_com: float = 350.0  # N s/m: damps the whole-body sway
+    k_foot: float = 200.0
+    d_foot: float = 20.0
+    gravity_compensation: bool = True
+
+
+@dataclass
+class FaultConfig:
+    type: str = "abrupt"  # abrupt | incipient | none
+    magnitude: float = 0.0  # N, signed along +x
+    onset: float = 3.0  # s
+    duration: float | None = None  # s; None: 0.075 (abrupt) or 1.0 (incipient)
+
+
+@dataclass
+class PrepushConfig:
+    magnitude: float = 0.0
+    onset: float = 0.0
+    duration: float = 0.075
+
+
+@dataclass
+class MonitorConfig:
+    lift_height: float = 1e-3  # m: heel/toe above this counts as a lift
+    liftoff_height: float = 5e-3  # m: heel and toe both above this is a fall (foot left the ground)
+    stop_on_fall: bool = True
+
+
+@dataclass
+class SimConfig:
+    t_final: float = 10.0
+    record_period: float = 0.03
+    # against a 1e-9 reference: fall times within 1 ms, joint angles within 3e-3 rad (benchmarks/)
+    rtol: float = 1e-4
+    atol: float = 1e-5
+    max_step: float = 0.05
+    method: str = "dopri5"  # dopri5 | bosh3
+
+
+@dataclass
+class ScenarioConfig:
+    """Everything that determines one trajectory."""
+
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    fault: FaultConfig = field(default_factory=FaultConfig)
+    prepush: PrepushConfig = field(default_factory=PrepushConfig)
+    monitor: MonitorConfig = field(default_factory=MonitorConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+
+
+
+# ----------------------------------------------------------------------------- the diagram
 
 @dataclass
 class Trajectory:

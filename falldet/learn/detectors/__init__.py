@@ -4,8 +4,8 @@ Sign convention shared by all: ``decision_function > 0`` means safe (label +1,
 ``classes_[1]``), ``<= 0`` faulty (label -1).
 """
 
-from falldet.detectors.online import OnlineDetector
-from falldet.detectors.svm import SVMDetector
-from falldet.detectors.ward import WardEffortDetector
+from falldet.learn.detectors.online import OnlineDetector
+from falldet.learn.detectors.svm import SVMDetector
+from falldet.learn.detectors.ward import WardEffortDetector
 
 __all__ = ["OnlineDetector", "SVMDetector", "WardEffortDetector"]

@@ -8,7 +8,7 @@
   (NaN and infinities become ``null``);
 - ``results.md``: the paper's Tables I-II layout with the paper's numbers beside ours;
 - ``predictions.parquet``: one row per detector, fold and test trajectory (the columns of
-  :data:`falldet.evaluation.PREDICTION_COLUMNS`), from which every figure of the tables
+  :data:`falldet.learn.evaluation.PREDICTION_COLUMNS`), from which every figure of the tables
   can be recomputed; ``decisions.parquet``: the decision value of every test window;
 - ``tlt_search.csv``: every training lead time tried per detector and fold;
 - ``feature_relevance.csv``: distance correlation of every candidate feature with the
@@ -35,12 +35,13 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from falldet.config import RunConfig
-from falldet.detectors import SVMDetector, WardEffortDetector
-from falldet.evaluation import EvalConfig, Evaluation, evaluate_detector, prepare_windows, split_folds
-from falldet.features import FEATURES_ALL, compute_features, feature_relevance
-from falldet.report import plot_decisions, plot_lead_time_histogram, write_results_md
-from falldet.robot import Robot
+from falldet.errors import ConfigError, DatasetError
+from falldet.experiments.config import RunConfig
+from falldet.experiments.report import plot_decisions, plot_lead_time_histogram, write_results_md
+from falldet.learn.detectors import SVMDetector, WardEffortDetector
+from falldet.learn.evaluation import EvalConfig, Evaluation, evaluate_detector, prepare_windows, split_folds
+from falldet.learn.features import FEATURES_ALL, compute_features, feature_relevance
+from falldet.model import Robot
 
 log = logging.getLogger(__name__)
 
@@ -53,7 +54,7 @@ EXPERIMENT_FAULT_TYPES: dict[str, tuple[str, ...]] = {
 DETECTORS: tuple[str, ...] = ("svm", "ward")
 #: The only types a saved model may contain beyond skops' defaults (see :func:`load_model`).
 TRUSTED_MODEL_TYPES: frozenset[str] = frozenset(
-    {"falldet.detectors.svm.SVMDetector", "falldet.detectors.ward.WardEffortDetector"}
+    {"falldet.learn.detectors.svm.SVMDetector", "falldet.learn.detectors.ward.WardEffortDetector"}
 )
 #: dcor of the relevance table on at most this many samples (seeded subsample): O(n log n) per feature.
 MAX_RELEVANCE_SAMPLES = 20_000
@@ -126,9 +127,9 @@ def _gamma(text: str) -> float | str:
     try:
         value = float(text)
     except ValueError:
-        raise ValueError(f"svm.gamma must be 'scale', 'auto' or a number, got '{text}'") from None
+        raise ConfigError(f"svm.gamma must be 'scale', 'auto' or a number, got '{text}'") from None
     if value <= 0:
-        raise ValueError(f"svm.gamma must be > 0, got {value}")
+        raise ConfigError(f"svm.gamma must be > 0, got {value}")
     return value
 
 
@@ -136,7 +137,7 @@ def make_detector(name: str, cfg: RunConfig) -> SVMDetector | WardEffortDetector
     """An unfitted detector from its config group (``svm`` or ``ward``)."""
     if name == "svm":
         if cfg.svm.C <= 0:
-            raise ValueError(f"svm.C must be > 0, got {cfg.svm.C}")
+            raise ConfigError(f"svm.C must be > 0, got {cfg.svm.C}")
         return SVMDetector(C=cfg.svm.C, gamma=_gamma(cfg.svm.gamma))
     if name == "ward":
         return WardEffortDetector(
@@ -145,28 +146,28 @@ def make_detector(name: str, cfg: RunConfig) -> SVMDetector | WardEffortDetector
             max_dcor_samples=cfg.ward.max_dcor_samples,
             random_state=cfg.eval.seed,
         )
-    raise ValueError(f"unknown detector '{name}'; known: {list(DETECTORS)}")
+    raise ConfigError(f"unknown detector '{name}'; known: {list(DETECTORS)}")
 
 
 def check_config(cfg: RunConfig) -> None:
     """Clear errors for settings the experiment cannot run with (before any expensive work)."""
     unknown = [d for d in cfg.detectors if d not in DETECTORS]
     if unknown or not cfg.detectors:
-        raise ValueError(f"detectors must be a non-empty list of {list(DETECTORS)}, got {list(cfg.detectors)}")
+        raise ConfigError(f"detectors must be a non-empty list of {list(DETECTORS)}, got {list(cfg.detectors)}")
     if len(set(cfg.detectors)) != len(cfg.detectors):
-        raise ValueError(f"detectors lists a detector twice: {list(cfg.detectors)}")
+        raise ConfigError(f"detectors lists a detector twice: {list(cfg.detectors)}")
     bad = [f for f in cfg.fault_types if f not in cfg.dataset.fault_types]
     if bad or not cfg.fault_types:
-        raise ValueError(f"fault_types {list(cfg.fault_types)} must be a non-empty subset of dataset.fault_types "
+        raise ConfigError(f"fault_types {list(cfg.fault_types)} must be a non-empty subset of dataset.fault_types "
                          f"{list(cfg.dataset.fault_types)}")
     unknown = [f for f in cfg.features.names if f not in FEATURES_ALL]
     if unknown:
-        raise ValueError(f"features.names: unknown features {unknown}")
+        raise ConfigError(f"features.names: unknown features {unknown}")
     for name in cfg.detectors:
         make_detector(name, cfg)
     tlt = cfg.eval.training_lead_time
     if tlt is not None and not 0 <= tlt <= cfg.eval.tlt_max:
-        raise ValueError(f"eval.training_lead_time must be in [0, eval.tlt_max={cfg.eval.tlt_max}], got {tlt}")
+        raise ConfigError(f"eval.training_lead_time must be in [0, eval.tlt_max={cfg.eval.tlt_max}], got {tlt}")
     eval_config(cfg)  # EvalConfig's own checks (n_folds, n_monitor, search, ...)
 
 
@@ -191,7 +192,7 @@ def load_model(path: str | Path) -> Any:
     untrusted = sio.get_untrusted_types(file=path)
     unexpected = sorted(set(untrusted) - TRUSTED_MODEL_TYPES)
     if unexpected:
-        raise ValueError(f"{path} holds types that are not trusted: {unexpected}")
+        raise DatasetError(f"{path} holds types that are not trusted: {unexpected}")
     return sio.load(path, trusted=untrusted)
 
 
@@ -207,7 +208,7 @@ def load_dataset(cfg: RunConfig, config_yaml: str) -> tuple[Path, pd.DataFrame, 
     trajectories = trajectories[keep].reset_index(drop=True)
     samples = samples[samples["trajectory_id"].isin(trajectories["trajectory_id"])].reset_index(drop=True)
     if trajectories.empty:
-        raise ValueError(f"the data set {directory} has no trajectories of fault types {list(cfg.fault_types)}")
+        raise DatasetError(f"the data set {directory} has no trajectories of fault types {list(cfg.fault_types)}")
     return directory, trajectories, samples
 
 

@@ -24,19 +24,20 @@ import numpy as np
 import pandas as pd
 from numpy.lib.stride_tricks import sliding_window_view
 
-TRAJECTORY_COLUMNS: tuple[str, ...] = ("trajectory_id", "fault_type", "onset", "fell", "t_fall")
+from falldet.errors import ConfigError, DatasetError
+from falldet.schema import OUTCOME_COLUMNS
 
 
 def _check_trajectories(trajectories: pd.DataFrame) -> None:
-    missing = [c for c in TRAJECTORY_COLUMNS if c not in trajectories.columns]
+    missing = [c for c in OUTCOME_COLUMNS if c not in trajectories.columns]
     if missing:
-        raise ValueError(f"trajectories table lacks columns {missing}")
+        raise DatasetError(f"trajectories table lacks columns {missing}")
     if trajectories["trajectory_id"].duplicated().any():
-        raise ValueError("trajectories table has duplicate trajectory_id values")
+        raise DatasetError("trajectories table has duplicate trajectory_id values")
     bad = trajectories["fell"].astype(bool) & ~np.isfinite(trajectories["t_fall"].to_numpy(float))
     if bad.any():
         ids = trajectories.loc[bad, "trajectory_id"].tolist()[:5]
-        raise ValueError(f"falling trajectories without a finite t_fall: {ids}")
+        raise DatasetError(f"falling trajectories without a finite t_fall: {ids}")
 
 
 def select_samples(
@@ -54,7 +55,7 @@ def select_samples(
     """
     _check_trajectories(trajectories)
     if t_transient < 0 or (safe_duration is not None and safe_duration <= 0):
-        raise ValueError(f"need t_transient >= 0 and safe_duration > 0, got {t_transient}, {safe_duration}")
+        raise ConfigError(f"need t_transient >= 0 and safe_duration > 0, got {t_transient}, {safe_duration}")
     info = trajectories.set_index("trajectory_id")
     tid = features_df["trajectory_id"].to_numpy()
     known = np.isin(tid, info.index.to_numpy())
@@ -135,26 +136,26 @@ def make_windows(
 
     ``samples`` holds ``trajectory_id, t`` and the feature columns (already selected,
     e.g. by :func:`select_samples`). A trajectory with fewer than ``n_window`` samples
-    raises ValueError (``on_short="raise"``) or yields no window (``"drop"``; the
+    raises DatasetError (``on_short="raise"``) or yields no window (``"drop"``; the
     evaluation then counts it as never declared). ``max_gap`` (s), if given, rejects
     trajectories whose consecutive samples are further apart, i.e. windows that would
     silently span a hole in the log.
     """
     feature_names = tuple(feature_names)
     if not isinstance(n_window, int | np.integer) or n_window < 1:
-        raise ValueError(f"n_window must be a positive integer, got {n_window!r}")
+        raise ConfigError(f"n_window must be a positive integer, got {n_window!r}")
     if not feature_names:
-        raise ValueError("need at least one feature")
+        raise ConfigError("need at least one feature")
     if on_short not in ("raise", "drop"):
-        raise ValueError(f"on_short must be 'raise' or 'drop', got {on_short!r}")
+        raise ConfigError(f"on_short must be 'raise' or 'drop', got {on_short!r}")
     missing = [c for c in ("trajectory_id", "t", *feature_names) if c not in samples.columns]
     if missing:
-        raise ValueError(f"samples lack columns {missing}")
+        raise DatasetError(f"samples lack columns {missing}")
     ordered = samples.sort_values(["trajectory_id", "t"], kind="stable")
     values = ordered[list(feature_names)].to_numpy(dtype=float)
     if not np.isfinite(values).all():
         bad = [name for j, name in enumerate(feature_names) if not np.isfinite(values[:, j]).all()]
-        raise ValueError(f"non-finite values in features {bad}")
+        raise DatasetError(f"non-finite values in features {bad}")
     tid = ordered["trajectory_id"].to_numpy()
     t = ordered["t"].to_numpy(dtype=float)
     # Boundaries of each trajectory's block of rows.
@@ -168,9 +169,9 @@ def make_windows(
             continue
         tb = t[a:b]
         if np.any(np.diff(tb) <= 0):
-            raise ValueError(f"trajectory {tid[a]} has repeated or unsorted sample times")
+            raise DatasetError(f"trajectory {tid[a]} has repeated or unsorted sample times")
         if max_gap is not None and np.any(np.diff(tb) > max_gap):
-            raise ValueError(f"trajectory {tid[a]} has a gap longer than max_gap={max_gap} s between samples")
+            raise DatasetError(f"trajectory {tid[a]} has a gap longer than max_gap={max_gap} s between samples")
         view = sliding_window_view(values[a:b], (n_window, d))[:, 0]  # (n - m + 1, m, d)
         blocks_x.append(view.reshape(view.shape[0], n_window * d))
         blocks_id.append(np.full(view.shape[0], tid[a]))
@@ -178,12 +179,12 @@ def make_windows(
         blocks_t1.append(tb[n_window - 1 :])
     if short and on_short == "raise":
         listed = ", ".join(f"{i} ({n} samples)" for i, n in short[:5])
-        raise ValueError(
+        raise DatasetError(
             f"n_window={n_window} is longer than the data of {len(short)} trajectories: {listed}"
             f"{' ...' if len(short) > 5 else ''}; use on_short='drop' or a shorter window"
         )
     if not blocks_x:
-        raise ValueError(f"no trajectory has n_window={n_window} samples; no windows")
+        raise DatasetError(f"no trajectory has n_window={n_window} samples; no windows")
     return Windows(
         X=np.concatenate(blocks_x),
         trajectory_id=np.concatenate(blocks_id),
@@ -198,5 +199,5 @@ def unflatten(X: np.ndarray, n_window: int) -> np.ndarray:
     """(n, n_window * d) flattened windows -> (n, n_window, d), oldest sample first."""
     X = np.asarray(X)
     if X.ndim != 2 or X.shape[1] % n_window:
-        raise ValueError(f"a flattened window of {X.shape[-1]} values is not {n_window} samples")
+        raise DatasetError(f"a flattened window of {X.shape[-1]} values is not {n_window} samples")
     return X.reshape(X.shape[0], n_window, X.shape[1] // n_window)

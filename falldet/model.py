@@ -13,19 +13,13 @@ import numpy as np
 import pinocchio as pin
 
 from falldet import DEFAULT_URDF
+from falldet.errors import URDFError
+from falldet.schema import FIRST_ACTUATED, Q_NAMES, REQUIRED_FRAMES
 
-#: Generalized coordinates, in order, as eq. (3) of the paper.
-Q_NAMES: tuple[str, ...] = ("foot_x", "foot_z", "foot_angle", "ankle", "knee", "hip")
 #: Indices of the actuated joints in q and v.
-ACTUATED = np.array([3, 4, 5])
-#: Frames the rest of the code relies on.
-REQUIRED_FRAMES: tuple[str, ...] = ("heel", "toe", "ankle", "knee", "hip", "head", "push")
+ACTUATED = np.arange(FIRST_ACTUATED, len(Q_NAMES))
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-
-class URDFError(ValueError):
-    """The URDF is missing, malformed, or not the four-link planar biped we expect."""
 
 
 @dataclass(frozen=True)
@@ -118,9 +112,19 @@ class Robot:
         return float(kinetic + potential)
 
 
-def center_of_pressure(heel_x: float, toe_x: float, f_heel_z: float, f_toe_z: float) -> float:
-    """Centre of pressure on flat ground from the two vertical contact forces (NaN if unloaded)."""
-    total = f_heel_z + f_toe_z
-    if total <= 1e-9:
-        return float("nan")
-    return (heel_x * f_heel_z + toe_x * f_toe_z) / total
+def center_of_pressure(
+    heel_x: np.ndarray | float, toe_x: np.ndarray | float, f_heel_z: np.ndarray | float, f_toe_z: np.ndarray | float,
+    *, min_load: float = 1e-6,
+) -> np.ndarray:
+    """Centre of pressure (x) on flat ground from the two vertical contact forces; NaN where unloaded.
+
+    Vectorised over samples. Applied to the contact points' z instead of x it gives the
+    CoP height. The vertical forces are clipped at zero (a contact cannot pull), so a
+    noisy negative force does not push the CoP outside the foot.
+    """
+    fh = np.clip(np.asarray(f_heel_z, dtype=float), 0.0, None)
+    ft = np.clip(np.asarray(f_toe_z, dtype=float), 0.0, None)
+    total = fh + ft
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cop = (np.asarray(heel_x) * fh + np.asarray(toe_x) * ft) / total
+    return np.where(total > min_load, cop, np.nan)

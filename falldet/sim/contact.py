@@ -10,23 +10,13 @@ joint acceleration). The ground is the plane z = 0.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import IntEnum
 
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from falldet.robot import LWA, Robot
-
-
-class ContactMode(IntEnum):
-    """Which foot points touch the ground (the paper's flat / heel / toe rotation, and lift-off)."""
-
-    FLAT = 0  # heel and toe on the ground
-    HEEL = 1  # rotating about the heel, toe lifted
-    TOE = 2  # rotating about the toe, heel lifted
-    FLIGHT = 3  # foot off the ground
-
+from falldet.model import LWA, Robot
+from falldet.schema import ContactMode
 
 HEEL, TOE = 0, 1  # indices of the two contact points
 
@@ -84,14 +74,6 @@ class FootDynamics:
 
 
 # =========================================================================== rigid
-_ACTIVE_TO_MODE = {(True, True): ContactMode.FLAT, (True, False): ContactMode.HEEL,
-                   (False, True): ContactMode.TOE, (False, False): ContactMode.FLIGHT}
-
-
-def mode_of_contacts(heel_on: bool, toe_on: bool) -> ContactMode:
-    """The contact mode in which exactly these points touch the ground."""
-    return _ACTIVE_TO_MODE[(heel_on, toe_on)]
-
 
 class RigidMode:
     """Discrete state of the rigid contact: held points, slip direction, anchors.
@@ -244,7 +226,7 @@ class RigidContact:
         touching = (bool(fd.pos[1] <= self.ground_tol), bool(fd.pos[3] <= self.ground_tol))
         was = mode.active()
         if any(t and not w for t, w in zip(touching, was, strict=False)):
-            self.impact(fd, RigidMode(_ACTIVE_TO_MODE[touching], 0, fd.pos[0::2]), v)
+            self.impact(fd, RigidMode(ContactMode.of_contacts(*touching), 0, fd.pos[0::2]), v)
             fd.update(q, v)
         candidates = [(h, t) for h in (True, False) for t in (True, False)
                       if (touching[HEEL] or not h) and (touching[TOE] or not t)]
@@ -255,7 +237,7 @@ class RigidContact:
             candidates = [c for c in candidates if not c[1]]
         qdd, forces = np.zeros_like(v), np.zeros(4)
         for heel_on, toe_on in candidates:
-            contact = _ACTIVE_TO_MODE[(heel_on, toe_on)]
+            contact = ContactMode.of_contacts(heel_on, toe_on)
             for slip in self._slip_options(mode, contact):
                 if event == 4 and slip == 0 and contact == mode.contact:
                     continue  # at the friction limit: this contact slides
@@ -263,7 +245,7 @@ class RigidContact:
                 self.solve(fd, trial, tau, f_ext, qdd, forces)
                 if self._consistent(fd, trial, qdd, forces, touching):
                     return trial
-        return RigidMode(_ACTIVE_TO_MODE[touching], 0, fd.pos[0::2])
+        return RigidMode(ContactMode.of_contacts(*touching), 0, fd.pos[0::2])
 
     def _slip_options(self, mode: RigidMode, contact: ContactMode) -> tuple[int, ...]:
         if contact == ContactMode.FLIGHT:
@@ -340,4 +322,4 @@ class CompliantContact:
 
     @staticmethod
     def mode_of(forces: np.ndarray) -> ContactMode:
-        return mode_of_contacts(bool(forces[1] > 0.0), bool(forces[3] > 0.0))
+        return ContactMode.of_contacts(bool(forces[1] > 0.0), bool(forces[3] > 0.0))

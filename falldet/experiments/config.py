@@ -1,0 +1,73 @@
+"""Structured configs (dataclasses) for every block, registered with Hydra's ConfigStore.
+
+The YAML files under conf/ pick values; these dataclasses fix the keys and types, so
+a mistyped override is an error rather than a silently ignored setting.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from falldet.data.faults import DatasetConfig
+from falldet.learn.features import FEATURES_MAIN
+from falldet.sim.scenario import ScenarioConfig
+
+
+@dataclass
+class FeaturesConfig:
+    n_window: int = 10
+    names: list[str] = field(default_factory=lambda: list(FEATURES_MAIN))
+
+
+@dataclass
+class EvalSettings:
+    """Folds, bounds and the training-lead-time search (Section III.C)."""
+
+    n_folds: int = 5
+    n_monitor: int = 1
+    max_fpr: float = 0.0
+    max_fnr: float = 0.0
+    tlt_step: float = 0.03  # s, the sample period
+    tlt_max: float = 2.0
+    training_lead_time: float | None = None  # fix the TLT instead of searching
+    search: str = "coarse_to_fine"  # top_down | grid | coarse_to_fine
+    seed: int = 0
+    train_stride: int = 2  # fit on every k-th window per training trajectory (1: all, the paper); docs/results.md
+    n_jobs: int = 2  # folds evaluated in parallel (joblib processes; -1: all cores)
+
+
+@dataclass
+class SVMConfig:
+    C: float = 10.0
+    gamma: str = "scale"  # "scale", "auto" or a number as a string
+
+
+@dataclass
+class WardConfig:
+    ridge: float = 1e-6
+    max_dcor_samples: int = 3000
+
+
+@dataclass
+class RunConfig(ScenarioConfig):
+    """The whole app config: the scenario, data set, learning settings, and which job to run."""
+
+    job: str = "none"  # set by +experiment=NAME
+    dataset: DatasetConfig = field(default_factory=DatasetConfig)
+    features: FeaturesConfig = field(default_factory=FeaturesConfig)
+    eval: EvalSettings = field(default_factory=EvalSettings)
+    svm: SVMConfig = field(default_factory=SVMConfig)
+    ward: WardConfig = field(default_factory=WardConfig)
+    detectors: list[str] = field(default_factory=lambda: ["svm", "ward"])
+    fault_types: list[str] = field(default_factory=lambda: ["abrupt", "incipient"])  # trajectories an experiment uses
+
+    def scenario(self) -> ScenarioConfig:
+        """The scenario part alone: what each trajectory is simulated with."""
+        return ScenarioConfig(**{k: getattr(self, k) for k in ScenarioConfig.__dataclass_fields__})
+
+
+def register_configs() -> None:
+    """Register the schema with Hydra's ConfigStore (conf/config.yaml extends it)."""
+    from hydra.core.config_store import ConfigStore
+
+    ConfigStore.instance().store(name="falldet_schema", node=RunConfig)

@@ -1,0 +1,60 @@
+"""The jobs ``+experiment=NAME`` selects: each takes the typed run config and its YAML text."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from falldet.experiments.config import RunConfig
+
+
+def job_simulate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """One trajectory, written as a one-trajectory data set into the run directory."""
+    from falldet.data.generate import simulate_to_dataset
+
+    print(simulate_to_dataset(cfg.scenario(), run_dir / "dataset", config_yaml))
+
+
+def job_dataset(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """Generate (or find cached) the data set and print its report."""
+    from falldet.data.generate import generate_dataset
+
+    directory = generate_dataset(cfg.scenario(), cfg.dataset, config_yaml)
+    print((directory / "report.txt").read_text(), end="")
+    print(f"dataset: {directory.resolve()}")
+
+
+def job_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """Measure the lift and fall thresholds and write the proposed ranges into the run directory."""
+    from falldet.data.calibrate import PAPER_RANGES, calibrate, calibration_yaml
+    from falldet.data.store import write_text_atomic
+
+    proposal, measured = calibrate(cfg.scenario(), cfg.dataset, n_jobs=cfg.dataset.n_jobs)
+    target = run_dir / "calibrated.yaml"
+    write_text_atomic(calibration_yaml(proposal, measured), target)
+    print(f"{'range (N)':<12} {'ours':>16} {'paper':>10}")
+    for kind in ("abrupt", "incipient"):
+        low, high = getattr(proposal, kind).magnitude
+        print(f"{kind:<12} {f'{low:.0f}-{high:.0f}':>16} {f'0-{PAPER_RANGES[kind]:.0f}':>10}")
+    prepush = f"0-{proposal.prepush_magnitude[1]:.0f}"
+    print(f"{'pre-push':<12} {prepush:>16} {'0-' + str(int(PAPER_RANGES['prepush'])):>10}")
+    print(f"written to {target.resolve()}")
+    print("use it for one run with hydra.searchpath, or make it the default by copying it over the packaged ranges:")
+    print(f"  cp {target.resolve()} conf/dataset/calibrated.yaml")
+
+
+def job_experiment(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """A detection experiment (abrupt, incipient, both): data set, features, detectors, reports."""
+    from falldet.experiments.runner import run_experiment
+
+    run_experiment(cfg, run_dir, config_yaml)
+
+
+JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
+    "simulate": job_simulate,
+    "dataset": job_dataset,
+    "calibrate": job_calibrate,
+    "abrupt": job_experiment,
+    "incipient": job_experiment,
+    "both": job_experiment,
+}

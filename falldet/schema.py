@@ -1,0 +1,77 @@
+"""The data set schema, defined once: joint names, table columns, contact modes, fault types.
+
+Everything that crosses a layer boundary as a table (the simulator's logger, the
+Parquet store, the learning side's features and windows, the run directory's
+predictions) takes its names from here, so a log from another simulator or a real
+robot converted to these columns runs through the same detectors.
+Units are SI, angles in rad, time in s from the start of the simulation.
+"""
+
+from __future__ import annotations
+
+from enum import Enum, IntEnum
+
+#: Generalized coordinates, in order, as eq. (3) of the paper: the planar floating base, then the joints.
+Q_NAMES: tuple[str, ...] = ("foot_x", "foot_z", "foot_angle", "ankle", "knee", "hip")
+#: Generalized velocities, the same names with ``v_``.
+V_NAMES: tuple[str, ...] = tuple(f"v_{name}" for name in Q_NAMES)
+#: The actuated joints (the last three coordinates).
+JOINT_NAMES: tuple[str, ...] = Q_NAMES[3:]
+#: Index of the first actuated coordinate in q and v.
+FIRST_ACTUATED = 3
+#: The frames of the URDF the code relies on (contact points, fall-check points, push point).
+REQUIRED_FRAMES: tuple[str, ...] = ("heel", "toe", "ankle", "knee", "hip", "head", "push")
+
+TORQUE_COLUMNS: tuple[str, ...] = tuple(f"tau_{name}" for name in JOINT_NAMES)
+EXTERNAL_FORCE_COLUMNS: tuple[str, ...] = ("f_ext_x", "f_ext_z")
+#: Ground reaction on the foot at heel and toe, world frame (N).
+CONTACT_FORCE_COLUMNS: tuple[str, ...] = ("f_heel_x", "f_heel_z", "f_toe_x", "f_toe_z")
+
+#: One recorded sample, in the logger's order (without the trajectory id).
+SAMPLE_COLUMNS: tuple[str, ...] = (
+    "t", *Q_NAMES, *V_NAMES, *TORQUE_COLUMNS, *EXTERNAL_FORCE_COLUMNS, *CONTACT_FORCE_COLUMNS, "contact_mode",
+)
+#: ``samples.parquet``: one row per recorded sample.
+SAMPLES_COLUMNS: tuple[str, ...] = ("trajectory_id", *SAMPLE_COLUMNS)
+#: ``trajectories.parquet``: one row per trajectory.
+TRAJECTORY_COLUMNS: tuple[str, ...] = (
+    "trajectory_id", "fault_type", "magnitude", "onset", "duration", "prepush_magnitude",
+    "fell", "t_fall", "heel_lift", "toe_lift", "seed",
+)
+#: The trajectory columns the learning side needs (labels, selection, outcomes).
+OUTCOME_COLUMNS: tuple[str, ...] = ("trajectory_id", "fault_type", "onset", "fell", "t_fall")
+#: ``predictions.parquet`` of a run directory: one row per detector, fold and test trajectory.
+PREDICTION_COLUMNS: tuple[str, ...] = (
+    "detector", "fold", "trajectory_id", "fault_type", "fell", "onset", "t_fall", "t_declare", "outcome",
+)
+
+
+class ContactMode(IntEnum):
+    """Which foot points touch the ground: the ``contact_mode`` column (the paper's flat / heel / toe rotation)."""
+
+    FLAT = 0  # heel and toe on the ground
+    HEEL = 1  # rotating about the heel, toe lifted
+    TOE = 2  # rotating about the toe, heel lifted
+    FLIGHT = 3  # foot off the ground
+
+    @classmethod
+    def of_contacts(cls, heel_on: bool, toe_on: bool) -> ContactMode:
+        """The mode in which exactly these points touch the ground."""
+        if heel_on:
+            return cls.FLAT if toe_on else cls.HEEL
+        return cls.TOE if toe_on else cls.FLIGHT
+
+
+class FaultType(str, Enum):
+    """The ``fault_type`` column and the ``fault.type`` setting."""
+
+    abrupt = "abrupt"  # a short push (0.075 s)
+    incipient = "incipient"  # a long, weaker push (1 s)
+    none = "none"  # no fault: only the pre-push
+
+    def __str__(self) -> str:
+        return self.value
+
+
+#: Fault types a data set can hold (``none`` is for single simulations).
+DATASET_FAULT_TYPES: tuple[str, ...] = (FaultType.abrupt.value, FaultType.incipient.value)

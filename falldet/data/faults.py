@@ -8,10 +8,19 @@ of workers or the order they run in.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
 from falldet.errors import ConfigError
+from falldet.schema import DATASET_FAULT_TYPES, FaultType
+
+
+class PushDirection(StrEnum):
+    """``dataset.direction``: which way the pushes go."""
+
+    forward = "forward"  # every push along +x (the paper)
+    both = "both"  # the sign drawn per trajectory
 
 
 @dataclass
@@ -31,8 +40,8 @@ class DatasetConfig:
     seed: int = 0
     n_jobs: int = 2
     chunk_size: int = 25
-    fault_types: list[str] = field(default_factory=lambda: ["abrupt", "incipient"])
-    direction: str = "forward"  # forward | both (sign drawn per trajectory)
+    fault_types: list[FaultType] = field(default_factory=lambda: [FaultType.abrupt, FaultType.incipient])
+    direction: PushDirection = PushDirection.forward
     t_final: float = 8.0  # s: the 2 s transient cut plus the 6 s kept of safe trajectories
     # Ranges for our robot (paper: 0-320 N abrupt, 0-46 N incipient, 0-159 N pre-push), as
     # `+experiment=calibrate` found them (conf/dataset/calibrated.yaml, which the app uses):
@@ -48,7 +57,7 @@ class DatasetConfig:
 @dataclass(frozen=True)
 class FaultDraw:
     trajectory_id: int
-    fault_type: str
+    fault_type: FaultType
     magnitude: float
     onset: float
     duration: float
@@ -56,18 +65,20 @@ class FaultDraw:
 
 
 def validate_dataset_config(cfg: DatasetConfig) -> None:
-    """Clear errors for counts, ranges and names that make no sense."""
+    """Clear errors for counts and ranges that make no sense (OmegaConf checks the enum choices)."""
     if cfg.n_per_fault < 1:
         raise ConfigError(f"dataset.n_per_fault must be >= 1, got {cfg.n_per_fault}")
     if cfg.chunk_size < 1:
         raise ConfigError(f"dataset.chunk_size must be >= 1, got {cfg.chunk_size}")
     if cfg.t_final <= 0:
         raise ConfigError(f"dataset.t_final must be > 0, got {cfg.t_final}")
-    if cfg.direction not in ("forward", "both"):
-        raise ConfigError(f"dataset.direction must be 'forward' or 'both', got '{cfg.direction}'")
-    for kind in cfg.fault_types:
-        if kind not in ("abrupt", "incipient"):
-            raise ConfigError(f"dataset.fault_types: unknown fault type '{kind}' (abrupt, incipient)")
+    if cfg.seed < 0:
+        raise ConfigError(f"dataset.seed must be >= 0, got {cfg.seed}")
+    if cfg.n_jobs == 0:
+        raise ConfigError("dataset.n_jobs must be a number of workers (>= 1) or -1 for all cores, got 0")
+    kinds = [str(kind) for kind in cfg.fault_types]
+    if not kinds or any(kind not in DATASET_FAULT_TYPES for kind in kinds):
+        raise ConfigError(f"dataset.fault_types must be a non-empty list of {list(DATASET_FAULT_TYPES)}, got {kinds}")
     ranges = {"dataset.prepush_magnitude": cfg.prepush_magnitude}
     for kind in ("abrupt", "incipient"):
         r: FaultRanges = getattr(cfg, kind)
@@ -75,7 +86,10 @@ def validate_dataset_config(cfg: DatasetConfig) -> None:
         ranges[f"dataset.{kind}.onset"] = r.onset
         if r.duration <= 0:
             raise ConfigError(f"dataset.{kind}.duration must be > 0, got {r.duration}")
-    for key, (low, high) in ranges.items():
+    for key, values in ranges.items():
+        if len(values) != 2:
+            raise ConfigError(f"{key} needs 2 values [min, max], got {list(values)}")
+        low, high = values
         if low > high:
             raise ConfigError(f"{key}: range min {low} > max {high}")
         if low < 0:
@@ -93,6 +107,6 @@ def sample_faults(cfg: DatasetConfig) -> list[FaultDraw]:
             magnitude = rng.uniform(*r.magnitude)
             onset = rng.uniform(*r.onset)
             prepush = rng.uniform(*cfg.prepush_magnitude)
-            sign = 1.0 if cfg.direction == "forward" else float(rng.choice([-1.0, 1.0]))
-            draws.append(FaultDraw(tid, kind, sign * magnitude, onset, float(r.duration), sign * prepush))
+            sign = 1.0 if cfg.direction == PushDirection.forward else float(rng.choice([-1.0, 1.0]))
+            draws.append(FaultDraw(tid, FaultType(kind), sign * magnitude, onset, float(r.duration), sign * prepush))
     return draws

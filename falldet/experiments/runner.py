@@ -159,7 +159,7 @@ def check_config(cfg: RunConfig) -> None:
     bad = [f for f in cfg.fault_types if f not in cfg.dataset.fault_types]
     if bad or not cfg.fault_types:
         raise ConfigError(f"fault_types {list(cfg.fault_types)} must be a non-empty subset of dataset.fault_types "
-                         f"{list(cfg.dataset.fault_types)}")
+                         f"{[str(f) for f in cfg.dataset.fault_types]}")
     unknown = [f for f in cfg.features.names if f not in FEATURES_ALL]
     if unknown:
         raise ConfigError(f"features.names: unknown features {unknown}")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 import pandas as pd
@@ -25,11 +26,24 @@ from falldet.sim.monitor import FallMonitor
 from falldet.sim.plant import BipedPlant
 from falldet.sim.simulator import Simulator
 
-FAULT_TYPES = tuple(f.value for f in FaultType)
-DEFAULT_DURATION = {"abrupt": 0.075, "incipient": 1.0, "none": 0.0}
+DEFAULT_DURATION = {FaultType.abrupt: 0.075, FaultType.incipient: 1.0, FaultType.none: 0.0}
 
 
 # ----------------------------------------------------------------------------- config
+class ContactModel(StrEnum):
+    """``plant.contact``: the ground model."""
+
+    rigid = "rigid"  # hybrid unilateral constraints with Coulomb friction and impacts
+    compliant = "compliant"  # the paper's spring-damper ground with regularised friction
+
+
+class IntegrationMethod(StrEnum):
+    """``sim.method``: the Runge-Kutta pair of the simulator."""
+
+    dopri5 = "dopri5"  # Dormand-Prince 5(4)
+    bosh3 = "bosh3"  # Bogacki-Shampine 3(2)
+
+
 @dataclass
 class RobotConfig:
     urdf: str = ""  # empty: the packaged urdf/biped4.urdf
@@ -37,7 +51,7 @@ class RobotConfig:
 
 @dataclass
 class PlantConfig:
-    contact: str = "rigid"  # rigid | compliant
+    contact: ContactModel = ContactModel.rigid
     friction: float = 0.8
     baumgarte: float = 20.0
     stiffness: float = 2.0e5
@@ -63,7 +77,7 @@ class ControllerConfig:
 
 @dataclass
 class FaultConfig:
-    type: str = "abrupt"  # abrupt | incipient | none
+    type: FaultType = FaultType.abrupt
     magnitude: float = 0.0  # N, signed along +x
     onset: float = 3.0  # s
     duration: float | None = None  # s; None: 0.075 (abrupt) or 1.0 (incipient)
@@ -91,7 +105,7 @@ class SimConfig:
     rtol: float = 1e-4
     atol: float = 1e-5
     max_step: float = 0.05
-    method: str = "dopri5"  # dopri5 | bosh3
+    method: IntegrationMethod = IntegrationMethod.dopri5
 
 
 @dataclass
@@ -133,20 +147,20 @@ def fault_duration(fault) -> float:
 
 
 def validate(cfg: ScenarioConfig) -> None:
-    """Reject settings that make no sense, with a message naming the setting."""
-    if cfg.fault.type not in FAULT_TYPES:
-        raise ConfigError(f"fault.type must be one of {list(FAULT_TYPES)}, got '{cfg.fault.type}'")
-    if cfg.plant.contact not in ("rigid", "compliant"):
-        raise ConfigError(f"plant.contact must be 'rigid' or 'compliant', got '{cfg.plant.contact}'")
+    """Reject settings that make no sense, with a message naming the setting.
+
+    The choices (``fault.type``, ``plant.contact``, ``sim.method``) are enums, checked by
+    OmegaConf when the config is composed; this checks the numbers.
+    """
     checks = {
         "fault.duration": fault_duration(cfg.fault), "fault.onset": cfg.fault.onset,
-        "prepush.duration": cfg.prepush.duration, "prepush.onset": cfg.prepush.onset,
+        "prepush.duration": cfg.prepush.duration, "prepush.onset": cfg.prepush.onset, "sim.rtol": cfg.sim.rtol,
     }
     for key, value in checks.items():
         if value < 0:
             raise ConfigError(f"{key} must be >= 0, got {value}")
     positive = {"sim.t_final": cfg.sim.t_final, "sim.record_period": cfg.sim.record_period,
-                "sim.max_step": cfg.sim.max_step, "plant.friction": cfg.plant.friction}
+                "sim.max_step": cfg.sim.max_step, "sim.atol": cfg.sim.atol, "plant.friction": cfg.plant.friction}
     for key, value in positive.items():
         if not value > 0:
             raise ConfigError(f"{key} must be > 0, got {value}")

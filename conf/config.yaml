@@ -1,5 +1,6 @@
 # falldet app config. Pick a job with +experiment=NAME (simulate, ...); every key is
-# typed by the dataclasses in falldet/config.py, so a mistyped override is an error.
+# typed by the dataclasses in falldet/experiments/config.py (choices are enums), so a mistyped override
+# or an unknown choice is an error naming the allowed values.
 defaults:
   - falldet_schema
   - dataset: calibrated
@@ -13,7 +14,7 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
-  # After a multirun (-m), sweep_summary.csv / .png in the sweep dir (falldet/sweep.py).
+  # After a multirun (-m), sweep_summary.csv / .png in the sweep dir (falldet/experiments/sweep.py).
   callbacks:
     sweep_summary:
       _target_: falldet.experiments.sweep.SweepSummary

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import shlex
 from collections.abc import Callable
 from pathlib import Path
 
+from falldet import CONF_DIR
+from falldet.data.faults import DatasetConfig, validate_dataset_config
 from falldet.experiments.config import RunConfig
 
 
@@ -24,11 +27,20 @@ def job_dataset(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     print(f"dataset: {directory.resolve()}")
 
 
+def calibration_overrides(proposal: DatasetConfig) -> list[str]:
+    """The command-line overrides that apply calibrated ranges to one run (shell-quoted)."""
+    ranges = {"dataset.abrupt.magnitude": proposal.abrupt.magnitude,
+              "dataset.incipient.magnitude": proposal.incipient.magnitude,
+              "dataset.prepush_magnitude": proposal.prepush_magnitude}
+    return [shlex.quote(f"{key}=[{','.join(str(v) for v in values)}]") for key, values in ranges.items()]
+
+
 def job_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
-    """Measure the lift and fall thresholds and write the proposed ranges into the run directory."""
+    """Measure the lift and fall thresholds; write the proposed ranges into the run directory, never into conf/."""
     from falldet.data.calibrate import PAPER_RANGES, calibrate, calibration_yaml
     from falldet.data.store import write_text_atomic
 
+    validate_dataset_config(cfg.dataset)
     proposal, measured = calibrate(cfg.scenario(), cfg.dataset, n_jobs=cfg.dataset.n_jobs)
     target = run_dir / "calibrated.yaml"
     write_text_atomic(calibration_yaml(proposal, measured), target)
@@ -39,8 +51,10 @@ def job_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     prepush = f"0-{proposal.prepush_magnitude[1]:.0f}"
     print(f"{'pre-push':<12} {prepush:>16} {'0-' + str(int(PAPER_RANGES['prepush'])):>10}")
     print(f"written to {target.resolve()}")
-    print("use it for one run with hydra.searchpath, or make it the default by copying it over the packaged ranges:")
-    print(f"  cp {target.resolve()} conf/dataset/calibrated.yaml")
+    print("use these ranges for one run with the overrides")
+    print(f"  {' '.join(calibration_overrides(proposal))}")
+    print("or make them the default by copying the file over the packaged ranges:")
+    print(f"  cp {target.resolve()} {CONF_DIR / 'dataset' / 'calibrated.yaml'}")
 
 
 def job_experiment(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:

@@ -1,4 +1,6 @@
-"""The Hydra app as a user runs it: a subprocess in a fresh working directory."""
+"""The Hydra entry point: one end-to-end smoke test as a user runs it (a subprocess in a fresh working directory),
+and ``main`` in-process for how it reports errors. The config itself is tested in-process in test_config.py.
+"""
 
 from __future__ import annotations
 
@@ -6,10 +8,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pandas as pd
 import pytest
+from hydra.core.global_hydra import GlobalHydra
 
 from falldet.data.store import read_dataset
+from falldet.experiments.jobs import JOBS
+from falldet.run import main
 from falldet.schema import SAMPLES_COLUMNS, TRAJECTORY_COLUMNS
 
 
@@ -18,7 +22,8 @@ def run_app(tmp_path: Path, *overrides: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=300)
 
 
-def test_simulate_writes_a_one_trajectory_dataset(tmp_path) -> None:
+def test_cli_smoke(tmp_path) -> None:
+    """``+experiment=simulate`` end to end; a bad setting is one line on stderr and exit status 2."""
     result = run_app(tmp_path, "+experiment=simulate", "fault.magnitude=1500", "fault.onset=0.5",
                      "sim.t_final=4", "sim.record_period=0.01", "plant.contact=rigid")
     assert result.returncode == 0, result.stderr
@@ -35,33 +40,53 @@ def test_simulate_writes_a_one_trajectory_dataset(tmp_path) -> None:
     assert samples["f_ext_x"].max() == 1500
     assert (dataset / "config.yaml").read_text().count("magnitude: 1500") == 1
     assert (dataset.parent / ".hydra" / "config.yaml").is_file()
+    bad = run_app(tmp_path, "+experiment=simulate", "fault.duration=-1")
+    assert bad.returncode == 2
+    assert bad.stderr.splitlines() == ["error: fault.duration must be >= 0, got -1.0"]
 
 
-def test_incipient_compliant_no_fault(tmp_path) -> None:
-    result = run_app(tmp_path, "+experiment=simulate", "fault.type=incipient", "fault.magnitude=20",
-                     "fault.onset=0.2", "fault.duration=0.5", "prepush.magnitude=30", "plant.contact=compliant",
-                     "sim.t_final=1.0")
-    assert result.returncode == 0, result.stderr
-    [dataset] = list((tmp_path / "outputs" / "simulate").glob("*/dataset"))
-    trajectories = pd.read_parquet(dataset / "trajectories.parquet")
-    assert trajectories.iloc[0].duration == 0.5 and trajectories.iloc[0].prepush_magnitude == 30
+def run_main(monkeypatch, capsys, tmp_path: Path, *overrides: str) -> tuple[int, str, str]:
+    """``python -m falldet.run OVERRIDES`` in-process in ``tmp_path``: (exit status, stdout, stderr).
+
+    ``HYDRA_FULL_ERROR=1`` lets an exception that ``main`` does not handle escape as it is
+    (Hydra would otherwise print its traceback and exit 1, or re-raise it under a tracer
+    such as coverage); Hydra's logging is left alone so the test session's stays intact.
+    """
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("HYDRA_FULL_ERROR", "1")
+    monkeypatch.setattr(sys, "argv", ["falldet.run", *overrides, "hydra/job_logging=none", "hydra/hydra_logging=none"])
+    try:
+        main()
+        status = 0
+    except SystemExit as exc:
+        status = exc.code
+    finally:
+        GlobalHydra.instance().clear()
+    out, err = capsys.readouterr()
+    return status, out, err
 
 
-@pytest.mark.parametrize(("override", "message"), [
-    ("fault.magnitud=3", "Key 'magnitud' not in 'FaultConfig'"),
-    ("fault.duration=-1", "fault.duration must be >= 0, got -1.0"),
-    ("controller.torque_limit=[0,100,100]", "controller.torque_limit must be > 0"),
-    ("robot.urdf=/nonexistent/robot.urdf", "URDF file not found: /nonexistent/robot.urdf"),
-    ("fault.type=sideways", "fault.type must be one of"),
-    ("sim.t_final=-2", "sim.t_final must be > 0"),
-])
-def test_bad_config_is_a_clear_error(tmp_path, override, message) -> None:
-    result = run_app(tmp_path, "+experiment=simulate", override)
-    assert result.returncode != 0
-    assert message in result.stderr
-    assert "Traceback" not in result.stderr
+def test_no_experiment_says_what_to_do(monkeypatch, capsys, tmp_path) -> None:
+    status, _, err = run_main(monkeypatch, capsys, tmp_path)
+    assert status == 2
+    assert err.splitlines() == [f"error: choose an experiment: +experiment=NAME with NAME one of {sorted(JOBS)}"]
 
 
-def test_no_experiment_says_what_to_do(tmp_path) -> None:
-    result = run_app(tmp_path)
-    assert result.returncode != 0 and "+experiment=NAME" in result.stderr
+def test_bad_input_is_one_line_and_exit_status_2(monkeypatch, capsys, tmp_path) -> None:
+    status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=simulate",
+                              "robot.urdf=/nonexistent/robot.urdf")
+    assert status == 2
+    assert err.splitlines() == ["error: URDF file not found: /nonexistent/robot.urdf"]
+
+
+def test_a_bug_keeps_its_traceback(monkeypatch, capsys, tmp_path) -> None:
+    """Any exception that is not a FalldetError is not turned into a one-line message."""
+
+    def broken_job(cfg, config_yaml, run_dir) -> None:
+        raise RuntimeError("a bug in a job")
+
+    monkeypatch.setitem(JOBS, "simulate", broken_job)
+    with pytest.raises(RuntimeError, match="a bug in a job") as info:
+        run_main(monkeypatch, capsys, tmp_path, "+experiment=simulate")
+    assert info.traceback[-1].name == "broken_job"  # the traceback reaches the frame that raised
+    assert "error:" not in capsys.readouterr().err

@@ -62,6 +62,7 @@ def test_same_seed_same_data_whatever_n_jobs(reference, tmp_path) -> None:
     pd.testing.assert_frame_equal(trajectories, t2)
     pd.testing.assert_frame_equal(samples, s2)
     assert len(trajectories) == 6 and set(trajectories.fault_type) == {"abrupt", "incipient"}
+    assert trajectories.fault_type.map(type).eq(str).all()  # plain strings, not the FaultType enum
     assert samples.groupby("trajectory_id")["t"].min().eq(0).all()
 
 
@@ -132,14 +133,3 @@ def test_resume_after_sigkill_equals_uninterrupted_run(reference, tmp_path) -> N
     t2, s2 = read_dataset(directory)
     pd.testing.assert_frame_equal(trajectories, t2)
     pd.testing.assert_frame_equal(samples, s2)
-
-
-@pytest.mark.parametrize(("override", "message"), [
-    ("dataset.n_per_fault=-5", "dataset.n_per_fault must be >= 1, got -5"),
-    ("dataset.abrupt.magnitude=[500,100]", "dataset.abrupt.magnitude: range min 500.0 > max 100.0"),
-    ("dataset.fault_types=[abrupt,slow]", "unknown fault type 'slow'"),
-])
-def test_bad_dataset_overrides(tmp_path, override, message) -> None:
-    result = subprocess.run([sys.executable, "-m", "falldet.run", "+experiment=dataset", override,
-                             f"dataset.root={tmp_path}"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
-    assert result.returncode != 0 and message in result.stderr

@@ -23,10 +23,13 @@ import numpy as np
 import pandas as pd
 import pytest
 import skops.io as sio
+from omegaconf import OmegaConf
 from sklearn.preprocessing import FunctionTransformer
 
 from falldet.data.generate import dataset_lock
 from falldet.data.store import read_dataset
+from falldet.errors import ConfigError
+from falldet.experiments.jobs import JOBS
 from falldet.experiments.runner import TRUSTED_MODEL_TYPES, load_model, to_jsonable
 from falldet.learn.evaluation import EvalConfig, prepare_windows
 from falldet.learn.features import FEATURES_ALL, FEATURES_MAIN, compute_features
@@ -236,11 +239,11 @@ def test_results_md_has_the_paper_beside_ours(small_run) -> None:
     assert "![decisions_svm](decisions_svm.png)" in text
 
 
-def test_bad_detector_name_is_a_clear_error(tmp_path) -> None:
-    result = run_app(tmp_path, "+experiment=abrupt", "detectors=[svm,knn]", timeout=120)
-    assert result.returncode != 0
-    assert "detectors must be a non-empty list of ['svm', 'ward']" in result.stderr
-    assert not (tmp_path / "outputs" / "datasets").exists()  # refused before any simulation
+def test_bad_detector_name_is_a_clear_error(compose_config, tmp_path) -> None:
+    cfg = compose_config("+experiment=abrupt", "detectors=[svm,knn]", f"dataset.root={tmp_path / 'datasets'}")
+    with pytest.raises(ConfigError, match=re.escape("detectors must be a non-empty list of ['svm', 'ward']")):
+        JOBS[cfg.job](OmegaConf.to_object(cfg), OmegaConf.to_yaml(cfg), tmp_path / "run")
+    assert not (tmp_path / "datasets").exists()  # refused before any simulation
 
 
 def test_to_jsonable_makes_strict_json() -> None:

@@ -31,7 +31,7 @@ from falldet.data.store import read_table, write_dataset, write_table_atomic, wr
 from falldet.errors import DatasetError
 from falldet.model import Robot
 from falldet.schema import SAMPLES_COLUMNS, TRAJECTORY_COLUMNS
-from falldet.sim.scenario import ScenarioConfig, Trajectory, fault_duration, simulate
+from falldet.sim.scenario import ScenarioConfig, Trajectory, fault_duration, simulate, validate
 
 log = logging.getLogger(__name__)
 SIMULATOR_SOURCES = ("model.py", "schema.py", "sim", "data/faults.py", "data/generate.py")
@@ -132,9 +132,10 @@ def generate_dataset(scenario: ScenarioConfig, dataset: DatasetConfig, config_ya
                      progress: bool = True) -> Path:
     """Return the data set directory, simulating whatever is not already cached.
 
-    Holds the data set's lock throughout: a second process asking for the same data waits,
-    then finds it cached.
+    Checks both configs first (nothing is created on bad settings). Holds the data set's lock
+    throughout: a second process asking for the same data waits, then finds it cached.
     """
+    validate(scenario)
     validate_dataset_config(dataset)
     root = Path(dataset.root)
     key = dataset_key(scenario, dataset)

@@ -1,7 +1,10 @@
 """Structured configs (dataclasses) for every block, registered with Hydra's ConfigStore.
 
 The YAML files under conf/ pick values; these dataclasses fix the keys and types, so
-a mistyped override is an error rather than a silently ignored setting.
+a mistyped override is an error rather than a silently ignored setting. Choices are
+enums (``fault.type``, ``plant.contact``, ``sim.method``, ``dataset.direction``,
+``dataset.fault_types``): OmegaConf refuses any other value when Hydra composes the
+config, naming the allowed ones, and the jobs receive the enum members.
 """
 
 from __future__ import annotations

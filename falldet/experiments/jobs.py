@@ -9,6 +9,7 @@ from pathlib import Path
 from falldet import CONF_DIR
 from falldet.data.faults import DatasetConfig, validate_dataset_config
 from falldet.experiments.config import RunConfig
+from falldet.sim.scenario import validate
 
 
 def job_simulate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
@@ -40,6 +41,7 @@ def job_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     from falldet.data.calibrate import PAPER_RANGES, calibrate, calibration_yaml
     from falldet.data.store import write_text_atomic
 
+    validate(cfg.scenario())
     validate_dataset_config(cfg.dataset)
     proposal, measured = calibrate(cfg.scenario(), cfg.dataset, n_jobs=cfg.dataset.n_jobs)
     target = run_dir / "calibrated.yaml"

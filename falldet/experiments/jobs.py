@@ -56,7 +56,7 @@ def job_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     print("use these ranges for one run with the overrides")
     print(f"  {' '.join(calibration_overrides(proposal))}")
     print("or make them the default by copying the file over the packaged ranges:")
-    print(f"  cp {target.resolve()} {CONF_DIR / 'dataset' / 'calibrated.yaml'}")
+    print(f"  cp {shlex.quote(str(target.resolve()))} {shlex.quote(str(CONF_DIR / 'dataset' / 'calibrated.yaml'))}")
 
 
 def job_experiment(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:

@@ -9,7 +9,7 @@ Units are SI, angles in rad, time in s from the start of the simulation.
 
 from __future__ import annotations
 
-from enum import Enum, IntEnum
+from enum import IntEnum, StrEnum
 
 #: Generalized coordinates, in order, as eq. (3) of the paper: the planar floating base, then the joints.
 Q_NAMES: tuple[str, ...] = ("foot_x", "foot_z", "foot_angle", "ankle", "knee", "hip")
@@ -62,15 +62,12 @@ class ContactMode(IntEnum):
         return cls.TOE if toe_on else cls.FLIGHT
 
 
-class FaultType(str, Enum):
+class FaultType(StrEnum):
     """The ``fault_type`` column and the ``fault.type`` setting."""
 
     abrupt = "abrupt"  # a short push (0.075 s)
     incipient = "incipient"  # a long, weaker push (1 s)
     none = "none"  # no fault: only the pre-push
-
-    def __str__(self) -> str:
-        return self.value
 
 
 #: Fault types a data set can hold (``none`` is for single simulations).

@@ -35,8 +35,8 @@ import pandas as pd
 
 from falldet.data.store import read_dataset
 from falldet.experiments.runner import load_model
+from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import OnlineDetector
-from falldet.learn.evaluation import EvalConfig
 from falldet.learn.features import compute_features
 from falldet.learn.windows import select_samples
 

@@ -10,10 +10,12 @@ import pytest
 from conftest_learning import FEATURES, make_dataset
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
+from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import OnlineDetector, SVMDetector, WardEffortDetector
 from falldet.learn.detectors.ward import distance_correlation_matrix, regularized_inverse
-from falldet.learn.evaluation import EvalConfig, declaration_index, faulty_from_decision, prepare_windows
+from falldet.learn.evaluation import prepare_windows
 from falldet.learn.labels import window_labels
+from falldet.learn.metrics import declaration_index, faulty_from_decision
 
 
 # --------------------------------------------------------------------------- scikit-learn conformance

@@ -2,29 +2,30 @@
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Callable
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 import pandas as pd
 import pytest
 from conftest_learning import FEATURES, make_dataset
 
+from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import SVMDetector, WardEffortDetector
-from falldet.learn.evaluation import (
-    PREDICTION_COLUMNS,
-    EvalConfig,
+from falldet.learn.evaluation import evaluate_detector, prepare_windows
+from falldet.learn.metrics import (
     classify_outcomes,
     declaration_index,
-    evaluate_detector,
     faulty_run_lengths,
     outcome_metrics,
-    prepare_windows,
-    search_training_lead_time,
-    split_folds,
-    thin_windows,
     trajectory_outcomes,
 )
-from falldet.learn.windows import Windows
+from falldet.learn.splits import split_folds
+from falldet.learn.tlt_search import coarse_to_fine, grid, search_training_lead_time, top_down
+from falldet.learn.windows import Windows, thin_windows
+from falldet.schema import PREDICTION_COLUMNS
 
 
 # --------------------------------------------------------------------------- declarations
@@ -88,11 +89,13 @@ def test_outcomes_and_metrics_from_declaration_sequences():
     assert list(out["outcome"]) == ["TP", "early", "FN", "TP", "FP", "TN", "FN"]
     np.testing.assert_allclose(out["t_declare"], [3.3, 2.9, np.nan, 2.6, 3.7, np.nan, np.nan])
     m = outcome_metrics(out)
-    assert (m["n_fall"], m["n_safe"], m["n_tp"], m["n_fn"], m["n_early"], m["n_fp"], m["n_tn"]) == (5, 2, 2, 2, 1, 1, 1)
-    assert m["fpr"] == pytest.approx(1 / 2)
-    assert m["fnr"] == pytest.approx(3 / 5)  # FN + early
-    assert m["early_alarm_rate"] == pytest.approx(1 / 5)
-    assert m["mean_lead_time"] == pytest.approx((0.7 + 0.9) / 2)
+    assert (m.n_fall, m.n_safe, m.n_tp, m.n_fn, m.n_early, m.n_fp, m.n_tn) == (5, 2, 2, 2, 1, 1, 1)
+    assert m.fpr == pytest.approx(1 / 2)
+    assert m.fnr == pytest.approx(3 / 5)  # FN + early
+    assert m.early_alarm_rate == pytest.approx(1 / 5)
+    assert m.mean_lead_time == pytest.approx((0.7 + 0.9) / 2)
+    assert list(m.to_dict()) == ["n_fall", "n_safe", "n_tp", "n_fn", "n_early", "n_fp", "n_tn", "fpr", "fnr",
+                                 "early_alarm_rate", "mean_lead_time"]
 
 
 def test_n_monitor_and_late_declarations():
@@ -164,28 +167,80 @@ def test_tlt_search_strategies_agree_with_the_grid(pendulum, detector):
     assert len(results["coarse_to_fine"].table) < len(table)
 
 
+def exhaustive(feasible: set[int], n: int) -> int | None:
+    """The largest feasible index, by definition."""
+    return max((i for i in range(n) if i in feasible), default=None)
+
+
+def counted(feasible: set[int]) -> tuple[Callable[[int], bool], list[int]]:
+    """A feasibility check over a fixed set, recording the indices asked (memoised, as the search's)."""
+    asked: list[int] = []
+
+    def check(i: int) -> bool:
+        if i not in asked:
+            asked.append(i)
+        return i in feasible
+
+    return check, asked
+
+
+@pytest.mark.parametrize("n", [1, 2, 5, 6, 11, 12, 67])
+@pytest.mark.parametrize("factor", [1, 2, 5])
+def test_strategies_equal_an_exhaustive_scan_when_feasibility_is_an_interval(n, factor):
+    """Monotone (feasible up to some TLT) and interval patterns, including empty ones: every strategy is exact."""
+    patterns = [set(range(a, b)) for a in range(n + 1) for b in range(a, n + 1)]  # every interval [a, b)
+    for feasible in patterns:
+        expected = exhaustive(feasible, n)
+        for name, search in (("top_down", top_down), ("grid", grid),
+                             ("coarse_to_fine", partial(coarse_to_fine, factor=factor))):
+            check, asked = counted(feasible)
+            assert search(check, n) == expected, (name, sorted(feasible))
+            assert all(0 <= i < n for i in asked)
+    # The point of coarse_to_fine: few checks on a wide interval of the paper's 67-point grid.
+    check, asked = counted(set(range(10, 50)))
+    assert coarse_to_fine(check, 67, 5) == 49 and len(asked) < 67 / 3
+
+
+def test_coarse_to_fine_when_feasibility_is_not_an_interval():
+    """Documented behaviour: a feasible index, the exact answer only if no feasible index hides above a gap."""
+    n, factor = 11, 5  # coarse points 10, 5, 0
+    for feasible in map(set, itertools.chain.from_iterable(
+            itertools.combinations(range(n), k) for k in range(n + 1))):
+        found = coarse_to_fine(counted(feasible)[0], n, factor)
+        expected = exhaustive(feasible, n)
+        assert (found is None) == (expected is None)
+        if found is not None:
+            assert found in feasible and found <= expected
+    # Feasible {0, 1, 8}: only 0 is feasible on the coarse grid, the bisection towards 5 stops at 1, 8 is missed.
+    assert coarse_to_fine(counted({0, 1, 8})[0], n, factor) == 1
+    # Feasible {5, 6, 8}: coarse 5, the bisection towards 10 tries 7 (infeasible) then 6: 8 is missed.
+    assert coarse_to_fine(counted({5, 6, 8})[0], n, factor) == 6
+    # Feasible {8} only: nothing on the coarse grid, so the full scan finds it.
+    assert coarse_to_fine(counted({8})[0], n, factor) == 8
+
+
 def test_evaluate_detector_end_to_end(pendulum):
     feats, traj, windows = pendulum
     cfg = EvalConfig(features=FEATURES, n_folds=3, max_fnr=0.2, search="coarse_to_fine", seed=2)
     ev = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, cfg, windows=windows)
-    folds, predictions, models = ev
-    assert [f["fold"] for f in folds] == [1, 2, 3] and set(models) == {1, 2, 3}
+    folds, predictions = ev.folds, ev.predictions
+    assert [f.fold for f in folds] == [1, 2, 3] and set(ev.models) == {1, 2, 3}
     assert list(predictions.columns) == list(PREDICTION_COLUMNS)
     assert sorted(predictions["trajectory_id"]) == sorted(traj["trajectory_id"])  # every trajectory tested once
     for f in folds:
-        p = predictions[predictions.fold == f["fold"]]
-        assert f["n_fall"] == p.fell.sum() and f["n_safe"] == (~p.fell).sum()
-        assert f["fpr"] == pytest.approx((p.outcome == "FP").sum() / (~p.fell).sum())
+        p = predictions[predictions.fold == f.fold]
+        assert f.metrics.n_fall == p.fell.sum() and f.metrics.n_safe == (~p.fell).sum()
+        assert f.metrics.fpr == pytest.approx((p.outcome == "FP").sum() / (~p.fell).sum())
         tp = p[p.outcome == "TP"]
-        assert f["mean_lead_time"] == pytest.approx((tp.t_fall - tp.t_declare).mean())
-        row = ev.tlt_search[(ev.tlt_search.fold == f["fold"]) & np.isclose(ev.tlt_search.tlt, f["training_lead_time"])]
-        assert len(row) == 1 and bool(row.feasible.iloc[0]) == f["tlt_feasible"]
+        assert f.metrics.mean_lead_time == pytest.approx((tp.t_fall - tp.t_declare).mean())
+        row = ev.tlt_search[(ev.tlt_search.fold == f.fold) & np.isclose(ev.tlt_search.tlt, f.training_lead_time)]
+        assert len(row) == 1 and bool(row.feasible.iloc[0]) == f.tlt_feasible
     assert np.all(
         predictions.loc[predictions.outcome == "TP", "t_declare"]
         < predictions.loc[predictions.outcome == "TP", "t_fall"]
     )
-    assert ev.summary["mean_lead_time"] == pytest.approx(np.mean([f["mean_lead_time"] for f in folds]))
-    assert ev.summary["mean_lead_time"] > 0.1  # it does predict falls ahead of time on this data
+    assert ev.summary.mean_lead_time == pytest.approx(np.mean([f.metrics.mean_lead_time for f in folds]))
+    assert ev.summary.mean_lead_time > 0.1  # it does predict falls ahead of time on this data
     assert set(ev.decisions.columns) >= {"detector", "fold", "trajectory_id", "t_end", "decision"}
     # Same seed, same answer.
     again = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, cfg, windows=windows)
@@ -196,7 +251,7 @@ def test_fixed_training_lead_time(pendulum):
     feats, traj, windows = pendulum
     cfg = EvalConfig(features=FEATURES, n_folds=2, tlt=0.3)
     ev = evaluate_detector("nn", WardEffortDetector(n_window=10), feats, traj, cfg, windows=windows)
-    assert [f["training_lead_time"] for f in ev.folds] == [0.3, 0.3]
+    assert [f.training_lead_time for f in ev.folds] == [0.3, 0.3]
     assert ev.tlt_search.empty
     with pytest.raises(ValueError, match="different n_window"):
         evaluate_detector(
@@ -216,17 +271,17 @@ def test_report_tables_and_figures(pendulum, tmp_path):
     feats, traj, windows = pendulum
     cfg = EvalConfig(features=FEATURES, n_folds=2, tlt=0.6)
     ev = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, cfg, windows=windows)
-    results = {"abrupt": {"svm": ev.folds}}
+    results = {"abrupt": {"svm": ev.to_dict()["folds"]}}
     md = write_results_md(tmp_path / "results.md", results, title="t", figures=["a.png"]).read_text()
     lines = md.splitlines()
     header = next(line for line in lines if line.startswith("| Fold"))
     for scenario in ("abrupt", "incipient", "both"):
         assert f"{scenario}: lead (s)" in header  # the paper's three column groups, even when not run
     fold1 = next(line for line in lines if line.startswith("| 1 |")).split(" | ")
-    assert fold1[1] == f"{ev.folds[0]['mean_lead_time']:.2f}" and fold1[2] == "0.50"  # ours, then the paper's
+    assert fold1[1] == f"{ev.folds[0].metrics.mean_lead_time:.2f}" and fold1[2] == "0.50"  # ours, then the paper's
     assert fold1[6] == "–" and fold1[7] == "1.00"  # incipient: not run here; paper 1.0
     average = next(line for line in lines if line.startswith("| **Average**")).split(" | ")
-    assert average[1] == f"{np.mean([f['mean_lead_time'] for f in ev.folds]):.2f}" and average[2] == "0.48"
+    assert average[1] == f"{np.mean([f.metrics.mean_lead_time for f in ev.folds]):.2f}" and average[2] == "0.48"
     assert sum(line.startswith("| 5 |") for line in lines) == 1  # five paper folds listed
     fig = plot_decisions(ev.decisions, ev.predictions, tmp_path / "fig2.png", n=4)
     hist = plot_lead_time_histogram(ev.predictions, tmp_path / "lead.png")
@@ -243,7 +298,7 @@ def test_fixed_tlt_zero_trains_nothing_and_never_declares(pendulum):
     assert ev.decisions["decision"].isna().all()
     assert set(ev.predictions["outcome"]) <= {"FN", "TN"} and ev.predictions["t_declare"].isna().all()
     for fold in ev.folds:
-        assert fold["fnr"] == 1.0 and fold["fpr"] == 0.0 and not fold["tlt_feasible"]
+        assert fold.metrics.fnr == 1.0 and fold.metrics.fpr == 0.0 and not fold.tlt_feasible and fold.model is None
 
 
 def test_thin_windows_keeps_every_kth_counted_from_the_last():
@@ -263,9 +318,9 @@ def test_parallel_folds_and_thinning(pendulum):
     seq = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, cfg, windows=windows)
     par = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, replace(cfg, n_jobs=2), windows=windows)
     pd.testing.assert_frame_equal(par.predictions, seq.predictions)
-    assert [f["training_lead_time"] for f in par.folds] == [f["training_lead_time"] for f in seq.folds]
+    assert [f.training_lead_time for f in par.folds] == [f.training_lead_time for f in seq.folds]
     thin = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, replace(cfg, train_stride=3), windows=windows)
     for a, b in zip(thin.timings, seq.timings, strict=True):
-        assert a["n_train_windows"] < 0.4 * b["n_train_windows"]
+        assert a.n_train_windows < 0.4 * b.n_train_windows
     assert len(thin.decisions) == len(seq.decisions)  # every test window is still scored
-    assert thin.summary["mean_lead_time"] > 0.1  # still predicts falls ahead of time
+    assert thin.summary.mean_lead_time > 0.1  # still predicts falls ahead of time

@@ -28,7 +28,8 @@ from sklearn.preprocessing import FunctionTransformer
 from falldet.data.generate import dataset_lock
 from falldet.data.store import read_dataset
 from falldet.experiments.runner import TRUSTED_MODEL_TYPES, load_model, to_jsonable
-from falldet.learn.evaluation import EvalConfig, prepare_windows
+from falldet.learn.config import EvalConfig
+from falldet.learn.evaluation import prepare_windows
 from falldet.learn.features import FEATURES_ALL, FEATURES_MAIN, compute_features
 from falldet.schema import PREDICTION_COLUMNS
 

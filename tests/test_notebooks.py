@@ -35,4 +35,4 @@ def test_simulate_notebook() -> None:
 @pytest.mark.slow
 def test_detectors_notebook() -> None:
     ns = run_notebook(NOTEBOOKS / "02_dataset_and_detectors.ipynb")
-    assert ns["result"].summary["n_folds"] == 2
+    assert ns["result"].summary.n_folds == 2

@@ -2,7 +2,7 @@
 
 ``results`` everywhere is ``{scenario: {detector: [fold dict, ...]}}`` with scenarios
 ``abrupt``, ``incipient``, ``both`` (trained and tested on that fault set) and fold
-dicts as :func:`falldet.learn.evaluation.evaluate_detector` returns them (``Evaluation.folds``).
+dicts as results.json holds them (:meth:`falldet.learn.evaluation.FoldResult.to_dict`).
 Figures use :class:`matplotlib.figure.Figure` directly (no pyplot, no global backend
 change), which renders with Agg.
 """

@@ -8,7 +8,7 @@
   (NaN and infinities become ``null``);
 - ``results.md``: the paper's Tables I-II layout with the paper's numbers beside ours;
 - ``predictions.parquet``: one row per detector, fold and test trajectory (the columns of
-  :data:`falldet.learn.evaluation.PREDICTION_COLUMNS`), from which every figure of the tables
+  :data:`falldet.schema.PREDICTION_COLUMNS`), from which every figure of the tables
   can be recomputed; ``decisions.parquet``: the decision value of every test window;
 - ``tlt_search.csv``: every training lead time tried per detector and fold;
 - ``feature_relevance.csv``: distance correlation of every candidate feature with the
@@ -38,9 +38,11 @@ from tqdm import tqdm
 from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.config import RunConfig
 from falldet.experiments.report import plot_decisions, plot_lead_time_histogram, write_results_md
+from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import SVMDetector, WardEffortDetector
-from falldet.learn.evaluation import EvalConfig, Evaluation, evaluate_detector, prepare_windows, split_folds
+from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
 from falldet.learn.features import FEATURES_ALL, compute_features, feature_relevance
+from falldet.learn.splits import split_folds
 from falldet.model import Robot
 
 log = logging.getLogger(__name__)
@@ -242,8 +244,8 @@ def summary_lines(evaluations: dict[str, Evaluation]) -> list[str]:
     for name, ev in evaluations.items():
         s = ev.summary
         lines.append(
-            f"{name:<10}{s['fpr']:>8.3f}{s['fnr']:>8.3f}{s['early_alarm_rate']:>8.3f}"
-            f"{s['mean_lead_time']:>10.3f}{s['training_lead_time']:>9.2f}  {'yes' if s['all_feasible'] else 'no'}"
+            f"{name:<10}{s.fpr:>8.3f}{s.fnr:>8.3f}{s.early_alarm_rate:>8.3f}"
+            f"{s.mean_lead_time:>10.3f}{s.training_lead_time:>9.2f}  {'yes' if s.all_feasible else 'no'}"
         )
     return lines
 
@@ -283,7 +285,8 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
                 name, make_detector(name, cfg), features_df, trajectories, ecfg, windows=windows, folds=folds,
                 progress=True,
             )
-        detector_timings[name] = {"total_s": timings.stages[f"evaluate_{name}"], "folds": evaluations[name].timings}
+        detector_timings[name] = {"total_s": timings.stages[f"evaluate_{name}"],
+                                  "folds": [t.to_dict() for t in evaluations[name].timings]}
 
     with timings.stage("write"):
         results = write_outputs(cfg, run_dir, directory, trajectories, evaluations)
@@ -348,7 +351,7 @@ def write_outputs(
     )
     write_results_md(
         run_dir / "results.md",
-        {cfg.job: {name: ev.folds for name, ev in evaluations.items()}},
+        {cfg.job: {name: [f.to_dict() for f in ev.folds] for name, ev in evaluations.items()}},
         title=f"Fall prediction results: {cfg.job}",
         notes=notes,
         figures=figures,

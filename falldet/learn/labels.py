@@ -18,14 +18,14 @@ import numpy as np
 import pandas as pd
 
 from falldet.errors import ConfigError, DatasetError
-from falldet.learn.windows import Windows, _check_trajectories
+from falldet.learn.windows import Windows, check_trajectories
 
 SAFE, FAULTY = 1, -1
 
 
 def trajectory_arrays(trajectory_id: np.ndarray, trajectories: pd.DataFrame) -> dict[str, np.ndarray]:
     """Per-row ``fell, t_fall, onset, abrupt`` looked up from the trajectories table."""
-    _check_trajectories(trajectories)
+    check_trajectories(trajectories)
     info = trajectories.set_index("trajectory_id")
     missing = np.setdiff1d(np.unique(trajectory_id), info.index.to_numpy())
     if missing.size:

@@ -28,7 +28,7 @@ from falldet.errors import ConfigError, DatasetError
 from falldet.schema import OUTCOME_COLUMNS
 
 
-def _check_trajectories(trajectories: pd.DataFrame) -> None:
+def check_trajectories(trajectories: pd.DataFrame) -> None:
     missing = [c for c in OUTCOME_COLUMNS if c not in trajectories.columns]
     if missing:
         raise DatasetError(f"trajectories table lacks columns {missing}")
@@ -53,7 +53,7 @@ def select_samples(
     Returns a copy sorted by ``trajectory_id, t``. ``safe_duration=None`` keeps all of a
     safe trajectory. Samples of trajectories missing from ``trajectories`` are dropped.
     """
-    _check_trajectories(trajectories)
+    check_trajectories(trajectories)
     if t_transient < 0 or (safe_duration is not None and safe_duration <= 0):
         raise ConfigError(f"need t_transient >= 0 and safe_duration > 0, got {t_transient}, {safe_duration}")
     info = trajectories.set_index("trajectory_id")
@@ -194,6 +194,24 @@ def make_windows(
         n_window=n_window,
     )
 
+
+def thin_windows(windows: Windows, stride: int) -> Windows:
+    """Every ``stride``-th window of each trajectory, counted back from its last (the one nearest the fall).
+
+    Consecutive windows share ``n_window - 1`` samples, so a detector fitted on the
+    thinned set sees nearly the same data at a fraction of the cost (SVC fits grow
+    faster than linearly with the number of windows).
+    """
+    if stride < 1:
+        raise ConfigError(f"stride must be >= 1, got {stride}")
+    if stride == 1 or len(windows) == 0:
+        return windows
+    tid = windows.trajectory_id
+    last = np.r_[tid[1:] != tid[:-1], True]
+    # Position counted from the trajectory's last window: reverse cumulative count within each trajectory.
+    end_index = np.flatnonzero(last)
+    owner_end = end_index[np.searchsorted(end_index, np.arange(len(tid)))]
+    return windows.subset((owner_end - np.arange(len(tid))) % stride == 0)
 
 def unflatten(X: np.ndarray, n_window: int) -> np.ndarray:
     """(n, n_window * d) flattened windows -> (n, n_window, d), oldest sample first."""

@@ -35,7 +35,6 @@ import pandas as pd
 
 from falldet.data.store import read_dataset
 from falldet.experiments.runner import load_model
-from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import OnlineDetector
 from falldet.learn.features import compute_features
 from falldet.learn.windows import select_samples
@@ -84,18 +83,19 @@ def online_times(run_dir: Path, fold: int = 1) -> pd.DataFrame:
         path = run_dir / "models" / f"{name}_fold{fold}.skops"
         if not path.is_file():
             continue
-        cfg = EvalConfig(**entry["config"])
+        cfg = entry["config"]  # the evaluation settings, the features and the window length
         model = load_model(path)
         pred = predictions[(predictions["detector"] == name) & (predictions["fold"] == fold)].set_index("trajectory_id")
         ids = pred.index.to_numpy()
         feats = compute_features(samples[samples["trajectory_id"].isin(ids)])
         kept = select_samples(feats, trajectories[trajectories["trajectory_id"].isin(ids)],
-                              t_transient=cfg.t_transient, safe_duration=cfg.safe_duration,
-                              incipient_from_onset=cfg.incipient_from_onset)
-        online = OnlineDetector(model, n_window=cfg.n_window, n_features=len(cfg.features), n_monitor=cfg.n_monitor)
+                              t_transient=cfg["t_transient"], safe_duration=cfg["safe_duration"],
+                              incipient_from_onset=cfg["incipient_from_onset"])
+        online = OnlineDetector(model, n_window=cfg["n_window"], n_features=len(cfg["features"]),
+                                n_monitor=cfg["n_monitor"])
         times, mismatches = [], 0
         for tid, group in kept.groupby("trajectory_id", sort=True):
-            x_all = group[list(cfg.features)].to_numpy(dtype=float)
+            x_all = group[cfg["features"]].to_numpy(dtype=float)
             t_all = group["t"].to_numpy(dtype=float)
             online.reset()
             for x in x_all:

@@ -138,8 +138,7 @@ def test_svm_blocked_decision_equals_libsvm(gamma):
 def trained():
     """SVM and Ward fitted on synthetic pendulum windows at TLT 0.3 s, plus held-out trajectories."""
     feats, traj = make_dataset(14, fault_types=("abrupt", "incipient"), seed=11)
-    cfg = EvalConfig(features=FEATURES, n_window=10)
-    windows = prepare_windows(feats, traj, cfg)
+    windows = prepare_windows(feats, traj, EvalConfig(), feature_names=FEATURES, n_window=10)
     train_ids = traj["trajectory_id"].to_numpy()[::2]
     train = windows.for_trajectories(train_ids)
     y = window_labels(train, traj, 0.3)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import re
 from collections.abc import Callable
 from dataclasses import replace
 from functools import partial
@@ -11,8 +12,14 @@ import numpy as np
 import pandas as pd
 import pytest
 from conftest_learning import FEATURES, make_dataset
+from hydra import compose, initialize_config_dir
+from hydra.errors import ConfigCompositionException
+from omegaconf import OmegaConf
 
-from falldet.learn.config import EvalConfig
+from falldet import CONF_DIR
+from falldet.errors import ConfigError
+from falldet.experiments.config import register_configs
+from falldet.learn.config import EvalConfig, SearchStrategy
 from falldet.learn.detectors import SVMDetector, WardEffortDetector
 from falldet.learn.evaluation import evaluate_detector, prepare_windows
 from falldet.learn.metrics import (
@@ -23,7 +30,7 @@ from falldet.learn.metrics import (
     trajectory_outcomes,
 )
 from falldet.learn.splits import split_folds
-from falldet.learn.tlt_search import coarse_to_fine, grid, search_training_lead_time, top_down
+from falldet.learn.tlt_search import coarse_to_fine, grid, search_training_lead_time, tlt_grid, top_down
 from falldet.learn.windows import Windows, thin_windows
 from falldet.schema import PREDICTION_COLUMNS
 
@@ -136,12 +143,53 @@ def test_split_folds_stratified_disjoint_seeded():
     assert any(not np.array_equal(a.test, b.test) for a, b in zip(folds, other, strict=True))
 
 
+# --------------------------------------------------------------------------- the one evaluation config
+def compose_run_config(*overrides: str):
+    """The app config of ``python -m falldet.run +experiment=abrupt OVERRIDES``, composed in-process."""
+    register_configs()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
+        return compose(config_name="config", overrides=["+experiment=abrupt", *overrides])
+
+
+def test_the_app_eval_node_is_the_evaluation_config():
+    run = OmegaConf.to_object(compose_run_config("eval.search=grid", "eval.n_folds=3"))
+    assert type(run.eval) is EvalConfig
+    assert run.eval == EvalConfig(search=SearchStrategy.grid, n_folds=3)
+    # One set of defaults, the app's (those of docs/results.md), for Python callers too.
+    defaults = OmegaConf.to_object(compose_run_config()).eval
+    assert defaults == EvalConfig()
+    assert (defaults.search, defaults.train_stride, defaults.n_jobs) == (SearchStrategy.coarse_to_fine, 2, 2)
+
+
+def test_bad_eval_settings_are_rejected_with_the_setting_named():
+    with pytest.raises(ConfigCompositionException) as error:
+        compose_run_config("eval.search=fastest")
+    assert "Invalid value 'fastest', expected one of [top_down, grid, coarse_to_fine]" in str(error.value.__cause__)
+    for override, message in (
+        ("eval.n_folds=1", "eval.n_folds must be >= 2, got 1"),
+        ("eval.training_lead_time=2.5", "eval.training_lead_time must be in [0, eval.tlt_max=2.0], got 2.5"),
+        ("eval.train_stride=0", "eval.train_stride must be >= 1, got 0"),
+    ):
+        cfg = compose_run_config(override)
+        with pytest.raises(ConfigError, match=re.escape(message)):
+            OmegaConf.to_object(cfg)  # instantiates EvalConfig: __post_init__ checks the ranges
+    allowed = "eval.search must be one of ['top_down', 'grid', 'coarse_to_fine'], got 'fastest'"
+    with pytest.raises(ConfigError, match=re.escape(allowed)):
+        EvalConfig(search="fastest")
+    assert EvalConfig(search="grid").search is SearchStrategy.grid
+    assert EvalConfig(search="grid").to_dict()["search"] == "grid"  # plain strings in results.json
+
+
 # --------------------------------------------------------------------------- TLT search and end to end
+def config(**settings) -> EvalConfig:
+    """The settings these tests were written with (top-down search, all windows, one process), with ``settings``."""
+    return EvalConfig(**({"search": "top_down", "train_stride": 1, "n_jobs": 1} | settings))
+
+
 @pytest.fixture(scope="module")
 def pendulum():
     feats, traj = make_dataset(30, fault_types=("abrupt",), seed=1)
-    cfg = EvalConfig(features=FEATURES, n_window=10)
-    return feats, traj, prepare_windows(feats, traj, cfg)
+    return feats, traj, prepare_windows(feats, traj, config(), feature_names=FEATURES, n_window=10)
 
 
 @pytest.mark.parametrize("detector", [SVMDetector(C=10.0), WardEffortDetector(n_window=10)], ids=["svm", "ward"])
@@ -151,12 +199,12 @@ def test_tlt_search_strategies_agree_with_the_grid(pendulum, detector):
     eval_ids = np.concatenate([split.train, split.val])
     results = {}
     for search in ("grid", "top_down", "coarse_to_fine"):
-        cfg = EvalConfig(features=FEATURES, search=search, max_fpr=0.0, max_fnr=0.2)
+        cfg = config(search=search, max_fpr=0.0, max_fnr=0.2)
         results[search] = search_training_lead_time(
             detector, windows.for_trajectories(split.train), windows.for_trajectories(eval_ids), traj, eval_ids, cfg
         )
     table = results["grid"].table
-    assert len(table) == len(cfg.tlt_grid())
+    assert len(table) == len(tlt_grid(cfg))
     feasible = table[(table.fpr <= 0.0) & (table.fnr <= 0.2)]
     assert results["grid"].feasible == (len(feasible) > 0)
     if len(feasible):
@@ -221,8 +269,8 @@ def test_coarse_to_fine_when_feasibility_is_not_an_interval():
 
 def test_evaluate_detector_end_to_end(pendulum):
     feats, traj, windows = pendulum
-    cfg = EvalConfig(features=FEATURES, n_folds=3, max_fnr=0.2, search="coarse_to_fine", seed=2)
-    ev = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, cfg, windows=windows)
+    cfg = config(n_folds=3, max_fnr=0.2, search="coarse_to_fine", seed=2)
+    ev = evaluate_detector("svm", SVMDetector(C=10.0), windows, traj, cfg)
     folds, predictions = ev.folds, ev.predictions
     assert [f.fold for f in folds] == [1, 2, 3] and set(ev.models) == {1, 2, 3}
     assert list(predictions.columns) == list(PREDICTION_COLUMNS)
@@ -243,25 +291,18 @@ def test_evaluate_detector_end_to_end(pendulum):
     assert ev.summary.mean_lead_time > 0.1  # it does predict falls ahead of time on this data
     assert set(ev.decisions.columns) >= {"detector", "fold", "trajectory_id", "t_end", "decision"}
     # Same seed, same answer.
-    again = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, cfg, windows=windows)
+    again = evaluate_detector("svm", SVMDetector(C=10.0), windows, traj, cfg)
     pd.testing.assert_frame_equal(again.predictions, predictions)
 
 
 def test_fixed_training_lead_time(pendulum):
     feats, traj, windows = pendulum
-    cfg = EvalConfig(features=FEATURES, n_folds=2, tlt=0.3)
-    ev = evaluate_detector("nn", WardEffortDetector(n_window=10), feats, traj, cfg, windows=windows)
+    cfg = config(n_folds=2, training_lead_time=0.3)
+    ev = evaluate_detector("nn", WardEffortDetector(n_window=10), windows, traj, cfg)
     assert [f.training_lead_time for f in ev.folds] == [0.3, 0.3]
     assert ev.tlt_search.empty
-    with pytest.raises(ValueError, match="different n_window"):
-        evaluate_detector(
-            "nn",
-            WardEffortDetector(n_window=5),
-            feats,
-            traj,
-            EvalConfig(features=FEATURES, n_window=5),
-            windows=windows,
-        )
+    with pytest.raises(ValueError, match="detector's n_window=5 differs from the windows' n_window=10"):
+        evaluate_detector("nn", WardEffortDetector(n_window=5), windows, traj, cfg)
 
 
 # --------------------------------------------------------------------------- report
@@ -269,8 +310,8 @@ def test_report_tables_and_figures(pendulum, tmp_path):
     from falldet.experiments.report import plot_decisions, plot_lead_time_histogram, write_results_md
 
     feats, traj, windows = pendulum
-    cfg = EvalConfig(features=FEATURES, n_folds=2, tlt=0.6)
-    ev = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, cfg, windows=windows)
+    cfg = config(n_folds=2, training_lead_time=0.6)
+    ev = evaluate_detector("svm", SVMDetector(C=10.0), windows, traj, cfg)
     results = {"abrupt": {"svm": ev.to_dict()["folds"]}}
     md = write_results_md(tmp_path / "results.md", results, title="t", figures=["a.png"]).read_text()
     lines = md.splitlines()
@@ -292,8 +333,8 @@ def test_report_tables_and_figures(pendulum, tmp_path):
 def test_fixed_tlt_zero_trains_nothing_and_never_declares(pendulum):
     """TLT = 0 labels no window faulty: no detector, NaN decisions, every fall missed, no false alarm."""
     feats, traj, windows = pendulum
-    cfg = EvalConfig(features=FEATURES, n_folds=2, tlt=0.0)
-    ev = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, cfg, windows=windows)
+    cfg = config(n_folds=2, training_lead_time=0.0)
+    ev = evaluate_detector("svm", SVMDetector(C=10.0), windows, traj, cfg)
     assert ev.models == {}
     assert ev.decisions["decision"].isna().all()
     assert set(ev.predictions["outcome"]) <= {"FN", "TN"} and ev.predictions["t_declare"].isna().all()
@@ -314,12 +355,12 @@ def test_thin_windows_keeps_every_kth_counted_from_the_last():
 def test_parallel_folds_and_thinning(pendulum):
     """Folds in 2 joblib workers give the sequential answer; a training stride fits on fewer windows."""
     feats, traj, windows = pendulum
-    cfg = EvalConfig(features=FEATURES, n_folds=3, max_fnr=0.2, search="coarse_to_fine", seed=2)
-    seq = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, cfg, windows=windows)
-    par = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, replace(cfg, n_jobs=2), windows=windows)
+    cfg = config(n_folds=3, max_fnr=0.2, search="coarse_to_fine", seed=2)
+    seq = evaluate_detector("svm", SVMDetector(C=10.0), windows, traj, cfg)
+    par = evaluate_detector("svm", SVMDetector(C=10.0), windows, traj, replace(cfg, n_jobs=2))
     pd.testing.assert_frame_equal(par.predictions, seq.predictions)
     assert [f.training_lead_time for f in par.folds] == [f.training_lead_time for f in seq.folds]
-    thin = evaluate_detector("svm", SVMDetector(C=10.0), feats, traj, replace(cfg, train_stride=3), windows=windows)
+    thin = evaluate_detector("svm", SVMDetector(C=10.0), windows, traj, replace(cfg, train_stride=3))
     for a, b in zip(thin.timings, seq.timings, strict=True):
         assert a.n_train_windows < 0.4 * b.n_train_windows
     assert len(thin.decisions) == len(seq.decisions)  # every test window is still scored

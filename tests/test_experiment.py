@@ -171,8 +171,11 @@ def test_models_reload_with_skops_and_reproduce_decisions(small_run) -> None:
     d, r = small_run["dir"], small_run["results"]
     trajectories, samples = read_dataset(Path(r["dataset"]))
     trajectories = trajectories[trajectories["fault_type"] == "abrupt"]
-    cfg = EvalConfig(**{k: v for k, v in r["detectors"]["svm"]["config"].items()})
-    windows = prepare_windows(compute_features(samples), trajectories, cfg)
+    settings = dict(r["detectors"]["svm"]["config"])
+    feature_names, n_window = settings.pop("features"), settings.pop("n_window")
+    cfg = EvalConfig(**settings)  # the rest of the saved config is the evaluation's own
+    windows = prepare_windows(compute_features(samples), trajectories, cfg, feature_names=feature_names,
+                              n_window=n_window)
     decisions = pd.read_parquet(d / "decisions.parquet")
     pred = pd.read_parquet(d / "predictions.parquet")
     for path in sorted((d / "models").glob("*.skops")):
@@ -284,7 +287,7 @@ def test_tlt_sweep_with_joblib_writes_the_summary(small_run, workdir) -> None:
         r = strict_json(sweep / job / "results.json")
         assert r["dataset"] == small_run["results"]["dataset"]  # the cached data set, not a new one
         for name, entry in r["detectors"].items():
-            tlt = entry["config"]["tlt"]
+            tlt = entry["config"]["training_lead_time"]
             assert all(f["training_lead_time"] == tlt for f in entry["folds"])
             row = table[(table["job"] == int(job)) & (table["detector"] == name)].iloc[0]
             assert row["training_lead_time"] == tlt

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from falldet.data.faults import DatasetConfig
+from falldet.learn.config import EvalConfig
 from falldet.learn.features import FEATURES_MAIN
 from falldet.sim.scenario import ScenarioConfig
 
@@ -17,23 +18,6 @@ from falldet.sim.scenario import ScenarioConfig
 class FeaturesConfig:
     n_window: int = 10
     names: list[str] = field(default_factory=lambda: list(FEATURES_MAIN))
-
-
-@dataclass
-class EvalSettings:
-    """Folds, bounds and the training-lead-time search (Section III.C)."""
-
-    n_folds: int = 5
-    n_monitor: int = 1
-    max_fpr: float = 0.0
-    max_fnr: float = 0.0
-    tlt_step: float = 0.03  # s, the sample period
-    tlt_max: float = 2.0
-    training_lead_time: float | None = None  # fix the TLT instead of searching
-    search: str = "coarse_to_fine"  # top_down | grid | coarse_to_fine
-    seed: int = 0
-    train_stride: int = 2  # fit on every k-th window per training trajectory (1: all, the paper); docs/results.md
-    n_jobs: int = 2  # folds evaluated in parallel (joblib processes; -1: all cores)
 
 
 @dataclass
@@ -55,7 +39,7 @@ class RunConfig(ScenarioConfig):
     job: str = "none"  # set by +experiment=NAME
     dataset: DatasetConfig = field(default_factory=DatasetConfig)
     features: FeaturesConfig = field(default_factory=FeaturesConfig)
-    eval: EvalSettings = field(default_factory=EvalSettings)
+    eval: EvalConfig = field(default_factory=EvalConfig)  # the evaluation's own config, used as is
     svm: SVMConfig = field(default_factory=SVMConfig)
     ward: WardConfig = field(default_factory=WardConfig)
     detectors: list[str] = field(default_factory=lambda: ["svm", "ward"])

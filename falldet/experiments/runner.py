@@ -38,7 +38,6 @@ from tqdm import tqdm
 from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.config import RunConfig
 from falldet.experiments.report import plot_decisions, plot_lead_time_histogram, write_results_md
-from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import SVMDetector, WardEffortDetector
 from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
 from falldet.learn.features import FEATURES_ALL, compute_features, feature_relevance
@@ -102,26 +101,6 @@ def write_json(obj: Any, path: Path) -> Path:
     return path
 
 
-def eval_config(cfg: RunConfig) -> EvalConfig:
-    """The evaluation settings from the run config's ``features`` and ``eval`` groups."""
-    e = cfg.eval
-    return EvalConfig(
-        features=tuple(cfg.features.names),
-        n_window=cfg.features.n_window,
-        n_monitor=e.n_monitor,
-        n_folds=e.n_folds,
-        seed=e.seed,
-        max_fpr=e.max_fpr,
-        max_fnr=e.max_fnr,
-        tlt=e.training_lead_time,
-        tlt_max=e.tlt_max,
-        tlt_step=e.tlt_step,
-        search=e.search,
-        train_stride=e.train_stride,
-        n_jobs=e.n_jobs,
-    )
-
-
 def _gamma(text: str) -> float | str:
     """``svm.gamma``: "scale", "auto" or a positive number written as a string."""
     if text in ("scale", "auto"):
@@ -165,12 +144,10 @@ def check_config(cfg: RunConfig) -> None:
     unknown = [f for f in cfg.features.names if f not in FEATURES_ALL]
     if unknown:
         raise ConfigError(f"features.names: unknown features {unknown}")
+    if cfg.features.n_window < 1:
+        raise ConfigError(f"features.n_window must be >= 1, got {cfg.features.n_window}")
     for name in cfg.detectors:
         make_detector(name, cfg)
-    tlt = cfg.eval.training_lead_time
-    if tlt is not None and not 0 <= tlt <= cfg.eval.tlt_max:
-        raise ConfigError(f"eval.training_lead_time must be in [0, eval.tlt_max={cfg.eval.tlt_max}], got {tlt}")
-    eval_config(cfg)  # EvalConfig's own checks (n_folds, n_monitor, search, ...)
 
 
 # ----------------------------------------------------------------------------- models
@@ -257,7 +234,7 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     check_config(cfg)
-    ecfg = eval_config(cfg)
+    ecfg, features = cfg.eval, tuple(cfg.features.names)
     timings = Timings()
 
     with timings.stage("dataset"):
@@ -268,11 +245,12 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
         robot = Robot.from_urdf(cfg.robot.urdf or None)
         features_df = compute_features(samples, robot)
     with timings.stage("relevance"):
-        relevance = relevance_table(features_df, trajectories, t_min=ecfg.t_transient, selected=ecfg.features,
+        relevance = relevance_table(features_df, trajectories, t_min=ecfg.t_transient, selected=features,
                                     seed=ecfg.seed)
         relevance.to_csv(run_dir / "feature_relevance.csv", index=False)
     with timings.stage("windows"):
-        windows = prepare_windows(features_df, trajectories, ecfg)
+        windows = prepare_windows(features_df, trajectories, ecfg, feature_names=features,
+                                  n_window=cfg.features.n_window)
     log.info("%d windows of %d samples x %d features", len(windows), windows.n_window, windows.n_features)
 
     folds = split_folds(trajectories, ecfg.n_folds, val_fraction=ecfg.val_fraction, seed=ecfg.seed)
@@ -282,8 +260,7 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
         log.info("evaluating %s on %d folds", name, len(folds))
         with timings.stage(f"evaluate_{name}"):
             evaluations[name] = evaluate_detector(
-                name, make_detector(name, cfg), features_df, trajectories, ecfg, windows=windows, folds=folds,
-                progress=True,
+                name, make_detector(name, cfg), windows, trajectories, ecfg, folds=folds, progress=True
             )
         detector_timings[name] = {"total_s": timings.stages[f"evaluate_{name}"],
                                   "folds": [t.to_dict() for t in evaluations[name].timings]}
@@ -363,7 +340,6 @@ __all__ = [
     "EXPERIMENT_FAULT_TYPES",
     "TRUSTED_MODEL_TYPES",
     "check_config",
-    "eval_config",
     "load_dataset",
     "load_model",
     "make_detector",

@@ -55,7 +55,7 @@ def summary_rows(results: dict[str, Any], job: str, overrides: str) -> list[dict
     rows = []
     for name, entry in results["detectors"].items():
         summary = entry["summary"]
-        fixed = entry.get("config", {}).get("tlt")
+        fixed = entry.get("config", {}).get("training_lead_time")
         rows.append(
             {
                 "job": job,

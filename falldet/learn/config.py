@@ -1,23 +1,48 @@
-"""The evaluation settings (everything the evaluation needs besides the data and the detector)."""
+"""The evaluation settings: one dataclass, both the ``eval`` node of the app's config and the evaluation's argument.
+
+:class:`EvalConfig` is used directly as ``RunConfig.eval`` (the Hydra structured config),
+so its defaults are the app's: the coarse-to-fine search, fitting on every second
+training window and two folds in parallel (the settings of docs/results.md). Python
+callers get the same defaults.
+
+The feature list and the window length are not in it: they are the Hydra ``features``
+group, which the relevance table and the Ward detector's ``n_window`` also read, and
+they describe the windows rather than the evaluation. So
+:func:`~falldet.learn.evaluation.prepare_windows` takes them as arguments and
+:func:`~falldet.learn.evaluation.evaluate_detector` evaluates the windows it is given,
+recording their feature names and window length in its results: the two cannot
+disagree.
+
+Kept light (standard library only): the CLI imports it at start-up with the structured
+config, long before anything needs scikit-learn. Written for OmegaConf 2.3: a choice is
+a str Enum (OmegaConf rejects any other value when the config is composed, listing the
+allowed ones; it has no ``Literal``), ``float | None`` is an optional float. The range
+checks are in ``__post_init__``, which runs when ``OmegaConf.to_object`` instantiates
+the config and whenever Python code builds one.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Literal
-
-import numpy as np
+from dataclasses import asdict, dataclass
+from enum import Enum, StrEnum
+from typing import Any
 
 from falldet.errors import ConfigError
-from falldet.learn.features import FEATURES_MAIN
 
 
-@dataclass(frozen=True)
+class SearchStrategy(StrEnum):
+    """``eval.search``: how the training-lead-time grid is searched (see :mod:`falldet.learn.tlt_search`)."""
+
+    top_down = "top_down"  # from the top, stop at the first feasible TLT (exact)
+    grid = "grid"  # every TLT (exact, and the whole FPR/FNR curve)
+    coarse_to_fine = "coarse_to_fine"  # every coarse_factor-th TLT, then bisection (exact on an interval)
+
+
+@dataclass
 class EvalConfig:
-    """Everything the evaluation needs besides the data and the detector (defaults: the paper's)."""
+    """Folds, FPR/FNR bounds, the training-lead-time search and the sample selection (Sections II.D, III.C)."""
 
-    features: tuple[str, ...] = FEATURES_MAIN
-    n_window: int = 10
-    n_monitor: int = 1
+    n_monitor: int = 1  # consecutive faulty windows that make a declaration
     n_folds: int = 5
     #: Fraction of the non-test trajectories used for validation (0.25 of 80 % = 20 %: a 60/20/20 split).
     val_fraction: float = 0.25
@@ -25,39 +50,47 @@ class EvalConfig:
     max_fpr: float = 0.0
     max_fnr: float = 0.0
     #: Fixed training lead time (s); None searches [0, tlt_max] on a grid of tlt_step.
-    tlt: float | None = None
+    training_lead_time: float | None = None
     tlt_max: float = 2.0
-    tlt_step: float = 0.03
-    #: "top_down": scan the grid from tlt_max down, stop at the first feasible value (exact grid answer);
-    #: "grid": evaluate every grid value (exact, and gives the whole FPR/FNR curve);
-    #: "coarse_to_fine": every coarse_factor-th value from the top, then bisect above the best feasible one
-    #: (exact when the feasible TLTs form an interval at least one coarse step wide).
-    search: Literal["top_down", "grid", "coarse_to_fine"] = "top_down"
-    coarse_factor: int = 5
-    t_transient: float = 2.0
-    safe_duration: float | None = 6.0
-    incipient_from_onset: bool = True
-    on_short: Literal["raise", "drop"] = "drop"
-    #: Fit on every train_stride-th window of each training trajectory (1: all, as the paper); scoring
-    #: (validation, test) always uses every window.
-    train_stride: int = 1
+    tlt_step: float = 0.03  # s, the sample period
+    search: SearchStrategy = SearchStrategy.coarse_to_fine
+    coarse_factor: int = 5  # coarse_to_fine: grid points per coarse step
+    t_transient: float = 2.0  # s dropped at the start of every trajectory
+    safe_duration: float | None = 6.0  # s kept of a safe trajectory after the transient (None: all)
+    incipient_from_onset: bool = True  # incipient trajectories keep only the data from the onset on
+    #: Fit on every train_stride-th window of each training trajectory (1: all, the paper's method; scoring
+    #: (validation, test) always uses every window). 2 halves the fits' cost with the same rates (docs/results.md).
+    train_stride: int = 2
     #: Folds evaluated in parallel (joblib processes; -1: all cores).
-    n_jobs: int = 1
+    n_jobs: int = 2
 
     def __post_init__(self) -> None:
-        if self.n_monitor < 1 or self.n_window < 1 or self.n_folds < 2:
-            raise ConfigError("need n_monitor >= 1, n_window >= 1, n_folds >= 2")
-        if self.train_stride < 1 or self.n_jobs == 0:
-            raise ConfigError(f"need train_stride >= 1 and n_jobs != 0, got {self.train_stride}, {self.n_jobs}")
-        if not 0 < self.val_fraction < 1:
-            raise ConfigError(f"val_fraction must be in (0, 1), got {self.val_fraction}")
-        if self.tlt_step <= 0 or self.tlt_max < 0:
-            raise ConfigError("need tlt_step > 0 and tlt_max >= 0")
-        if self.search not in ("top_down", "grid", "coarse_to_fine"):
-            raise ConfigError(f"unknown search {self.search!r}")
-        object.__setattr__(self, "features", tuple(self.features))
+        try:
+            self.search = SearchStrategy(self.search)
+        except ValueError:
+            raise ConfigError(
+                f"eval.search must be one of {[s.value for s in SearchStrategy]}, got {self.search!r}"
+            ) from None
+        bounds = {
+            "n_monitor": (self.n_monitor >= 1, ">= 1"),
+            "n_folds": (self.n_folds >= 2, ">= 2"),
+            "val_fraction": (0 < self.val_fraction < 1, "in (0, 1)"),
+            "tlt_step": (self.tlt_step > 0, "> 0"),
+            "tlt_max": (self.tlt_max >= 0, ">= 0"),
+            "coarse_factor": (self.coarse_factor >= 1, ">= 1"),
+            "train_stride": (self.train_stride >= 1, ">= 1"),
+            "n_jobs": (self.n_jobs != 0, "!= 0 (-1: all cores)"),
+        }
+        for name, (ok, rule) in bounds.items():
+            if not ok:
+                raise ConfigError(f"eval.{name} must be {rule}, got {getattr(self, name)}")
+        tlt = self.training_lead_time
+        if tlt is not None and not 0 <= tlt <= self.tlt_max:
+            raise ConfigError(f"eval.training_lead_time must be in [0, eval.tlt_max={self.tlt_max}], got {tlt}")
 
-    def tlt_grid(self) -> np.ndarray:
-        """The candidate training lead times, ascending, 0 .. tlt_max."""
-        n = int(np.floor(self.tlt_max / self.tlt_step + 1e-9))
-        return np.round(np.arange(n + 1) * self.tlt_step, 10)
+    def to_dict(self) -> dict[str, Any]:
+        """Plain values (choices as their strings), for results.json."""
+        return {k: v.value if isinstance(v, Enum) else v for k, v in asdict(self).items()}
+
+
+__all__ = ["EvalConfig", "SearchStrategy"]

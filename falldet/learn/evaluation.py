@@ -3,9 +3,9 @@
 Typical use from an experiment::
 
     feats = compute_features(samples, robot)
-    cfg = EvalConfig(n_window=10, n_monitor=1, seed=0)
-    windows = prepare_windows(feats, trajectories, cfg)            # shared by all detectors
-    svm = evaluate_detector("svm", SVMDetector(C=10), feats, trajectories, cfg, windows=windows)
+    cfg = EvalConfig(n_monitor=1, seed=0)
+    windows = prepare_windows(feats, trajectories, cfg, feature_names=FEATURES_MAIN, n_window=10)
+    svm = evaluate_detector("svm", SVMDetector(C=10), windows, trajectories, cfg)  # windows shared by detectors
     svm.folds[0].metrics.fpr, svm.predictions, svm.models, svm.summary.mean_lead_time, svm.to_dict()
 
 The pieces live beside it: :mod:`~falldet.learn.metrics` (declarations, outcomes, rates),
@@ -38,8 +38,19 @@ from falldet.schema import PREDICTION_COLUMNS
 log = logging.getLogger(__name__)
 
 
-def prepare_windows(features_df: pd.DataFrame, trajectories: pd.DataFrame, cfg: EvalConfig) -> Windows:
-    """Select samples (transient cut, safe 6 s, incipient from onset, before the fall) and window them."""
+def prepare_windows(
+    features_df: pd.DataFrame,
+    trajectories: pd.DataFrame,
+    cfg: EvalConfig,
+    *,
+    feature_names: Sequence[str],
+    n_window: int,
+) -> Windows:
+    """Select samples (transient cut, safe 6 s, incipient from onset, before the fall) and window them.
+
+    A trajectory too short for one window gets none: the metrics count it as never
+    declared (FN if it fell, TN if safe).
+    """
     kept = select_samples(
         features_df,
         trajectories,
@@ -47,7 +58,7 @@ def prepare_windows(features_df: pd.DataFrame, trajectories: pd.DataFrame, cfg: 
         safe_duration=cfg.safe_duration,
         incipient_from_onset=cfg.incipient_from_onset,
     )
-    return make_windows(kept, cfg.features, cfg.n_window, on_short=cfg.on_short)
+    return make_windows(kept, feature_names, n_window, on_short="drop")
 
 
 # ----------------------------------------------------------------------------- results
@@ -122,7 +133,8 @@ class Summary:
 class Evaluation:
     """Everything :func:`evaluate_detector` produces for one detector.
 
-    ``predictions`` holds one row per test trajectory (:data:`~falldet.schema.PREDICTION_COLUMNS`).
+    ``predictions`` holds one row per test trajectory (:data:`~falldet.schema.PREDICTION_COLUMNS`);
+    ``feature_names`` and ``n_window`` are those of the windows evaluated.
     """
 
     detector: str
@@ -130,6 +142,8 @@ class Evaluation:
     predictions: pd.DataFrame = field(repr=False)
     summary: Summary
     config: EvalConfig
+    feature_names: tuple[str, ...]
+    n_window: int
 
     @property
     def models(self) -> dict[int, Any]:
@@ -154,8 +168,8 @@ class Evaluation:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready ``{"folds": [...], "summary": {...}, "config": {...}}`` (a detector's entry of results.json)."""
-        return {"folds": [f.to_dict() for f in self.folds], "summary": self.summary.to_dict(),
-                "config": asdict(self.config)}
+        config = {"features": list(self.feature_names), "n_window": self.n_window} | self.config.to_dict()
+        return {"folds": [f.to_dict() for f in self.folds], "summary": self.summary.to_dict(), "config": config}
 
 
 def summarize(folds: Sequence[FoldResult], predictions: pd.DataFrame) -> Summary:
@@ -179,18 +193,19 @@ def summarize(folds: Sequence[FoldResult], predictions: pd.DataFrame) -> Summary
 def evaluate_detector(
     name: str,
     make_detector: Any,
-    features_df: pd.DataFrame,
+    windows: Windows,
     trajectories: pd.DataFrame,
     cfg: EvalConfig | None = None,
     *,
-    windows: Windows | None = None,
     folds: Sequence[FoldSplit] | None = None,
     progress: bool = False,
 ) -> Evaluation:
-    """Per fold: choose the TLT on train+val (or use ``cfg.tlt``), then score the test trajectories.
+    """Per fold: choose the TLT on train+val (or use ``cfg.training_lead_time``), then score the test trajectories.
 
     ``make_detector`` is an unfitted estimator (cloned per fit) or a zero-argument
-    factory. ``windows`` / ``folds`` may be passed to share them between detectors.
+    factory; ``windows`` (from :func:`prepare_windows`) and ``folds`` may be shared
+    between detectors. An estimator with an ``n_window`` parameter must agree with the
+    windows'.
     The fold's model is the one fitted on the training set at the chosen TLT. Folds run
     in ``cfg.n_jobs`` joblib workers (same results as sequential: every fit is seeded);
     ``progress`` shows a tqdm bar over folds.
@@ -202,9 +217,9 @@ def evaluate_detector(
     """
     cfg = cfg if cfg is not None else EvalConfig()
     check_trajectories(trajectories)
-    windows = windows if windows is not None else prepare_windows(features_df, trajectories, cfg)
-    if windows.n_window != cfg.n_window or windows.feature_names != cfg.features:
-        raise ConfigError("windows were made with a different n_window or feature list than cfg")
+    n_window = make_detector.get_params().get("n_window") if hasattr(make_detector, "get_params") else None
+    if n_window is not None and n_window != windows.n_window:
+        raise ConfigError(f"the detector's n_window={n_window} differs from the windows' n_window={windows.n_window}")
     folds = (
         list(folds)
         if folds is not None
@@ -230,6 +245,8 @@ def evaluate_detector(
         predictions=pred,
         summary=summarize(fold_results, pred),
         config=cfg,
+        feature_names=windows.feature_names,
+        n_window=windows.n_window,
     )
 
 
@@ -241,7 +258,7 @@ def _evaluate_fold(
     train = thin_windows(windows.for_trajectories(split.train), cfg.train_stride)
     eval_ids = np.concatenate([split.train, split.val])
     search_table = None
-    if cfg.tlt is None:
+    if cfg.training_lead_time is None:
         search = search_training_lead_time(
             make_detector, train, windows.for_trajectories(eval_ids), trajectories, eval_ids, cfg
         )
@@ -251,7 +268,7 @@ def _evaluate_fold(
         n_fits = int((search.table["fit_s"] > 0).sum())
         fit_s, score_s = float(search.table["fit_s"].sum()), float(search.table["score_s"].sum())
     else:
-        tlt = float(cfg.tlt)
+        tlt = float(cfg.training_lead_time)
         y = window_labels(train, trajectories, tlt)
         feasible = np.unique(y).size == 2
         model = new_detector(make_detector).fit(train.X, y) if feasible else None

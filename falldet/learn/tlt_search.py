@@ -36,7 +36,7 @@ import pandas as pd
 from sklearn.base import clone
 
 from falldet.errors import ConfigError
-from falldet.learn.config import EvalConfig
+from falldet.learn.config import EvalConfig, SearchStrategy
 from falldet.learn.labels import FAULTY, trajectory_arrays, window_labels
 from falldet.learn.metrics import OutcomeMetrics, faulty_from_decision, outcome_metrics, trajectory_outcomes
 from falldet.learn.windows import Windows
@@ -88,12 +88,18 @@ def coarse_to_fine(feasible: Feasibility, n: int, factor: int) -> int | None:
 
 def strategy(cfg: EvalConfig) -> Callable[[Feasibility, int], int | None]:
     """The strategy ``cfg.search`` names, as ``(feasible, n) -> index or None``."""
-    strategies: dict[str, Callable[[Feasibility, int], int | None]] = {
-        "top_down": top_down,
-        "grid": grid,
-        "coarse_to_fine": partial(coarse_to_fine, factor=max(1, int(cfg.coarse_factor))),
+    strategies: dict[SearchStrategy, Callable[[Feasibility, int], int | None]] = {
+        SearchStrategy.top_down: top_down,
+        SearchStrategy.grid: grid,
+        SearchStrategy.coarse_to_fine: partial(coarse_to_fine, factor=cfg.coarse_factor),
     }
     return strategies[cfg.search]
+
+
+def tlt_grid(cfg: EvalConfig) -> np.ndarray:
+    """The candidate training lead times, ascending: 0, tlt_step, ... up to tlt_max."""
+    n = int(np.floor(cfg.tlt_max / cfg.tlt_step + 1e-9))
+    return np.round(np.arange(n + 1) * cfg.tlt_step, 10)
 
 
 # ----------------------------------------------------------------------------- the feasibility check
@@ -140,7 +146,7 @@ class Trials:
         eval_ids: np.ndarray,
         cfg: EvalConfig,
     ) -> None:
-        self.tlts = cfg.tlt_grid()
+        self.tlts = tlt_grid(cfg)
         self._make_detector = make_detector
         self._train, self._evaluation = train, evaluation
         self._trajectories, self._eval_ids, self._cfg = trajectories, eval_ids, cfg
@@ -252,5 +258,6 @@ __all__ = [
     "new_detector",
     "search_training_lead_time",
     "strategy",
+    "tlt_grid",
     "top_down",
 ]

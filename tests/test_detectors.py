@@ -8,7 +8,7 @@ import dcor
 import numpy as np
 import pytest
 from conftest_learning import FEATURES, make_dataset
-from sklearn.utils.estimator_checks import parametrize_with_checks
+from sklearn.utils.estimator_checks import check_param_validation, parametrize_with_checks
 
 from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import OnlineDetector, SVMDetector, WardEffortDetector
@@ -26,13 +26,22 @@ def test_sklearn_compatible(estimator, check):
     check(estimator)
 
 
+@pytest.mark.parametrize("estimator", [WardEffortDetector(), SVMDetector()], ids=["ward", "svm"])
+def test_parameter_constraints_cover_every_parameter_and_fit_enforces_them(estimator):
+    """scikit-learn's own check (not part of check_estimator): every parameter has a constraint, and fit
+    raises InvalidParameterError on a value of a wrong type or out of range, for each parameter."""
+    check_param_validation(type(estimator).__name__, estimator)
+
+
 def test_ward_rejects_widths_that_are_not_whole_windows():
     X = np.random.default_rng(0).normal(size=(20, 7))
     y = np.r_[np.ones(10), -np.ones(10)]
     with pytest.raises(ValueError, match="not a whole number"):
         WardEffortDetector(n_window=3).fit(X, y)
+    with pytest.raises(ValueError, match=r"'n_window' parameter of WardEffortDetector must be an int in the range \[2"):
+        WardEffortDetector(n_window=1).fit(X, y)  # a window needs cluster A besides its last sample B
     with pytest.raises(ValueError, match="at least 2 samples"):
-        WardEffortDetector(n_window=1).fit(X, y)
+        WardEffortDetector(n_window=None).fit(X[:, :1], y)  # one column: a window of one sample
 
 
 # --------------------------------------------------------------------------- Ward effort

@@ -27,7 +27,9 @@ from sklearn.preprocessing import FunctionTransformer
 
 from falldet.data.generate import dataset_lock
 from falldet.data.store import read_dataset
-from falldet.experiments.runner import TRUSTED_MODEL_TYPES, load_model, to_jsonable
+from falldet.errors import ConfigError
+from falldet.experiments.config import RunConfig
+from falldet.experiments.runner import TRUSTED_MODEL_TYPES, check_config, load_model, run_experiment, to_jsonable
 from falldet.learn.config import EvalConfig
 from falldet.learn.evaluation import prepare_windows
 from falldet.learn.features import FEATURES_ALL, FEATURES_MAIN, compute_features
@@ -245,6 +247,29 @@ def test_bad_detector_name_is_a_clear_error(tmp_path) -> None:
     assert result.returncode != 0
     assert "detectors must be a non-empty list of ['svm', 'ward']" in result.stderr
     assert not (tmp_path / "outputs" / "datasets").exists()  # refused before any simulation
+
+
+@pytest.mark.parametrize(
+    "group,setting,value,message",
+    [
+        ("svm", "C", -1.0, "svm.C: The 'C' parameter of SVMDetector must be a float in the range (0.0, inf). Got -1.0"),
+        ("svm", "gamma", 0, "svm.gamma: The 'gamma' parameter of SVMDetector must be a str among"),
+        ("svm", "gamma", "wide", "or a float in the range (0.0, inf). Got 'wide' instead."),
+        ("ward", "ridge", 0.0, "ward.ridge: The 'ridge' parameter of WardEffortDetector must be a float"),
+        ("features", "n_window", 1, "features.n_window: The 'n_window' parameter of WardEffortDetector"),
+    ],
+)
+def test_bad_detector_settings_are_config_errors_before_any_work(tmp_path, group, setting, value, message) -> None:
+    """The detectors' own parameter constraints, checked up front and reported with the config key."""
+    cfg = RunConfig(job="abrupt", fault_types=["abrupt"])
+    cfg.dataset.root = str(tmp_path / "datasets")
+    setattr(getattr(cfg, group), setting, value)
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        run_experiment(cfg, tmp_path / "run", "")
+    assert not (tmp_path / "datasets").exists()  # refused before the data set
+    cfg = RunConfig(job="abrupt", fault_types=["abrupt"])
+    cfg.svm.gamma = 1  # an int from the command line (svm.gamma=1) is a valid gamma
+    check_config(cfg)
 
 
 def test_to_jsonable_makes_strict_json() -> None:

@@ -7,6 +7,7 @@ a mistyped override is an error rather than a silently ignored setting.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from falldet.data.faults import DatasetConfig
 from falldet.learn.config import EvalConfig
@@ -23,7 +24,9 @@ class FeaturesConfig:
 @dataclass
 class SVMConfig:
     C: float = 10.0
-    gamma: str = "scale"  # "scale", "auto" or a number as a string
+    #: "scale", "auto" or a positive number (Any: OmegaConf's float | str would refuse an int such as 1);
+    #: SVMDetector's parameter constraints check it.
+    gamma: Any = "scale"
 
 
 @dataclass

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from sklearn.utils._param_validation import InvalidParameterError
 from tqdm import tqdm
 
 from falldet.errors import ConfigError, DatasetError
@@ -52,7 +53,14 @@ EXPERIMENT_FAULT_TYPES: dict[str, tuple[str, ...]] = {
     "incipient": ("incipient",),
     "both": ("abrupt", "incipient"),
 }
-DETECTORS: tuple[str, ...] = ("svm", "ward")
+DETECTOR_CLASSES: dict[str, type[SVMDetector | WardEffortDetector]] = {"svm": SVMDetector, "ward": WardEffortDetector}
+DETECTORS: tuple[str, ...] = tuple(DETECTOR_CLASSES)
+#: Each detector parameter the run config sets, and its key there (the detector's group, or a shared setting).
+DETECTOR_SETTINGS: dict[str, dict[str, str]] = {
+    "svm": {"C": "svm.C", "gamma": "svm.gamma"},
+    "ward": {"n_window": "features.n_window", "ridge": "ward.ridge", "max_dcor_samples": "ward.max_dcor_samples",
+             "random_state": "eval.seed"},
+}
 #: The only types a saved model may contain beyond skops' defaults (see :func:`load_model`).
 TRUSTED_MODEL_TYPES: frozenset[str] = frozenset(
     {"falldet.learn.detectors.svm.SVMDetector", "falldet.learn.detectors.ward.WardEffortDetector"}
@@ -101,33 +109,32 @@ def write_json(obj: Any, path: Path) -> Path:
     return path
 
 
-def _gamma(text: str) -> float | str:
-    """``svm.gamma``: "scale", "auto" or a positive number written as a string."""
-    if text in ("scale", "auto"):
-        return text
-    try:
-        value = float(text)
-    except ValueError:
-        raise ConfigError(f"svm.gamma must be 'scale', 'auto' or a number, got '{text}'") from None
-    if value <= 0:
-        raise ConfigError(f"svm.gamma must be > 0, got {value}")
-    return value
+def _setting(cfg: RunConfig, key: str) -> Any:
+    """The value of a dotted run-config key such as ``svm.C``."""
+    group, name = key.split(".")
+    return getattr(getattr(cfg, group), name)
 
 
 def make_detector(name: str, cfg: RunConfig) -> SVMDetector | WardEffortDetector:
-    """An unfitted detector from its config group (``svm`` or ``ward``)."""
-    if name == "svm":
-        if cfg.svm.C <= 0:
-            raise ConfigError(f"svm.C must be > 0, got {cfg.svm.C}")
-        return SVMDetector(C=cfg.svm.C, gamma=_gamma(cfg.svm.gamma))
-    if name == "ward":
-        return WardEffortDetector(
-            n_window=cfg.features.n_window,
-            ridge=cfg.ward.ridge,
-            max_dcor_samples=cfg.ward.max_dcor_samples,
-            random_state=cfg.eval.seed,
-        )
-    raise ConfigError(f"unknown detector '{name}'; known: {list(DETECTORS)}")
+    """An unfitted detector, its parameters read from the run config as :data:`DETECTOR_SETTINGS` says."""
+    if name not in DETECTOR_CLASSES:
+        raise ConfigError(f"unknown detector '{name}'; known: {list(DETECTORS)}")
+    return DETECTOR_CLASSES[name](**{param: _setting(cfg, key) for param, key in DETECTOR_SETTINGS[name].items()})
+
+
+def validate_detector(name: str, cfg: RunConfig) -> None:
+    """Check the detector's settings against its own constraints (``_parameter_constraints``), without fitting.
+
+    Each setting is validated alone, on an otherwise default detector, by the estimator's
+    ``_validate_params`` (what ``fit`` runs), so that scikit-learn's InvalidParameterError
+    becomes a ConfigError naming the config key.
+    """
+    cls = DETECTOR_CLASSES[name]
+    for param, key in DETECTOR_SETTINGS[name].items():
+        try:
+            cls(**{param: _setting(cfg, key)})._validate_params()
+        except InvalidParameterError as exc:
+            raise ConfigError(f"{key}: {exc}") from None
 
 
 def check_config(cfg: RunConfig) -> None:
@@ -147,7 +154,7 @@ def check_config(cfg: RunConfig) -> None:
     if cfg.features.n_window < 1:
         raise ConfigError(f"features.n_window must be >= 1, got {cfg.features.n_window}")
     for name in cfg.detectors:
-        make_detector(name, cfg)
+        validate_detector(name, cfg)
 
 
 # ----------------------------------------------------------------------------- models
@@ -339,6 +346,7 @@ def write_outputs(
 __all__ = [
     "EXPERIMENT_FAULT_TYPES",
     "TRUSTED_MODEL_TYPES",
+    "DETECTOR_SETTINGS",
     "check_config",
     "load_dataset",
     "load_model",
@@ -347,4 +355,5 @@ __all__ = [
     "run_experiment",
     "save_model",
     "to_jsonable",
+    "validate_detector",
 ]

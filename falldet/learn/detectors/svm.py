@@ -8,12 +8,14 @@ the detector only needs the sign of the decision value).
 from __future__ import annotations
 
 from collections.abc import Callable
+from numbers import Integral, Real
 
 import numpy as np
-from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.base import BaseEstimator, ClassifierMixin, _fit_context
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import MinMaxScaler
 from sklearn.svm import SVC
+from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 
@@ -23,6 +25,17 @@ class SVMDetector(ClassifierMixin, BaseEstimator):
     Parameters mirror SVC's: ``C`` (soft margin), ``gamma`` (RBF width, "scale", "auto"
     or a float), ``class_weight``, ``tol``, ``cache_size`` (MB), ``max_iter``.
     """
+
+    # SVC's own constraints, except that gamma must be > 0 (gamma = 0 makes every kernel value 1:
+    # a constant decision). Validated once in fit, so the inner SVC skips its own validation.
+    _parameter_constraints: dict = {
+        "C": [Interval(Real, 0.0, None, closed="neither")],
+        "gamma": [StrOptions({"scale", "auto"}), Interval(Real, 0.0, None, closed="neither")],
+        "class_weight": [StrOptions({"balanced"}), dict, None],
+        "tol": [Interval(Real, 0.0, None, closed="neither")],
+        "cache_size": [Interval(Real, 0.0, None, closed="neither")],
+        "max_iter": [Interval(Integral, -1, None, closed="left")],
+    }
 
     def __init__(
         self,
@@ -41,8 +54,9 @@ class SVMDetector(ClassifierMixin, BaseEstimator):
         self.cache_size = cache_size
         self.max_iter = max_iter
 
+    @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y) -> SVMDetector:
-        """Fit the scaler and the SVC on training windows."""
+        """Fit the scaler and the SVC on training windows (parameters validated first)."""
         X, y = validate_data(self, X, y, dtype=np.float64)
         svc = SVC(
             kernel="rbf",

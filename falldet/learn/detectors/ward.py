@@ -17,9 +17,11 @@ adds one float ulp to the threshold so that ``decision > 0`` is exactly ``E <= t
 from __future__ import annotations
 
 from collections.abc import Callable
+from numbers import Integral, Real
 
 import numpy as np
-from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.base import BaseEstimator, ClassifierMixin, _fit_context
+from sklearn.utils._param_validation import Interval
 from sklearn.utils.multiclass import check_classification_targets, type_of_target
 from sklearn.utils.validation import check_is_fitted, check_random_state, validate_data
 
@@ -76,6 +78,14 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
         Seed for that subsample.
     """
 
+    _parameter_constraints: dict = {
+        "n_window": [Interval(Integral, 2, None, closed="left"), None],  # cluster A needs a sample besides B
+        "scale": ["boolean"],
+        "ridge": [Interval(Real, 0.0, None, closed="neither")],  # a floor of 0 would allow a singular R
+        "max_dcor_samples": [Interval(Integral, 2, None, closed="left"), None],  # dcor needs 2 samples
+        "random_state": ["random_state"],
+    }
+
     def __init__(
         self,
         n_window: int | None = 10,
@@ -94,7 +104,7 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
     # ------------------------------------------------------------------ helpers
     def _window_shape(self, n_columns: int) -> tuple[int, int]:
         m = n_columns if self.n_window is None else self.n_window
-        if not isinstance(m, int | np.integer) or m < 2:
+        if m < 2:  # n_window=None on a single column (n_window itself is validated in fit)
             raise ValueError(
                 f"WardEffortDetector needs windows of at least 2 samples (n_window={self.n_window!r}, "
                 f"n_features = {n_columns})"
@@ -116,6 +126,7 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
         return (n_a / (n_a + 1.0)) * np.einsum("ni,ij,nj->n", diff, self.precision_, diff)
 
     # --------------------------------------------------------------------- API
+    @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y) -> WardEffortDetector:
         """Learn scaling, R (on safe windows' last samples) and the threshold (max safe effort)."""
         X, y = validate_data(self, X, y, dtype=np.float64)

@@ -19,9 +19,9 @@ from falldet.learn.metrics import declaration_index, faulty_from_decision
 
 
 # --------------------------------------------------------------------------- scikit-learn conformance
-# n_window=None: each column is one sample of one feature, so the checks' arbitrary widths are valid
-# windows (with n_window=10 only multiples of 10 columns are, which the generic checks do not use).
-@parametrize_with_checks([WardEffortDetector(n_window=None), SVMDetector()])
+# Default parameters. Ward's default n_window=None makes each column one sample of one feature, so the
+# checks' arbitrary widths are valid windows; the experiments pass n_window=10.
+@parametrize_with_checks([WardEffortDetector(), SVMDetector()])
 def test_sklearn_compatible(estimator, check):
     check(estimator)
 

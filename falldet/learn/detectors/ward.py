@@ -61,11 +61,13 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
 
     Parameters
     ----------
-    n_window : int or None, default=10
+    n_window : int or None, default=None
         Samples per window; each row of X is ``n_window`` samples of
-        ``n_features_in_ / n_window`` features, oldest first. ``None`` treats every
-        column as one sample of a single feature (a univariate window of
-        ``n_features_in_`` samples). A width that is not a multiple raises ValueError.
+        ``n_features_in_ / n_window`` features, oldest first. ``None``, the default,
+        treats every column as one sample of a single feature (a univariate window of
+        ``n_features_in_`` samples), so any X of at least 2 columns is valid; the
+        experiments pass the window length of their windows (``features.n_window``,
+        10). A width that is not a multiple raises ValueError.
     scale : bool, default=True
         Min-max scale each feature to [0, 1] on the training windows (the paper scales
         all data). Scaling is per feature, shared by all positions in the window, so
@@ -88,7 +90,7 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
 
     def __init__(
         self,
-        n_window: int | None = 10,
+        n_window: int | None = None,
         *,
         scale: bool = True,
         ridge: float = 1e-6,
@@ -198,10 +200,6 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
-        # A binary safe/faulty detector: multi-class targets are rejected with a clear error.
-        tags.classifier_tags.multi_class = False
-        # It models the safe class only (threshold on the within-window effort), so on the
-        # generic blob problems of the estimator checks it is not expected to reach the
-        # accuracy of a discriminative classifier.
-        tags.classifier_tags.poor_score = True
+        tags.classifier_tags.multi_class = False  # binary safe/faulty: a multi-class y is refused with a clear error
+        tags.classifier_tags.poor_score = True  # a threshold on the safe class alone: 0.5 accuracy on the checks' blobs
         return tags

@@ -8,20 +8,29 @@ import dcor
 import numpy as np
 import pytest
 from conftest_learning import FEATURES, make_dataset
-from sklearn.utils.estimator_checks import parametrize_with_checks
+from sklearn.utils.estimator_checks import check_param_validation, parametrize_with_checks
 
+from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import OnlineDetector, SVMDetector, WardEffortDetector
 from falldet.learn.detectors.ward import distance_correlation_matrix, regularized_inverse
-from falldet.learn.evaluation import EvalConfig, declaration_index, faulty_from_decision, prepare_windows
+from falldet.learn.evaluation import prepare_windows
 from falldet.learn.labels import window_labels
+from falldet.learn.metrics import declaration_index, faulty_from_decision
 
 
 # --------------------------------------------------------------------------- scikit-learn conformance
-# n_window=None: each column is one sample of one feature, so the checks' arbitrary widths are valid
-# windows (with n_window=10 only multiples of 10 columns are, which the generic checks do not use).
-@parametrize_with_checks([WardEffortDetector(n_window=None), SVMDetector()])
+# Default parameters. Ward's default n_window=None makes each column one sample of one feature, so the
+# checks' arbitrary widths are valid windows; the experiments pass n_window=10.
+@parametrize_with_checks([WardEffortDetector(), SVMDetector()])
 def test_sklearn_compatible(estimator, check):
     check(estimator)
+
+
+@pytest.mark.parametrize("estimator", [WardEffortDetector(), SVMDetector()], ids=["ward", "svm"])
+def test_parameter_constraints_cover_every_parameter_and_fit_enforces_them(estimator):
+    """scikit-learn's own check (not part of check_estimator): every parameter has a constraint, and fit
+    raises InvalidParameterError on a value of a wrong type or out of range, for each parameter."""
+    check_param_validation(type(estimator).__name__, estimator)
 
 
 def test_ward_rejects_widths_that_are_not_whole_windows():
@@ -29,8 +38,10 @@ def test_ward_rejects_widths_that_are_not_whole_windows():
     y = np.r_[np.ones(10), -np.ones(10)]
     with pytest.raises(ValueError, match="not a whole number"):
         WardEffortDetector(n_window=3).fit(X, y)
+    with pytest.raises(ValueError, match=r"'n_window' parameter of WardEffortDetector must be an int in the range \[2"):
+        WardEffortDetector(n_window=1).fit(X, y)  # a window needs cluster A besides its last sample B
     with pytest.raises(ValueError, match="at least 2 samples"):
-        WardEffortDetector(n_window=1).fit(X, y)
+        WardEffortDetector(n_window=None).fit(X[:, :1], y)  # one column: a window of one sample
 
 
 # --------------------------------------------------------------------------- Ward effort
@@ -136,8 +147,7 @@ def test_svm_blocked_decision_equals_libsvm(gamma):
 def trained():
     """SVM and Ward fitted on synthetic pendulum windows at TLT 0.3 s, plus held-out trajectories."""
     feats, traj = make_dataset(14, fault_types=("abrupt", "incipient"), seed=11)
-    cfg = EvalConfig(features=FEATURES, n_window=10)
-    windows = prepare_windows(feats, traj, cfg)
+    windows = prepare_windows(feats, traj, EvalConfig(), feature_names=FEATURES, n_window=10)
     train_ids = traj["trajectory_id"].to_numpy()[::2]
     train = windows.for_trajectories(train_ids)
     y = window_labels(train, traj, 0.3)

@@ -29,9 +29,11 @@ from sklearn.preprocessing import FunctionTransformer
 from falldet.data.generate import dataset_lock
 from falldet.data.store import read_dataset
 from falldet.errors import ConfigError
+from falldet.experiments.config import RunConfig
 from falldet.experiments.jobs import JOBS
-from falldet.experiments.runner import TRUSTED_MODEL_TYPES, load_model, to_jsonable
-from falldet.learn.evaluation import EvalConfig, prepare_windows
+from falldet.experiments.runner import TRUSTED_MODEL_TYPES, check_config, load_model, run_experiment, to_jsonable
+from falldet.learn.config import EvalConfig
+from falldet.learn.evaluation import prepare_windows
 from falldet.learn.features import FEATURES_ALL, FEATURES_MAIN, compute_features
 from falldet.schema import PREDICTION_COLUMNS
 
@@ -173,8 +175,11 @@ def test_models_reload_with_skops_and_reproduce_decisions(small_run) -> None:
     d, r = small_run["dir"], small_run["results"]
     trajectories, samples = read_dataset(Path(r["dataset"]))
     trajectories = trajectories[trajectories["fault_type"] == "abrupt"]
-    cfg = EvalConfig(**{k: v for k, v in r["detectors"]["svm"]["config"].items()})
-    windows = prepare_windows(compute_features(samples), trajectories, cfg)
+    settings = dict(r["detectors"]["svm"]["config"])
+    feature_names, n_window = settings.pop("features"), settings.pop("n_window")
+    cfg = EvalConfig(**settings)  # the rest of the saved config is the evaluation's own
+    windows = prepare_windows(compute_features(samples), trajectories, cfg, feature_names=feature_names,
+                              n_window=n_window)
     decisions = pd.read_parquet(d / "decisions.parquet")
     pred = pd.read_parquet(d / "predictions.parquet")
     for path in sorted((d / "models").glob("*.skops")):
@@ -246,6 +251,29 @@ def test_bad_detector_name_is_a_clear_error(compose_config, tmp_path) -> None:
     assert not (tmp_path / "datasets").exists()  # refused before any simulation
 
 
+@pytest.mark.parametrize(
+    "group,setting,value,message",
+    [
+        ("svm", "C", -1.0, "svm.C: The 'C' parameter of SVMDetector must be a float in the range (0.0, inf). Got -1.0"),
+        ("svm", "gamma", 0, "svm.gamma: The 'gamma' parameter of SVMDetector must be a str among"),
+        ("svm", "gamma", "wide", "or a float in the range (0.0, inf). Got 'wide' instead."),
+        ("ward", "ridge", 0.0, "ward.ridge: The 'ridge' parameter of WardEffortDetector must be a float"),
+        ("features", "n_window", 1, "features.n_window: The 'n_window' parameter of WardEffortDetector"),
+    ],
+)
+def test_bad_detector_settings_are_config_errors_before_any_work(tmp_path, group, setting, value, message) -> None:
+    """The detectors' own parameter constraints, checked up front and reported with the config key."""
+    cfg = RunConfig(job="abrupt", fault_types=["abrupt"])
+    cfg.dataset.root = str(tmp_path / "datasets")
+    setattr(getattr(cfg, group), setting, value)
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        run_experiment(cfg, tmp_path / "run", "")
+    assert not (tmp_path / "datasets").exists()  # refused before the data set
+    cfg = RunConfig(job="abrupt", fault_types=["abrupt"])
+    cfg.svm.gamma = 1  # an int from the command line (svm.gamma=1) is a valid gamma
+    check_config(cfg)
+
+
 def test_to_jsonable_makes_strict_json() -> None:
     obj = {"a": np.float64("nan"), "b": (np.int64(3), np.inf), "c": np.array([1.5, np.nan]), "d": np.bool_(True)}
     assert json.dumps(to_jsonable(obj), allow_nan=False) == '{"a": null, "b": [3, null], "c": [1.5, null], "d": true}'
@@ -286,7 +314,7 @@ def test_tlt_sweep_with_joblib_writes_the_summary(small_run, workdir) -> None:
         r = strict_json(sweep / job / "results.json")
         assert r["dataset"] == small_run["results"]["dataset"]  # the cached data set, not a new one
         for name, entry in r["detectors"].items():
-            tlt = entry["config"]["tlt"]
+            tlt = entry["config"]["training_lead_time"]
             assert all(f["training_lead_time"] == tlt for f in entry["folds"])
             row = table[(table["job"] == int(job)) & (table["detector"] == name)].iloc[0]
             assert row["training_lead_time"] == tlt

@@ -8,7 +8,7 @@
   (NaN and infinities become ``null``);
 - ``results.md``: the paper's Tables I-II layout with the paper's numbers beside ours;
 - ``predictions.parquet``: one row per detector, fold and test trajectory (the columns of
-  :data:`falldet.learn.evaluation.PREDICTION_COLUMNS`), from which every figure of the tables
+  :data:`falldet.schema.PREDICTION_COLUMNS`), from which every figure of the tables
   can be recomputed; ``decisions.parquet``: the decision value of every test window;
 - ``tlt_search.csv``: every training lead time tried per detector and fold;
 - ``feature_relevance.csv``: distance correlation of every candidate feature with the
@@ -33,14 +33,16 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from sklearn.utils._param_validation import InvalidParameterError
 from tqdm import tqdm
 
 from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.config import RunConfig
 from falldet.experiments.report import plot_decisions, plot_lead_time_histogram, write_results_md
 from falldet.learn.detectors import SVMDetector, WardEffortDetector
-from falldet.learn.evaluation import EvalConfig, Evaluation, evaluate_detector, prepare_windows, split_folds
+from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
 from falldet.learn.features import FEATURES_ALL, compute_features, feature_relevance
+from falldet.learn.splits import split_folds
 from falldet.model import Robot
 
 log = logging.getLogger(__name__)
@@ -51,7 +53,14 @@ EXPERIMENT_FAULT_TYPES: dict[str, tuple[str, ...]] = {
     "incipient": ("incipient",),
     "both": ("abrupt", "incipient"),
 }
-DETECTORS: tuple[str, ...] = ("svm", "ward")
+DETECTOR_CLASSES: dict[str, type[SVMDetector | WardEffortDetector]] = {"svm": SVMDetector, "ward": WardEffortDetector}
+DETECTORS: tuple[str, ...] = tuple(DETECTOR_CLASSES)
+#: Each detector parameter the run config sets, and its key there (the detector's group, or a shared setting).
+DETECTOR_SETTINGS: dict[str, dict[str, str]] = {
+    "svm": {"C": "svm.C", "gamma": "svm.gamma"},
+    "ward": {"n_window": "features.n_window", "ridge": "ward.ridge", "max_dcor_samples": "ward.max_dcor_samples",
+             "random_state": "eval.seed"},
+}
 #: The only types a saved model may contain beyond skops' defaults (see :func:`load_model`).
 TRUSTED_MODEL_TYPES: frozenset[str] = frozenset(
     {"falldet.learn.detectors.svm.SVMDetector", "falldet.learn.detectors.ward.WardEffortDetector"}
@@ -100,53 +109,32 @@ def write_json(obj: Any, path: Path) -> Path:
     return path
 
 
-def eval_config(cfg: RunConfig) -> EvalConfig:
-    """The evaluation settings from the run config's ``features`` and ``eval`` groups."""
-    e = cfg.eval
-    return EvalConfig(
-        features=tuple(cfg.features.names),
-        n_window=cfg.features.n_window,
-        n_monitor=e.n_monitor,
-        n_folds=e.n_folds,
-        seed=e.seed,
-        max_fpr=e.max_fpr,
-        max_fnr=e.max_fnr,
-        tlt=e.training_lead_time,
-        tlt_max=e.tlt_max,
-        tlt_step=e.tlt_step,
-        search=e.search,
-        train_stride=e.train_stride,
-        n_jobs=e.n_jobs,
-    )
-
-
-def _gamma(text: str) -> float | str:
-    """``svm.gamma``: "scale", "auto" or a positive number written as a string."""
-    if text in ("scale", "auto"):
-        return text
-    try:
-        value = float(text)
-    except ValueError:
-        raise ConfigError(f"svm.gamma must be 'scale', 'auto' or a number, got '{text}'") from None
-    if value <= 0:
-        raise ConfigError(f"svm.gamma must be > 0, got {value}")
-    return value
+def _setting(cfg: RunConfig, key: str) -> Any:
+    """The value of a dotted run-config key such as ``svm.C``."""
+    group, name = key.split(".")
+    return getattr(getattr(cfg, group), name)
 
 
 def make_detector(name: str, cfg: RunConfig) -> SVMDetector | WardEffortDetector:
-    """An unfitted detector from its config group (``svm`` or ``ward``)."""
-    if name == "svm":
-        if cfg.svm.C <= 0:
-            raise ConfigError(f"svm.C must be > 0, got {cfg.svm.C}")
-        return SVMDetector(C=cfg.svm.C, gamma=_gamma(cfg.svm.gamma))
-    if name == "ward":
-        return WardEffortDetector(
-            n_window=cfg.features.n_window,
-            ridge=cfg.ward.ridge,
-            max_dcor_samples=cfg.ward.max_dcor_samples,
-            random_state=cfg.eval.seed,
-        )
-    raise ConfigError(f"unknown detector '{name}'; known: {list(DETECTORS)}")
+    """An unfitted detector, its parameters read from the run config as :data:`DETECTOR_SETTINGS` says."""
+    if name not in DETECTOR_CLASSES:
+        raise ConfigError(f"unknown detector '{name}'; known: {list(DETECTORS)}")
+    return DETECTOR_CLASSES[name](**{param: _setting(cfg, key) for param, key in DETECTOR_SETTINGS[name].items()})
+
+
+def validate_detector(name: str, cfg: RunConfig) -> None:
+    """Check the detector's settings against its own constraints (``_parameter_constraints``), without fitting.
+
+    Each setting is validated alone, on an otherwise default detector, by the estimator's
+    ``_validate_params`` (what ``fit`` runs), so that scikit-learn's InvalidParameterError
+    becomes a ConfigError naming the config key.
+    """
+    cls = DETECTOR_CLASSES[name]
+    for param, key in DETECTOR_SETTINGS[name].items():
+        try:
+            cls(**{param: _setting(cfg, key)})._validate_params()
+        except InvalidParameterError as exc:
+            raise ConfigError(f"{key}: {exc}") from None
 
 
 def check_config(cfg: RunConfig) -> None:
@@ -163,12 +151,10 @@ def check_config(cfg: RunConfig) -> None:
     unknown = [f for f in cfg.features.names if f not in FEATURES_ALL]
     if unknown:
         raise ConfigError(f"features.names: unknown features {unknown}")
+    if cfg.features.n_window < 1:
+        raise ConfigError(f"features.n_window must be >= 1, got {cfg.features.n_window}")
     for name in cfg.detectors:
-        make_detector(name, cfg)
-    tlt = cfg.eval.training_lead_time
-    if tlt is not None and not 0 <= tlt <= cfg.eval.tlt_max:
-        raise ConfigError(f"eval.training_lead_time must be in [0, eval.tlt_max={cfg.eval.tlt_max}], got {tlt}")
-    eval_config(cfg)  # EvalConfig's own checks (n_folds, n_monitor, search, ...)
+        validate_detector(name, cfg)
 
 
 # ----------------------------------------------------------------------------- models
@@ -242,8 +228,8 @@ def summary_lines(evaluations: dict[str, Evaluation]) -> list[str]:
     for name, ev in evaluations.items():
         s = ev.summary
         lines.append(
-            f"{name:<10}{s['fpr']:>8.3f}{s['fnr']:>8.3f}{s['early_alarm_rate']:>8.3f}"
-            f"{s['mean_lead_time']:>10.3f}{s['training_lead_time']:>9.2f}  {'yes' if s['all_feasible'] else 'no'}"
+            f"{name:<10}{s.fpr:>8.3f}{s.fnr:>8.3f}{s.early_alarm_rate:>8.3f}"
+            f"{s.mean_lead_time:>10.3f}{s.training_lead_time:>9.2f}  {'yes' if s.all_feasible else 'no'}"
         )
     return lines
 
@@ -255,7 +241,7 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     check_config(cfg)
-    ecfg = eval_config(cfg)
+    ecfg, features = cfg.eval, tuple(cfg.features.names)
     timings = Timings()
 
     with timings.stage("dataset"):
@@ -266,11 +252,12 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
         robot = Robot.from_urdf(cfg.robot.urdf or None)
         features_df = compute_features(samples, robot)
     with timings.stage("relevance"):
-        relevance = relevance_table(features_df, trajectories, t_min=ecfg.t_transient, selected=ecfg.features,
+        relevance = relevance_table(features_df, trajectories, t_min=ecfg.t_transient, selected=features,
                                     seed=ecfg.seed)
         relevance.to_csv(run_dir / "feature_relevance.csv", index=False)
     with timings.stage("windows"):
-        windows = prepare_windows(features_df, trajectories, ecfg)
+        windows = prepare_windows(features_df, trajectories, ecfg, feature_names=features,
+                                  n_window=cfg.features.n_window)
     log.info("%d windows of %d samples x %d features", len(windows), windows.n_window, windows.n_features)
 
     folds = split_folds(trajectories, ecfg.n_folds, val_fraction=ecfg.val_fraction, seed=ecfg.seed)
@@ -280,10 +267,10 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
         log.info("evaluating %s on %d folds", name, len(folds))
         with timings.stage(f"evaluate_{name}"):
             evaluations[name] = evaluate_detector(
-                name, make_detector(name, cfg), features_df, trajectories, ecfg, windows=windows, folds=folds,
-                progress=True,
+                name, make_detector(name, cfg), windows, trajectories, ecfg, folds=folds, progress=True
             )
-        detector_timings[name] = {"total_s": timings.stages[f"evaluate_{name}"], "folds": evaluations[name].timings}
+        detector_timings[name] = {"total_s": timings.stages[f"evaluate_{name}"],
+                                  "folds": [t.to_dict() for t in evaluations[name].timings]}
 
     with timings.stage("write"):
         results = write_outputs(cfg, run_dir, directory, trajectories, evaluations)
@@ -348,7 +335,7 @@ def write_outputs(
     )
     write_results_md(
         run_dir / "results.md",
-        {cfg.job: {name: ev.folds for name, ev in evaluations.items()}},
+        {cfg.job: {name: [f.to_dict() for f in ev.folds] for name, ev in evaluations.items()}},
         title=f"Fall prediction results: {cfg.job}",
         notes=notes,
         figures=figures,
@@ -359,8 +346,8 @@ def write_outputs(
 __all__ = [
     "EXPERIMENT_FAULT_TYPES",
     "TRUSTED_MODEL_TYPES",
+    "DETECTOR_SETTINGS",
     "check_config",
-    "eval_config",
     "load_dataset",
     "load_model",
     "make_detector",
@@ -368,4 +355,5 @@ __all__ = [
     "run_experiment",
     "save_model",
     "to_jsonable",
+    "validate_detector",
 ]

@@ -17,9 +17,11 @@ adds one float ulp to the threshold so that ``decision > 0`` is exactly ``E <= t
 from __future__ import annotations
 
 from collections.abc import Callable
+from numbers import Integral, Real
 
 import numpy as np
-from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.base import BaseEstimator, ClassifierMixin, _fit_context
+from sklearn.utils._param_validation import Interval
 from sklearn.utils.multiclass import check_classification_targets, type_of_target
 from sklearn.utils.validation import check_is_fitted, check_random_state, validate_data
 
@@ -59,11 +61,13 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
 
     Parameters
     ----------
-    n_window : int or None, default=10
+    n_window : int or None, default=None
         Samples per window; each row of X is ``n_window`` samples of
-        ``n_features_in_ / n_window`` features, oldest first. ``None`` treats every
-        column as one sample of a single feature (a univariate window of
-        ``n_features_in_`` samples). A width that is not a multiple raises ValueError.
+        ``n_features_in_ / n_window`` features, oldest first. ``None``, the default,
+        treats every column as one sample of a single feature (a univariate window of
+        ``n_features_in_`` samples), so any X of at least 2 columns is valid; the
+        experiments pass the window length of their windows (``features.n_window``,
+        10). A width that is not a multiple raises ValueError.
     scale : bool, default=True
         Min-max scale each feature to [0, 1] on the training windows (the paper scales
         all data). Scaling is per feature, shared by all positions in the window, so
@@ -76,9 +80,17 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
         Seed for that subsample.
     """
 
+    _parameter_constraints: dict = {
+        "n_window": [Interval(Integral, 2, None, closed="left"), None],  # cluster A needs a sample besides B
+        "scale": ["boolean"],
+        "ridge": [Interval(Real, 0.0, None, closed="neither")],  # a floor of 0 would allow a singular R
+        "max_dcor_samples": [Interval(Integral, 2, None, closed="left"), None],  # dcor needs 2 samples
+        "random_state": ["random_state"],
+    }
+
     def __init__(
         self,
-        n_window: int | None = 10,
+        n_window: int | None = None,
         *,
         scale: bool = True,
         ridge: float = 1e-6,
@@ -94,7 +106,7 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
     # ------------------------------------------------------------------ helpers
     def _window_shape(self, n_columns: int) -> tuple[int, int]:
         m = n_columns if self.n_window is None else self.n_window
-        if not isinstance(m, int | np.integer) or m < 2:
+        if m < 2:  # n_window=None on a single column (n_window itself is validated in fit)
             raise ValueError(
                 f"WardEffortDetector needs windows of at least 2 samples (n_window={self.n_window!r}, "
                 f"n_features = {n_columns})"
@@ -116,6 +128,7 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
         return (n_a / (n_a + 1.0)) * np.einsum("ni,ij,nj->n", diff, self.precision_, diff)
 
     # --------------------------------------------------------------------- API
+    @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y) -> WardEffortDetector:
         """Learn scaling, R (on safe windows' last samples) and the threshold (max safe effort)."""
         X, y = validate_data(self, X, y, dtype=np.float64)
@@ -187,10 +200,6 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
-        # A binary safe/faulty detector: multi-class targets are rejected with a clear error.
-        tags.classifier_tags.multi_class = False
-        # It models the safe class only (threshold on the within-window effort), so on the
-        # generic blob problems of the estimator checks it is not expected to reach the
-        # accuracy of a discriminative classifier.
-        tags.classifier_tags.poor_score = True
+        tags.classifier_tags.multi_class = False  # binary safe/faulty: a multi-class y is refused with a clear error
+        tags.classifier_tags.poor_score = True  # a threshold on the safe class alone: 0.5 accuracy on the checks' blobs
         return tags

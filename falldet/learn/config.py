@@ -1,0 +1,96 @@
+"""The evaluation settings: one dataclass, both the ``eval`` node of the app's config and the evaluation's argument.
+
+:class:`EvalConfig` is used directly as ``RunConfig.eval`` (the Hydra structured config),
+so its defaults are the app's: the coarse-to-fine search, fitting on every second
+training window and two folds in parallel (the settings of docs/results.md). Python
+callers get the same defaults.
+
+The feature list and the window length are not in it: they are the Hydra ``features``
+group, which the relevance table and the Ward detector's ``n_window`` also read, and
+they describe the windows rather than the evaluation. So
+:func:`~falldet.learn.evaluation.prepare_windows` takes them as arguments and
+:func:`~falldet.learn.evaluation.evaluate_detector` evaluates the windows it is given,
+recording their feature names and window length in its results: the two cannot
+disagree.
+
+Kept light (standard library only): the CLI imports it at start-up with the structured
+config, long before anything needs scikit-learn. Written for OmegaConf 2.3: a choice is
+a str Enum (OmegaConf rejects any other value when the config is composed, listing the
+allowed ones; it has no ``Literal``), ``float | None`` is an optional float. The range
+checks are in ``__post_init__``, which runs when ``OmegaConf.to_object`` instantiates
+the config and whenever Python code builds one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from enum import Enum, StrEnum
+from typing import Any
+
+from falldet.errors import ConfigError
+
+
+class SearchStrategy(StrEnum):
+    """``eval.search``: how the training-lead-time grid is searched (see :mod:`falldet.learn.tlt_search`)."""
+
+    top_down = "top_down"  # from the top, stop at the first feasible TLT (exact)
+    grid = "grid"  # every TLT (exact, and the whole FPR/FNR curve)
+    coarse_to_fine = "coarse_to_fine"  # every coarse_factor-th TLT, then bisection (exact on an interval)
+
+
+@dataclass
+class EvalConfig:
+    """Folds, FPR/FNR bounds, the training-lead-time search and the sample selection (Sections II.D, III.C)."""
+
+    n_monitor: int = 1  # consecutive faulty windows that make a declaration
+    n_folds: int = 5
+    #: Fraction of the non-test trajectories used for validation (0.25 of 80 % = 20 %: a 60/20/20 split).
+    val_fraction: float = 0.25
+    seed: int = 0
+    max_fpr: float = 0.0
+    max_fnr: float = 0.0
+    #: Fixed training lead time (s); None searches [0, tlt_max] on a grid of tlt_step.
+    training_lead_time: float | None = None
+    tlt_max: float = 2.0
+    tlt_step: float = 0.03  # s, the sample period
+    search: SearchStrategy = SearchStrategy.coarse_to_fine
+    coarse_factor: int = 5  # coarse_to_fine: grid points per coarse step
+    t_transient: float = 2.0  # s dropped at the start of every trajectory
+    safe_duration: float | None = 6.0  # s kept of a safe trajectory after the transient (None: all)
+    incipient_from_onset: bool = True  # incipient trajectories keep only the data from the onset on
+    #: Fit on every train_stride-th window of each training trajectory (1: all, the paper's method; scoring
+    #: (validation, test) always uses every window). 2 halves the fits' cost with the same rates (docs/results.md).
+    train_stride: int = 2
+    #: Folds evaluated in parallel (joblib processes; -1: all cores).
+    n_jobs: int = 2
+
+    def __post_init__(self) -> None:
+        try:
+            self.search = SearchStrategy(self.search)
+        except ValueError:
+            raise ConfigError(
+                f"eval.search must be one of {[s.value for s in SearchStrategy]}, got {self.search!r}"
+            ) from None
+        bounds = {
+            "n_monitor": (self.n_monitor >= 1, ">= 1"),
+            "n_folds": (self.n_folds >= 2, ">= 2"),
+            "val_fraction": (0 < self.val_fraction < 1, "in (0, 1)"),
+            "tlt_step": (self.tlt_step > 0, "> 0"),
+            "tlt_max": (self.tlt_max >= 0, ">= 0"),
+            "coarse_factor": (self.coarse_factor >= 1, ">= 1"),
+            "train_stride": (self.train_stride >= 1, ">= 1"),
+            "n_jobs": (self.n_jobs != 0, "!= 0 (-1: all cores)"),
+        }
+        for name, (ok, rule) in bounds.items():
+            if not ok:
+                raise ConfigError(f"eval.{name} must be {rule}, got {getattr(self, name)}")
+        tlt = self.training_lead_time
+        if tlt is not None and not 0 <= tlt <= self.tlt_max:
+            raise ConfigError(f"eval.training_lead_time must be in [0, eval.tlt_max={self.tlt_max}], got {tlt}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain values (choices as their strings), for results.json."""
+        return {k: v.value if isinstance(v, Enum) else v for k, v in asdict(self).items()}
+
+
+__all__ = ["EvalConfig", "SearchStrategy"]

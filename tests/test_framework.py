@@ -46,7 +46,7 @@ class Oscillator(System):
     def initial_discrete_state(self) -> list[float]:
         return []
 
-    def _on_zero(self, ctx: Context, index: int) -> None:
+    def _on_zero(self, ctx: Context, name: str) -> None:
         ctx.discrete.append(ctx.time)
         if len(ctx.discrete) == 2:
             ctx.stop_requested = True
@@ -63,6 +63,35 @@ def test_block_alone_with_fixed_input() -> None:
     np.testing.assert_allclose(ctx.eval_output("y"), [3.0, -6.0])
     with pytest.raises(DiagramError, match="expects size 2"):
         ctx.fix_input("u", [1.0])
+
+
+def test_each_context_has_its_own_scratch_and_reads_inputs_by_port() -> None:
+    """One block, two contexts: the memo in each context's scratch serves that context only."""
+
+    class Square(System):
+        def __init__(self) -> None:
+            super().__init__("square")
+            self.offset = self.declare_input_port("offset", 1)
+            self.u = self.declare_input_port("u", 1)
+            self.declare_output_port("y", 1, self._calc)
+
+        def create_scratch(self) -> dict:
+            return {"key": None, "value": 0.0, "solves": 0}
+
+        def _calc(self, ctx: Context, out: np.ndarray) -> None:
+            memo, u = ctx.scratch, float(self.u.value(ctx)[0])
+            if memo["key"] != u:
+                memo["key"], memo["value"], memo["solves"] = u, u * u, memo["solves"] + 1
+            out[0] = memo["value"] + self.offset.value(ctx)[0]
+
+    block = Square()
+    a, b = block.create_context(), block.create_context()
+    a.fix_input("u", 2.0)
+    b.fix_input("u", 3.0)
+    b.fix_input("offset", 1.0)
+    assert [a.eval_output("y")[0], b.eval_output("y")[0], a.eval_output("y")[0]] == [4.0, 10.0, 4.0]
+    assert (a.scratch["solves"], b.scratch["solves"]) == (1, 1)
+    assert block.u.value(b) is b.inputs[1]
 
 
 def test_size_mismatch_double_wiring_and_unconnected() -> None:

@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from falldet.model import Robot
 from falldet.schema import ContactMode
+from falldet.sim.contact import FootDynamics
+from falldet.sim.framework import DiagramBuilder
+from falldet.sim.logger import Logger
 from falldet.sim.scenario import build, simulate
+from falldet.sim.simulator import Simulator
 
 G = 9.81
 
@@ -145,3 +150,73 @@ def test_coulomb_cone_holds_and_the_foot_slides_on_a_slippery_floor(robot, make_
     assert any("friction_limit" in name for _, name in traj.simulator.stats.events)
     sliding = s[at_bound & (s.contact_mode == 0)]  # flat and sliding: the whole foot moves along x
     assert len(sliding) and (np.abs(sliding["v_foot_x"]) > 1e-4).mean() > 0.9
+
+
+# ----------------------------------------------------------------------------- the plant as a stateless block
+def test_plant_memo_depends_on_the_inputs(robot, make_cfg) -> None:
+    """A context whose torque or push changes gets the forces of the new input, not the memoised ones."""
+    plant = build(make_cfg(), robot).diagram.system("plant")
+
+    def evaluated(ctx) -> tuple[np.ndarray, np.ndarray]:
+        return ctx.eval_output("contact_forces").copy(), plant.accelerations(ctx)
+
+    ctx = plant.create_context()
+    at_zero = evaluated(ctx)
+    for port, value in (("tau", np.full(3, 100.0)), ("f_ext", np.array([300.0, 0.0]))):
+        ctx.fix_input(port, value)
+        fresh = plant.create_context()
+        fresh.fix_input("tau", ctx.inputs[plant.tau_port.index])
+        fresh.fix_input("f_ext", ctx.inputs[plant.f_ext_port.index])
+        changed, expected = evaluated(ctx), evaluated(fresh)
+        for got, want, before in zip(changed, expected, at_zero, strict=True):
+            np.testing.assert_array_equal(got, want)
+            assert np.abs(got - before).max() > 1.0  # N or rad/s^2: a real change, not round-off
+
+
+def _array_attributes(system) -> dict[str, bytes]:
+    return {key: value.tobytes() for key, value in vars(system).items() if isinstance(value, np.ndarray)}
+
+
+def _shared_blocks(sim_a, sim_b):
+    """A simulator of sim_b's disturbance wired to the very block instances of sim_a's diagram."""
+    swap = {sim_a.diagram.system("disturbance"): sim_b.diagram.system("disturbance")}
+    builder = DiagramBuilder()
+    for system in sim_a.diagram.systems:
+        builder.add(swap.get(system, system))
+    for sink, source in sim_a.diagram.connections.items():
+        builder.connect(swap.get(source.system, source.system).output_port(source.name), sink)
+    return Simulator(builder.build(), rtol=sim_a.rtol, atol=sim_a.atol, max_step=sim_a.max_step)
+
+
+@pytest.mark.parametrize("contact", ["rigid", "compliant"])
+def test_one_set_of_blocks_serves_two_simulators(robot, make_cfg, contact) -> None:
+    """Two simulators sharing plant, controller, monitor and logger, advanced in turns, give the results of
+    two separate diagrams: every mutable thing (memo, Pinocchio Data, mode, log) is in the contexts."""
+    cfgs = [make_cfg(**{"fault.magnitude": f, "fault.onset": 0.3, "sim.t_final": 2.0, "plant.contact": contact})
+            for f in (600.0, -250.0)]
+    stops = np.arange(0.05, 2.0 + 1e-9, 0.05)
+
+    def run(sims) -> None:
+        for sim in sims:
+            sim.initialize()
+        for t in stops:
+            for sim in sims:
+                sim.advance_to(float(t))
+
+    separate = [build(cfg, robot) for cfg in cfgs]
+    for sim in separate:
+        run([sim])
+    sim_a = build(cfgs[0], robot)
+    sim_b = _shared_blocks(sim_a, build(cfgs[1], robot))
+    assert sim_b.diagram.system("plant") is sim_a.diagram.system("plant")
+    arrays_before = [_array_attributes(system) for system in sim_a.diagram.systems]
+    run([sim_a, sim_b])  # in turns, so any state kept on a block would leak from one to the other
+    # the blocks hold no work space and none of their arrays changed: all of it is in the contexts
+    assert [_array_attributes(system) for system in sim_a.diagram.systems] == arrays_before
+    for system in sim_a.diagram.systems:
+        assert not [k for k, v in vars(system).items() if isinstance(v, pin.Data | FootDynamics)], system
+    for shared, alone in zip((sim_a, sim_b), separate, strict=True):
+        np.testing.assert_array_equal(Logger.table(shared.contexts["logger"]), Logger.table(alone.contexts["logger"]))
+        assert shared.stats.events == alone.stats.events
+    monitors = [sim.contexts["monitor"].discrete for sim in separate]
+    assert monitors[0].heel_lift and monitors[1].toe_lift  # both ran through contact events

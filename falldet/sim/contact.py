@@ -16,15 +16,24 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from falldet.model import LWA, Robot
-from falldet.schema import ContactMode
+from falldet.schema import CONTACT_FORCE_COLUMNS, FIRST_ACTUATED, ContactMode
 
 HEEL, TOE = 0, 1  # indices of the two contact points
+#: Witnesses of a contact point's events, indexed by HEEL, TOE.
+UNLOAD = ("heel_unload", "toe_unload")  # a held point's normal force falls to zero
+TOUCHDOWN = ("heel_touchdown", "toe_touchdown")  # a lifted point reaches the ground
+FRICTION_LIMIT = "friction_limit"  # the tangential force of a sticking foot reaches the cone
+SLIP_STOP = "slip_stop"  # a sliding point stops
+#: The rigid contact's witnesses, in the order of :meth:`RigidContact.witness_values`.
+RIGID_WITNESSES = (*UNLOAD, *TOUCHDOWN, FRICTION_LIMIT, SLIP_STOP)
 
 
 class FootDynamics:
     """Pinocchio terms for one (q, v), recomputed in place by :meth:`update`.
 
-    Contact quantities are stacked by row: heel x, heel z, toe x, toe z.
+    It owns a Pinocchio ``Data`` and the work arrays of the rigid solve, so it is
+    per-context scratch (a plant context's), never shared. Contact quantities are
+    stacked by row: heel x, heel z, toe x, toe z.
     """
 
     def __init__(self, robot: Robot) -> None:
@@ -33,15 +42,20 @@ class FootDynamics:
         self.point_ids = (robot.frame_ids["heel"], robot.frame_ids["toe"])
         self.push_id = robot.frame_ids["push"]
         nv = self.model.nv
+        rows = len(CONTACT_FORCE_COLUMNS)
+        self.nv = nv
         self._zero = np.zeros(nv)
         self.q = np.zeros(nv)
         self.M = np.zeros((nv, nv))
         self.nle = np.zeros(nv)
-        self.Jc = np.zeros((4, nv))  # d(heel x, heel z, toe x, toe z)/dq
-        self.drift = np.zeros(4)  # Jdot v of the same rows
-        self.pos = np.zeros(4)
-        self.vel = np.zeros(4)
+        self.Jc = np.zeros((rows, nv))  # d(heel x, heel z, toe x, toe z)/dq
+        self.drift = np.zeros(rows)  # Jdot v of the same rows
+        self.pos = np.zeros(rows)
+        self.vel = np.zeros(rows)
         self.J_push = np.zeros((2, nv))
+        # the rigid solve's KKT system [[M, -W^T], [G, 0]] and right-hand side, one per number of rows
+        self.kkt = [np.zeros((nv + k, nv + k)) for k in range(rows + 1)]
+        self.kkt_rhs = [np.zeros(nv + k) for k in range(rows + 1)]
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         model, data = self.model, self.data
@@ -69,7 +83,7 @@ class FootDynamics:
         """Generalized force without contact: B u + J_push^T f_ext - (C qd + G)."""
         b = f_ext @ self.J_push
         b -= self.nle
-        b[3:] += tau  # the actuated joints are the last three coordinates
+        b[FIRST_ACTUATED:] += tau  # the actuated joints are the last coordinates
         return b
 
 
@@ -79,11 +93,11 @@ class RigidMode:
     """Discrete state of the rigid contact: held points, slip direction, anchors.
 
     The constraint rows (into the stacked heel x, heel z, toe x, toe z) are fixed per
-    mode, so they are worked out once here and not at every evaluation.
+    mode, so they are worked out once here and not at every evaluation. A mode is
+    replaced at an event, never changed in place.
     """
 
-    __slots__ = ("contact", "slip", "anchor", "rows", "normal_rows", "tangent_rows", "heel_on", "toe_on", "kkt",
-                 "kkt_rhs")
+    __slots__ = ("contact", "slip", "anchor", "rows", "normal_rows", "tangent_rows", "heel_on", "toe_on")
 
     def __init__(self, contact: ContactMode, slip: int = 0, anchor_x: np.ndarray | None = None) -> None:
         self.contact = ContactMode(contact)
@@ -103,8 +117,6 @@ class RigidMode:
         self.rows = np.array(rows, dtype=int)
         self.normal_rows = np.array([r for r in rows if r % 2 == 1], dtype=int)
         self.tangent_rows = self.normal_rows - 1
-        self.kkt = np.zeros((6 + len(rows), 6 + len(rows)))  # scratch for the solve
-        self.kkt_rhs = np.zeros(6 + len(rows))
 
     def active(self) -> tuple[bool, bool]:
         return self.heel_on, self.toe_on
@@ -152,15 +164,16 @@ class RigidContact:
         G = fd.Jc[rows]
         W = G if mode.slip == 0 else G - (self.friction * mode.slip) * fd.Jc[mode.tangent_rows]
         # one KKT solve: [[M, -W^T], [G, 0]] [qdd; lam] = [b; rhs]
-        kkt, rhs = mode.kkt, mode.kkt_rhs
-        kkt[:6, :6] = fd.M
-        kkt[:6, 6:] = -W.T
-        kkt[6:, :6] = G
-        rhs[:6] = b
-        rhs[6:] = rhs_all[rows]
+        n = fd.nv
+        kkt, rhs = fd.kkt[k], fd.kkt_rhs[k]
+        kkt[:n, :n] = fd.M
+        kkt[:n, n:] = -W.T
+        kkt[n:, :n] = G
+        rhs[:n] = b
+        rhs[n:] = rhs_all[rows]
         sol = lapack.dgesv(kkt, rhs)[2]
-        qdd[:] = sol[:6]
-        lam = sol[6: 6 + k]
+        qdd[:] = sol[:n]
+        lam = sol[n:]
         forces[rows] = lam
         if mode.slip:
             forces[mode.tangent_rows] = -self.friction * mode.slip * forces[mode.normal_rows]
@@ -173,8 +186,11 @@ class RigidContact:
 
     # ---------------------------------------------------------------- events
     def witness_values(self, fd: FootDynamics, mode: RigidMode, forces: np.ndarray) -> np.ndarray:
-        """Zero crossings (falling) are switches: normal forces, gaps, friction margin, slip speed."""
-        out = np.ones(6)
+        """Zero crossings (falling) are switches: normal forces, gaps, friction margin, slip speed.
+
+        One value per name of :data:`RIGID_WITNESSES`, in that order.
+        """
+        out = np.ones(len(RIGID_WITNESSES))
         if mode.heel_on:
             out[0] = forces[1]
         else:
@@ -210,13 +226,13 @@ class RigidContact:
         return mode
 
     def select_mode(self, fd: FootDynamics, mode: RigidMode, q: np.ndarray, v: np.ndarray,
-                    tau: np.ndarray, f_ext: np.ndarray, event: int | None = None) -> RigidMode:
+                    tau: np.ndarray, f_ext: np.ndarray, event: str | None = None) -> RigidMode:
         """After an event: impact the points that touch down, then pick a consistent mode.
 
         Candidates are the subsets of the touching points, largest first; a candidate is
         consistent when its normal forces are compressive, its released points do not
         accelerate into the ground, and friction is inside the cone (else it slides).
-        ``event`` is the index of the witness that fired (see :meth:`witness_values`): at
+        ``event`` is the name of the witness that fired (one of :data:`RIGID_WITNESSES`): at
         the crossing its value is zero to round-off, so the state it rules out (the
         unloading point held, sticking at the friction limit) is excluded outright;
         otherwise round-off could keep it, with the witness no longer armed to see the
@@ -231,15 +247,14 @@ class RigidContact:
         candidates = [(h, t) for h in (True, False) for t in (True, False)
                       if (touching[HEEL] or not h) and (touching[TOE] or not t)]
         candidates.sort(key=lambda c: -(c[0] + c[1]))
-        if event == 0:  # the heel's normal force reached zero: it lets go
-            candidates = [c for c in candidates if not c[0]]
-        elif event == 1:
-            candidates = [c for c in candidates if not c[1]]
-        qdd, forces = np.zeros_like(v), np.zeros(4)
+        if event in UNLOAD:  # this point's normal force reached zero: it lets go
+            released = UNLOAD.index(event)
+            candidates = [c for c in candidates if not c[released]]
+        qdd, forces = np.zeros_like(v), np.zeros(len(CONTACT_FORCE_COLUMNS))
         for heel_on, toe_on in candidates:
             contact = ContactMode.of_contacts(heel_on, toe_on)
             for slip in self._slip_options(mode, contact):
-                if event == 4 and slip == 0 and contact == mode.contact:
+                if event == FRICTION_LIMIT and slip == 0 and contact == mode.contact:
                     continue  # at the friction limit: this contact slides
                 trial = RigidMode(contact, slip, fd.pos[0::2])
                 self.solve(fd, trial, tau, f_ext, qdd, forces)

@@ -12,6 +12,7 @@ import pinocchio as pin
 
 from falldet.errors import ConfigError
 from falldet.model import Robot
+from falldet.schema import FIRST_ACTUATED, JOINT_NAMES
 from falldet.sim.framework import Context, System
 
 
@@ -22,10 +23,11 @@ class PDController(System):
                  com_x_ref: float, k_com: float, d_com: float, k_foot: float, d_foot: float,
                  gravity_compensation: bool = True, enabled: bool = True, name: str = "controller") -> None:
         super().__init__(name)
-        self.model, self.data = robot.model, robot.model.createData()
+        self.model = robot.model
         self.q_ref = np.asarray(q_ref, dtype=float)
         self.kp, self.kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
         self.limit = np.asarray(torque_limit, dtype=float)
+        self.n_joints = len(JOINT_NAMES)
         if np.any(self.limit <= 0):
             raise ConfigError(f"controller torque limits must be > 0, got {self.limit.tolist()}")
         self.com_x_ref, self.k_com, self.d_com = float(com_x_ref), float(k_com), float(d_com)
@@ -35,26 +37,33 @@ class PDController(System):
         self._limit = self.limit.tolist()
         self.enabled = enabled
         self.nq = robot.model.nq
-        self.declare_input_port("state", 2 * self.nq)
-        self.declare_output_port("tau", 3, self._calc_tau)
+        self.state_port = self.declare_input_port("state", 2 * self.nq)
+        self.declare_output_port("tau", self.n_joints, self._calc_tau)
+
+    def create_scratch(self) -> pin.Data:
+        """The context's Pinocchio work space (gravity, CoM)."""
+        return self.model.createData()
 
     def _calc_tau(self, ctx: Context, out: np.ndarray) -> None:
         if not self.enabled:
             out[:] = 0.0
             return
-        x = ctx.inputs[0]
+        data = ctx.scratch
+        x = self.state_port.value(ctx)
         q, v = x[: self.nq], x[self.nq:]
         # three joints: plain floats are several times cheaper than numpy here (the hot path)
         qs, vs = q.tolist(), v.tolist()
         ref, kp, kd, limit = self._ref, self._kp, self._kd, self._limit
-        tau = [kp[i] * (ref[i] - qs[3 + i]) - kd[i] * vs[3 + i] for i in range(3)]
+        j0, joints = FIRST_ACTUATED, range(self.n_joints)
+        tau = [kp[i] * (ref[i] - qs[j0 + i]) - kd[i] * vs[j0 + i] for i in joints]
         if self.gravity_compensation:
-            g = pin.computeGeneralizedGravity(self.model, self.data, q).tolist()
-            tau = [tau[i] + g[3 + i] for i in range(3)]
+            g = pin.computeGeneralizedGravity(self.model, data, q).tolist()
+            tau = [tau[i] + g[j0 + i] for i in joints]
+        # the ankle terms act on the foot's pitch (q[2]) and the base's horizontal position (q[0])
         ankle = self.k_foot * qs[2] + self.d_foot * vs[2]
         if self.k_com or self.d_com:
-            com_x = pin.centerOfMass(self.model, self.data, q, v)[0]
+            com_x = pin.centerOfMass(self.model, data, q, v)[0]
             com_error = com_x - qs[0] - self.com_x_ref
-            ankle -= self.k_com * com_error + self.d_com * (self.data.vcom[0][0] - vs[0])
+            ankle -= self.k_com * com_error + self.d_com * (data.vcom[0][0] - vs[0])
         tau[0] += ankle
         out[:] = [min(max(t, -lim), lim) for t, lim in zip(tau, limit, strict=True)]

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from falldet.errors import ConfigError
+from falldet.schema import EXTERNAL_FORCE_COLUMNS
 from falldet.sim.framework import Context, System
 
 
@@ -32,12 +33,12 @@ class Disturbance(System):
         super().__init__(name)
         self.pulses = [p for p in pulses if p.duration > 0 and p.magnitude != 0]
         self._windows = [(p.onset, p.onset + p.duration, p.magnitude) for p in self.pulses]
-        self.declare_output_port("f_ext", 2, self._calc, feedthrough=False)
+        self.declare_output_port("f_ext", len(EXTERNAL_FORCE_COLUMNS), self._calc, feedthrough=False)
         self.declare_breakpoints([t for p in self.pulses for t in (p.onset, p.onset + p.duration)])
 
     def force_at(self, t: float) -> float:
         return sum(magnitude for start, end, magnitude in self._windows if start <= t < end)
 
     def _calc(self, ctx: Context, out: np.ndarray) -> None:
-        out[0] = self.force_at(ctx.time)
-        out[1] = 0.0
+        out[:] = 0.0
+        out[0] = self.force_at(ctx.time)  # horizontal (x); z stays 0

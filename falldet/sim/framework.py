@@ -3,10 +3,21 @@ that holds all of a block's mutable state, and a diagram builder that checks the
 The simulator that advances a built diagram is :mod:`falldet.sim.simulator`.
 
 Blocks declare their ports, state sizes, periodic events and witness functions in
-their constructor; all mutable state lives in a :class:`Context`, so a block can be
-tested alone by fixing its inputs in a context and evaluating an output. The builder
-sorts the output computations once; the simulator reuses preallocated arrays, so the
-integration hot path runs no dictionary look-ups and allocates little.
+their constructor and are otherwise stateless (Drake's rule): everything a block changes
+while it runs lives in a :class:`Context`, so one block instance can serve several
+diagrams or simulators at once, and a block can be tested alone by fixing its inputs in
+a context and evaluating an output. A context holds
+
+- ``x`` (continuous state) and ``discrete`` (what events update): the state proper;
+- ``inputs`` and ``outputs``: the port values;
+- ``scratch``: the block's per-context cache and work space (a memo, work arrays, a
+  Pinocchio ``Data``), made by :meth:`System.create_scratch`. Scratch is never state:
+  its content is a function of (time, state, inputs), so dropping it changes no result.
+
+Blocks read an input through its port handle (``self.u_port.value(context)``), not by
+position. Witnesses are named: a handler receives the name of the witness that fired.
+The builder sorts the output computations once; the simulator reuses preallocated
+arrays, so the integration hot path runs no dictionary look-ups and allocates little.
 """
 
 from __future__ import annotations
@@ -28,6 +39,10 @@ class InputPort:
     name: str
     size: int
     index: int
+
+    def value(self, context: Context) -> np.ndarray:
+        """This input's value in ``context`` (a context of this port's block)."""
+        return context.inputs[self.index]
 
     def __repr__(self) -> str:
         return f"{self.system.name}.{self.name}[{self.size}]"
@@ -58,18 +73,18 @@ class Witness:
 
     ``function(context)`` returns one value per name (a group is evaluated in one call,
     so a block can share work between them). ``direction`` is +1 (rising through
-    zero), -1 (falling) or 0 (either). ``handler(context, index)`` runs at the crossing
-    of ``names[index]`` and may change discrete and continuous state (an impact map);
+    zero), -1 (falling) or 0 (either). ``handler(context, name)`` runs at the crossing
+    of the witness ``name`` and may change discrete and continuous state (an impact map);
     if it returns True, the simulator brings every output up to date and calls it again
-    (until it returns False, at most five times), so a decision that depends on inputs
-    computed from the new state (a mode chosen with the PD torque after an impact) is
-    made with those inputs.
+    at the same time with the same name, so a decision that depends on inputs computed
+    from the new state (a mode chosen with the PD torque after an impact) is made with
+    those inputs, at most :data:`falldet.sim.simulator.MAX_HANDLER_CALLS` times.
     """
 
     system: System
     names: tuple[str, ...]
     function: Callable[[Context], np.ndarray]
-    handler: Callable[[Context, int], bool | None]
+    handler: Callable[[Context, str], bool | None]
     direction: int = -1
 
 
@@ -86,16 +101,18 @@ class PeriodicEvent:
 
 # --------------------------------------------------------------------------- context
 class Context:
-    """The mutable part of one block: time, continuous state, discrete state, inputs.
+    """The mutable part of one block: time, continuous and discrete state, inputs, outputs, scratch.
 
     ``x`` is a view into the simulator's state vector; ``inputs[i]`` is the very array
-    the connected output writes into (or a fixed value in a stand-alone test).
+    the connected output writes into (or a fixed value in a stand-alone test);
+    ``scratch`` is the block's own cache and work space (see :meth:`System.create_scratch`).
     """
 
-    __slots__ = ("system", "time", "x", "discrete", "inputs", "outputs", "stop_requested")
+    __slots__ = ("system", "time", "x", "discrete", "inputs", "outputs", "scratch", "stop_requested")
 
     def __init__(self, system: System) -> None:
         self.system = system
+        self.scratch = system.create_scratch()
         self.time = 0.0
         self.x = np.array(system.initial_continuous_state(), dtype=float)
         self.discrete = system.initial_discrete_state()
@@ -154,7 +171,7 @@ class System:
         self,
         names: tuple[str, ...],
         function: Callable[[Context], np.ndarray],
-        handler: Callable[[Context, int], bool | None],
+        handler: Callable[[Context, str], bool | None],
         direction: int = -1,
     ) -> None:
         """Declare a group of witness functions evaluated together (see :class:`Witness`)."""
@@ -178,6 +195,14 @@ class System:
 
     def initial_discrete_state(self) -> object:
         """Any object the block's events update (a small dataclass, an array...)."""
+        return None
+
+    def create_scratch(self) -> object:
+        """The block's per-context cache and work space (memo, work arrays, Pinocchio ``Data``).
+
+        Called once per context, before the initial state; the block keeps nothing
+        mutable on itself, so each context (each diagram or simulator) has its own.
+        """
         return None
 
     def calc_derivatives(self, context: Context, out: np.ndarray) -> None:

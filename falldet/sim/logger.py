@@ -5,8 +5,25 @@ from __future__ import annotations
 import numpy as np
 
 from falldet.errors import ConfigError
-from falldet.schema import SAMPLE_COLUMNS
+from falldet.schema import (
+    CONTACT_FORCE_COLUMNS,
+    EXTERNAL_FORCE_COLUMNS,
+    Q_NAMES,
+    SAMPLE_COLUMNS,
+    TORQUE_COLUMNS,
+    V_NAMES,
+)
 from falldet.sim.framework import Context, System
+
+#: The logger's input ports and the sample columns each fills, in the order of SAMPLE_COLUMNS after "t".
+PORT_COLUMNS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("state", Q_NAMES + V_NAMES),
+    ("tau", TORQUE_COLUMNS),
+    ("f_ext", EXTERNAL_FORCE_COLUMNS),
+    ("contact_forces", CONTACT_FORCE_COLUMNS),
+    ("contact_mode", ("contact_mode",)),
+)
+assert ("t", *(c for _, cols in PORT_COLUMNS for c in cols)) == SAMPLE_COLUMNS, "logger ports out of schema order"
 
 
 class Logger(System):
@@ -21,18 +38,14 @@ class Logger(System):
         if period <= 0:
             raise ConfigError(f"sim.record_period must be > 0, got {period}")
         self.period = float(period)
-        self.declare_input_port("state", 12)
-        self.declare_input_port("tau", 3)
-        self.declare_input_port("f_ext", 2)
-        self.declare_input_port("contact_forces", 4)
-        self.declare_input_port("contact_mode", 1)
+        self.ports = [self.declare_input_port(port, len(columns)) for port, columns in PORT_COLUMNS]
         self.declare_periodic_event(self.period, self._record)
 
     def initial_discrete_state(self) -> list[np.ndarray]:
         return []
 
     def _record(self, ctx: Context) -> None:
-        ctx.discrete.append(np.concatenate(([ctx.time], *ctx.inputs)))
+        ctx.discrete.append(np.concatenate(([ctx.time], *(port.value(ctx) for port in self.ports))))
 
     @staticmethod
     def table(ctx: Context) -> np.ndarray:

@@ -34,36 +34,39 @@ class FallMonitor(System):
     def __init__(self, robot: Robot, lift_height: float = 1e-3, liftoff_height: float = 5e-3,
                  stop_on_fall: bool = True, name: str = "monitor") -> None:
         super().__init__(name)
-        self.model, self.data = robot.model, robot.model.createData()
+        self.model = robot.model
         self.nq = robot.model.nq
         self.link_ids = [robot.frame_ids[n] for n in LINK_POINTS]
         self.heel_id, self.toe_id = robot.frame_ids["heel"], robot.frame_ids["toe"]
         self.lift_height, self.liftoff_height = float(lift_height), float(liftoff_height)
         self.stop_on_fall = stop_on_fall
-        self.declare_input_port("state", 2 * self.nq)
+        self.state_port = self.declare_input_port("state", 2 * self.nq)
         names = tuple(f"{n}_ground" for n in LINK_POINTS) + ("foot_liftoff", "heel_lift", "toe_lift")
-        self.names = names
         self.declare_witnesses(names, self._witness_values, self._on_event)
 
     def initial_discrete_state(self) -> MonitorState:
         return MonitorState()
 
+    def create_scratch(self) -> pin.Data:
+        """The context's Pinocchio work space (frame placements)."""
+        return self.model.createData()
+
     def _witness_values(self, ctx: Context) -> np.ndarray:
-        q = ctx.inputs[0][: self.nq]
-        pin.forwardKinematics(self.model, self.data, q)
+        data = ctx.scratch
+        q = self.state_port.value(ctx)[: self.nq]
+        pin.forwardKinematics(self.model, data, q)
         out = np.empty(len(self.link_ids) + 3)
         for i, fid in enumerate(self.link_ids):
-            out[i] = pin.updateFramePlacement(self.model, self.data, fid).translation[2]
-        heel_z = pin.updateFramePlacement(self.model, self.data, self.heel_id).translation[2]
-        toe_z = pin.updateFramePlacement(self.model, self.data, self.toe_id).translation[2]
+            out[i] = pin.updateFramePlacement(self.model, data, fid).translation[2]
+        heel_z = pin.updateFramePlacement(self.model, data, self.heel_id).translation[2]
+        toe_z = pin.updateFramePlacement(self.model, data, self.toe_id).translation[2]
         out[-3] = self.liftoff_height - min(heel_z, toe_z)
         out[-2] = self.lift_height - heel_z
         out[-1] = self.lift_height - toe_z
         return out
 
-    def _on_event(self, ctx: Context, index: int) -> None:
+    def _on_event(self, ctx: Context, name: str) -> None:
         state: MonitorState = ctx.discrete
-        name = self.names[index]
         if name == "heel_lift":
             state.heel_lift = True
         elif name == "toe_lift":

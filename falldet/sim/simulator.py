@@ -11,7 +11,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from falldet.errors import ConfigError
-from falldet.sim.framework import Context, Diagram, OutputPort, System
+from falldet.sim.framework import Context, Diagram, OutputPort, System, Witness
+
+#: How many times a witness handler may be called at one event (it asks to run again by returning True).
+MAX_HANDLER_CALLS = 5
 
 
 @dataclass(frozen=True)
@@ -223,13 +226,7 @@ class Simulator:
                 self.x[:] = x
                 group, member = self._witness_index[index]
                 witness, ctx = self._witnesses[group]
-                self.evaluate_all_outputs()
-                # A handler that changed state (an impact map, a mode) returns True to run again once
-                # the outputs reflect that change: feedthrough inputs such as a PD torque depend on it.
-                for _ in range(5):
-                    if not witness.handler(ctx, member):
-                        break
-                    self.evaluate_all_outputs()
+                self._handle(witness, ctx, witness.names[member])
                 x = self.x.copy()  # the handler may apply an impact map
                 self.stats.events.append((t_event, f"{witness.system.name}.{witness.names[member]}"))
                 w_prev = self._witness_values(self.time, x)
@@ -251,6 +248,18 @@ class Simulator:
                 self._fsal_valid = False
         self.x[:] = x
         return self.time
+
+    def _handle(self, witness: Witness, ctx: Context, name: str) -> None:
+        """Run a witness handler at the current time until it stops asking to run again.
+
+        A handler that changed state (an impact map, a mode) returns True to run again once
+        the outputs reflect that change: feedthrough inputs such as a PD torque depend on it.
+        """
+        self.evaluate_all_outputs()
+        for _ in range(MAX_HANDLER_CALLS):
+            if not witness.handler(ctx, name):
+                return
+            self.evaluate_all_outputs()
 
     def _publish_within(self, t0: float, x0: np.ndarray, x1: np.ndarray, h: float, t_last: float) -> None:
         """Run the publish events due in (t0, t_last] at states from the step's Hermite interpolant.

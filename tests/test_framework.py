@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from falldet.errors import DiagramError
+from falldet.errors import DiagramError, SimulationError
 from falldet.sim import Context, DiagramBuilder, Simulator, System
 
 
@@ -203,3 +203,19 @@ def test_discrete_update_holds_its_value_between_samples() -> None:
     sim.advance_to(0.55)
     # x(0.55) = sum over held intervals of t_k * dt: 0*0.1 + 0.1*0.1 + 0.2*0.1 + 0.3*0.1 + 0.4*0.1 + 0.5*0.05
     assert sim.x[0] == pytest.approx(0.01 + 0.02 + 0.03 + 0.04 + 0.025, abs=1e-12)
+
+
+def test_a_handler_that_never_settles_is_an_error() -> None:
+    """A handler still asking to run again after the cap raises, naming the block, the witness and the time."""
+
+    class Restless(Oscillator):
+        def _on_zero(self, ctx: Context, name: str) -> bool:
+            return True
+
+    b = DiagramBuilder()
+    osc, g = b.add(Restless(1.0)), b.add(Gain(0.0))
+    b.connect(osc.output_port("x"), g.input_port("u"))
+    b.connect(g.output_port("y"), osc.input_port("u"))
+    sim = Simulator(b.build(), rtol=1e-9, atol=1e-12)
+    with pytest.raises(SimulationError, match=r"osc: the handler of witness 'x_zero' .* 5 calls at t = 1\.5707963"):
+        sim.advance_to(3.0)

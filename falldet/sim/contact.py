@@ -95,12 +95,18 @@ class RigidMode:
     The constraint rows (into the stacked heel x, heel z, toe x, toe z) are fixed per
     mode, so they are worked out once here and not at every evaluation. A mode is
     replaced at an event, never changed in place.
+
+    ``event`` is ``(time, witness name, mode before)`` of the event that chose this mode
+    (None for an initial mode): a handler called again at that event decides again from
+    the mode before it, so a point released at this event is not taken for a new touchdown.
     """
 
-    __slots__ = ("contact", "slip", "anchor", "rows", "normal_rows", "tangent_rows", "heel_on", "toe_on")
+    __slots__ = ("contact", "slip", "anchor", "rows", "normal_rows", "tangent_rows", "heel_on", "toe_on", "event")
 
-    def __init__(self, contact: ContactMode, slip: int = 0, anchor_x: np.ndarray | None = None) -> None:
+    def __init__(self, contact: ContactMode, slip: int = 0, anchor_x: np.ndarray | None = None,
+                 event: tuple[float, str, RigidMode] | None = None) -> None:
         self.contact = ContactMode(contact)
+        self.event = event
         self.slip = int(slip)
         self.heel_on = self.contact in (ContactMode.FLAT, ContactMode.HEEL)
         self.toe_on = self.contact in (ContactMode.FLAT, ContactMode.TOE)
@@ -120,6 +126,10 @@ class RigidMode:
 
     def active(self) -> tuple[bool, bool]:
         return self.heel_on, self.toe_on
+
+    def without_event(self) -> RigidMode:
+        """The same mode without the record of the event that chose it (so records do not chain)."""
+        return RigidMode(self.contact, self.slip, self.anchor[0::2])
 
     def __repr__(self) -> str:
         return f"RigidMode({self.contact.name}, slip={self.slip})"
@@ -225,9 +235,29 @@ class RigidContact:
             mode = RigidMode(ContactMode.TOE if released == HEEL else ContactMode.HEEL, 0, fd.pos[0::2])
         return mode
 
+    def touching(self, fd: FootDynamics) -> tuple[bool, bool]:
+        """Whether heel and toe are on the ground (within ``ground_tol``)."""
+        return bool(fd.pos[1] <= self.ground_tol), bool(fd.pos[3] <= self.ground_tol)
+
+    def touch_down(self, fd: FootDynamics, mode: RigidMode, q: np.ndarray, v: np.ndarray) -> bool:
+        """Impact (v in place) when a point ``mode`` does not hold touches the ground moving into it.
+
+        ``mode`` is the mode before the event. A point it held and released at this event,
+        or one resting on the ground with no approach speed, is no touchdown. True if v changed.
+        """
+        fd.update(q, v)
+        touching = self.touching(fd)
+        arriving = [t and not held and fd.vel[2 * point + 1] < 0.0
+                    for point, (t, held) in enumerate(zip(touching, mode.active(), strict=True))]
+        if not any(arriving):
+            return False
+        self.impact(fd, RigidMode(ContactMode.of_contacts(*touching), 0, fd.pos[0::2]), v)
+        fd.update(q, v)
+        return True
+
     def select_mode(self, fd: FootDynamics, mode: RigidMode, q: np.ndarray, v: np.ndarray,
                     tau: np.ndarray, f_ext: np.ndarray, event: str | None = None) -> RigidMode:
-        """After an event: impact the points that touch down, then pick a consistent mode.
+        """After an event (and its impact, :meth:`touch_down`): the consistent mode, from the mode before it.
 
         Candidates are the subsets of the touching points, largest first; a candidate is
         consistent when its normal forces are compressive, its released points do not
@@ -239,11 +269,7 @@ class RigidContact:
         force turn tensile or the friction leave the cone.
         """
         fd.update(q, v)
-        touching = (bool(fd.pos[1] <= self.ground_tol), bool(fd.pos[3] <= self.ground_tol))
-        was = mode.active()
-        if any(t and not w for t, w in zip(touching, was, strict=False)):
-            self.impact(fd, RigidMode(ContactMode.of_contacts(*touching), 0, fd.pos[0::2]), v)
-            fd.update(q, v)
+        touching = self.touching(fd)
         candidates = [(h, t) for h in (True, False) for t in (True, False)
                       if (touching[HEEL] or not h) and (touching[TOE] or not t)]
         candidates.sort(key=lambda c: -(c[0] + c[1]))

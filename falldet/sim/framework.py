@@ -78,7 +78,9 @@ class Witness:
     if it returns True, the simulator brings every output up to date and calls it again
     at the same time with the same name, so a decision that depends on inputs computed
     from the new state (a mode chosen with the PD torque after an impact) is made with
-    those inputs, at most :data:`falldet.sim.simulator.MAX_HANDLER_CALLS` times.
+    those inputs. A handler still asking to run again after
+    :data:`falldet.sim.simulator.MAX_HANDLER_CALLS` calls is an error
+    (:class:`~falldet.errors.SimulationError`), not a silent stop.
     """
 
     system: System

@@ -137,19 +137,26 @@ class BipedPlant(System):
         return self.contact.witness_values(s.dyn, ctx.discrete, s.forces)
 
     def _on_rigid_event(self, ctx: Context, name: str) -> bool:
-        """Impact and new mode; True (ask to be called again) while the mode or velocity changes.
+        """Impact and new mode; True (ask to be called again) when the velocity or the mode changed.
 
         The mode's consistency check uses the torque input, which depends on the velocity
-        an impact just changed; the second call sees the torque of the post-impact state.
+        an impact just changed: the next call sees the torque of the post-impact state and
+        decides again from the mode before the event (recorded in the mode, see
+        :class:`RigidMode`), without a second impact. It settles once the choice repeats.
         """
         nq = self.nq
         q, v = ctx.x[:nq], ctx.x[nq: 2 * nq]
-        before, v_before = ctx.discrete, v.copy()
-        ctx.discrete = self.contact.select_mode(ctx.scratch.dyn, before, q, v, self.tau_port.value(ctx),
-                                                self.f_ext_port.value(ctx), name)
+        current: RigidMode = ctx.discrete
+        dyn = ctx.scratch.dyn
+        again = current.event is not None and current.event[:2] == (ctx.time, name)
+        before = current.event[2] if again else current.without_event()
+        impacted = not again and self.contact.touch_down(dyn, before, q, v)
+        chosen = self.contact.select_mode(dyn, before, q, v, self.tau_port.value(ctx), self.f_ext_port.value(ctx),
+                                          name)
+        chosen.event = (ctx.time, name, before)
+        ctx.discrete = chosen
         ctx.scratch.key = ()  # the mode selection moved the Pinocchio terms
-        changed = (ctx.discrete.contact, ctx.discrete.slip) != (before.contact, before.slip)
-        return changed or not np.array_equal(v, v_before)
+        return impacted or (chosen.contact, chosen.slip) != (current.contact, current.slip)
 
     def _heights(self, ctx: Context) -> np.ndarray:
         return self._solve(ctx).dyn.pos[1::2].copy()

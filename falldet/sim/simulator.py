@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from falldet.errors import ConfigError
+from falldet.errors import ConfigError, SimulationError
 from falldet.sim.framework import Context, Diagram, OutputPort, System, Witness
 
 #: How many times a witness handler may be called at one event (it asks to run again by returning True).
@@ -260,6 +260,8 @@ class Simulator:
             if not witness.handler(ctx, name):
                 return
             self.evaluate_all_outputs()
+        raise SimulationError(f"{witness.system.name}: the handler of witness '{name}' still asks to run again "
+                              f"after {MAX_HANDLER_CALLS} calls at t = {self.time:.9g} s")
 
     def _publish_within(self, t0: float, x0: np.ndarray, x1: np.ndarray, h: float, t_last: float) -> None:
         """Run the publish events due in (t0, t_last] at states from the step's Hermite interpolant.

@@ -1,0 +1,113 @@
+"""The rigid contact's events, each on a constructed state: a posture, velocity, mode and inputs
+built by hand, then the plant's event handler (or the impact / mode selection) and the physics checked."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from falldet.model import Robot
+from falldet.schema import ContactMode
+from falldet.sim.contact import HEEL, TOE, UNLOAD, RigidContact, RigidMode
+from falldet.sim.plant import BipedPlant
+from falldet.sim.simulator import MAX_HANDLER_CALLS
+
+Q_REF = np.array([0.05, -0.10, 0.05])  # the standing posture of the default controller
+
+
+def posture(robot: Robot, pivot: int | None = None, angle: float = 0.0) -> np.ndarray:
+    """q standing at Q_REF with the foot pitched by ``angle`` about the heel or toe, that point on z = 0."""
+    q = np.zeros(robot.model.nq)
+    q[2], q[3:] = angle, Q_REF
+    if pivot is not None:
+        point = robot.points_xz(q, ("heel", "toe"))[pivot]
+        q[:2] -= point  # the base's prismatic joints translate along world x and z
+    return q
+
+
+def plant_context(robot: Robot, q: np.ndarray, v: np.ndarray, mode: RigidMode, *, friction: float = 0.8,
+                  f_ext: np.ndarray | None = None):
+    """A plant context in ``mode`` at (q, v), the joints holding the posture against gravity."""
+    plant = BipedPlant(robot, RigidContact(friction=friction), q, v)
+    ctx = plant.create_context()
+    ctx.discrete = mode
+    ctx.fix_input("tau", pin.computeGeneralizedGravity(robot.model, robot.model.createData(), q)[3:])
+    ctx.fix_input("f_ext", np.zeros(2) if f_ext is None else f_ext)
+    return plant, ctx
+
+
+def null_force_input(plant: BipedPlant, ctx, force_row: int, port: str, component: int) -> None:
+    """Set one input component so that a ground force is zero: an unload event, exactly.
+
+    At a fixed state and mode the forces are affine in the inputs (one linear KKT solve).
+    """
+    index = plant.input_port(port).index
+    value = ctx.inputs[index].copy()
+    samples = []
+    for trial in (0.0, 100.0):
+        value[component] = trial
+        ctx.fix_input(port, value)
+        samples.append(ctx.eval_output("contact_forces")[force_row])
+    value[component] = -100.0 * samples[0] / (samples[1] - samples[0])
+    ctx.fix_input(port, value)
+    assert abs(ctx.eval_output("contact_forces")[force_row]) < 1e-9
+
+
+def handle(plant: BipedPlant, ctx, name: str) -> int:
+    """Run the plant's witness handler as the simulator does (inputs fixed here); the number of calls."""
+    handler = plant.witnesses[0].handler
+    for calls in range(1, MAX_HANDLER_CALLS + 1):
+        if not handler(ctx, name):
+            return calls
+    raise AssertionError(f"the handler of {name} did not settle in {MAX_HANDLER_CALLS} calls")
+
+
+def kinetic_energy(robot: Robot, ctx) -> float:
+    nq = robot.model.nq
+    return float(pin.computeKineticEnergy(robot.model, robot.model.createData(), ctx.x[:nq], ctx.x[nq: 2 * nq]))
+
+
+def point_velocity(plant: BipedPlant, ctx, point: int) -> np.ndarray:
+    """World (x, z) velocity of heel or toe."""
+    dyn = plant._solve(ctx).dyn
+    return dyn.vel[2 * point: 2 * point + 2].copy()
+
+
+def point_acceleration(plant: BipedPlant, ctx, point: int) -> np.ndarray:
+    """World (x, z) acceleration of heel or toe in the context's mode."""
+    s = plant._solve(ctx)
+    rows = slice(2 * point, 2 * point + 2)
+    return s.dyn.Jc[rows] @ s.qdd + s.dyn.drift[rows]
+
+
+# ----------------------------------------------------------------------------- unload: a release, no impact
+UNLOADS = {
+    # pre-event mode, slip, released point, the input that unloads it: the ankle torque moves the centre of pressure
+    # to the toe or the heel, a vertical pull unloads a pivot; the pivots slide (as the 3000 N shove at toe lift-off)
+    "flat, heel lifts": (ContactMode.FLAT, 0, HEEL, ("tau", 0)),
+    "flat, toe lifts": (ContactMode.FLAT, 0, TOE, ("tau", 0)),
+    "toe pivot sliding, toe lifts": (ContactMode.TOE, -1, TOE, ("f_ext", 1)),
+    "heel pivot sliding, heel lifts": (ContactMode.HEEL, 1, HEEL, ("f_ext", 1)),
+}
+
+
+@pytest.mark.parametrize("case", list(UNLOADS))
+def test_unload_applies_no_impulse_and_settles(robot, case) -> None:
+    """At a heel or toe unload the released point is not a new touchdown: no impulse, at most two handler calls."""
+    contact, slip, point, (port, component) = UNLOADS[case]
+    pivot = {ContactMode.TOE: TOE, ContactMode.HEEL: HEEL}.get(contact)
+    angle = {ContactMode.TOE: 0.1, ContactMode.HEEL: -0.1}.get(contact, 0.0)
+    q = posture(robot, pivot, angle)
+    # the foot slides, or rests up to the drift Baumgarte leaves on a held point (~1e-7 m/s); the joints move
+    v = np.array([0.3 * slip or 1e-7, 0.0, 0.0, 0.1, -0.1, 0.2])
+    mode = RigidMode(contact, slip, robot.points_xz(q, ("heel", "toe"))[:, 0])
+    plant, ctx = plant_context(robot, q, v, mode)
+    null_force_input(plant, ctx, 2 * point + 1, port, component)
+    energy, v_before = kinetic_energy(robot, ctx), ctx.x[6:12].copy()
+    calls = handle(plant, ctx, UNLOAD[point])
+    assert calls <= 2
+    np.testing.assert_array_equal(ctx.x[6:12], v_before)  # no impulse at all
+    assert kinetic_energy(robot, ctx) == pytest.approx(energy, rel=1e-12)
+    assert not ctx.discrete.active()[point]  # it let go
+    assert point_acceleration(plant, ctx, point)[1] >= -1e-6  # and does not fall into the ground

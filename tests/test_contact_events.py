@@ -111,3 +111,38 @@ def test_unload_applies_no_impulse_and_settles(robot, case) -> None:
     assert kinetic_energy(robot, ctx) == pytest.approx(energy, rel=1e-12)
     assert not ctx.discrete.active()[point]  # it let go
     assert point_acceleration(plant, ctx, point)[1] >= -1e-6  # and does not fall into the ground
+
+
+# ----------------------------------------------------------------------------- touchdown: impulses push, never pull
+def ground_impulse(robot: Robot, q: np.ndarray, v_before: np.ndarray, v_after: np.ndarray) -> np.ndarray:
+    """The impulse (x, z) the ground gave the robot, from its change of linear momentum (N s)."""
+    return robot.mass * (robot.com(q, v_after)[1] - robot.com(q, v_before)[1])
+
+
+LANDINGS = {
+    # a pitched foot in flight lands on one point while it moves along the ground: stopping it dead (sticking) would
+    # take a normal impulse that pulls (the toe-up foot moving forward lands on its heel, the toe-down one moving
+    # back on its toe)
+    "heel lands sliding forward": (HEEL, -0.15, np.array([1.0, -0.05, 0.0, 0.0, 0.0, 0.0])),
+    "toe lands sliding back": (TOE, 0.15, np.array([-1.0, -0.05, 0.0, 0.0, 0.0, 0.0])),
+}
+
+
+@pytest.mark.parametrize("case", list(LANDINGS))
+def test_touchdown_impulse_never_pulls_and_stays_in_the_cone(robot, case) -> None:
+    point, angle, v = LANDINGS[case]
+    q = posture(robot, point, angle)
+    plant, ctx = plant_context(robot, q, v, RigidMode(ContactMode.FLIGHT))
+    fd = ctx.scratch.dyn
+    fd.update(q, v)
+    sticking = RigidMode(ContactMode.of_contacts(point == HEEL, point == TOE))
+    G = fd.Jc[sticking.rows]
+    assert np.linalg.solve(G @ fd.minv() @ G.T, -(G @ v))[1] < 0  # the case: sticking would pull
+    energy = kinetic_energy(robot, ctx)
+    assert handle(plant, ctx, ("heel_touchdown", "toe_touchdown")[point]) <= 3
+    v_after = ctx.x[6:12].copy()
+    px, pz = ground_impulse(robot, q, v, v_after)
+    mu = plant.contact.friction
+    assert pz > 0.0 and abs(px) <= mu * pz * (1 + 1e-9)  # it pushes, within the friction cone
+    assert point_velocity(plant, ctx, point)[1] >= -1e-9  # the point stopped falling
+    assert kinetic_energy(robot, ctx) < energy  # a plastic impact dissipates

@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from falldet.errors import SimulationError
 from falldet.model import LWA, Robot
 from falldet.schema import CONTACT_FORCE_COLUMNS, FIRST_ACTUATED, ContactMode
 
@@ -149,6 +150,8 @@ class RigidContact:
     friction: float = 0.8
     baumgarte: float = 20.0  # rad/s; Kp = b^2, Kd = 2 b
     ground_tol: float = 1e-6  # m: a point this close to the ground counts as touching
+    velocity_tol: float = 1e-4  # m/s: a contact point slower than this is at rest (a held point drifts ~1e-6)
+    impulse_tol: float = 1e-9  # N s: round-off on impulses
 
     num_states = 0
 
@@ -216,24 +219,76 @@ class RigidContact:
                 out[5] = mode.slip * fd.vel[mode.tangent_rows[0]]
         return out
 
-    def impact(self, fd: FootDynamics, mode: RigidMode, v: np.ndarray) -> RigidMode:
-        """Plastic impact: project v onto the held points' constraints (sticking impact).
+    def impact(self, fd: FootDynamics, touching: tuple[bool, bool], v: np.ndarray) -> RigidMode:
+        """Plastic impact of the touching points (v changed in place); returns the impact's mode.
 
-        A held point whose normal impulse comes out negative is released and the
-        impact recomputed, so impulses are always compressive. Returns the mode used.
+        Candidates, largest set of held points first: sticking (every held point stops),
+        then sliding (the normal impulse stops the fall, friction ``-mu s`` opposes the
+        sliding ``s``, see :meth:`_slide_direction`). The first consistent one is applied:
+        no normal impulse pulls on the ground, a sticking impulse lies in the friction
+        cone, a sliding point does not reverse, a point let go does not move into the
+        ground. A frictionless impact is the last resort (a Coulomb impact can have no
+        solution).
         """
-        Minv = fd.minv()
-        while mode.contact != ContactMode.FLIGHT:
-            G = fd.Jc[mode.rows]
-            impulse = lapack.dgesv(G @ Minv @ G.T, -(G @ v))[2]
-            normal = dict(zip(mode.rows.tolist(), impulse, strict=False))
-            negative = [(normal[r], r) for r in mode.normal_rows.tolist() if normal[r] < 0]
-            if not negative or mode.contact != ContactMode.FLAT:
-                v += Minv @ (G.T @ impulse)
-                return mode
-            released = min(negative)[1] // 2
-            mode = RigidMode(ContactMode.TOE if released == HEEL else ContactMode.HEEL, 0, fd.pos[0::2])
-        return mode
+        minv = fd.minv()
+        for friction in (self.friction, 0.0):
+            for heel_on, toe_on in _subsets(touching):
+                contact = ContactMode.of_contacts(heel_on, toe_on)
+                if contact == ContactMode.FLIGHT:
+                    if self._impact_consistent(fd, RigidMode(contact), np.zeros(0), v, touching, friction):
+                        return RigidMode(contact)
+                    continue
+                sticking = RigidMode(contact, 0, fd.pos[0::2])
+                impulse, v_after = self._impulse(fd, minv, sticking, friction, v)
+                if friction and self._impact_consistent(fd, sticking, impulse, v_after, touching, friction):
+                    v[:] = v_after
+                    return sticking
+                tangential = float(impulse[~np.isin(sticking.rows, sticking.normal_rows)].sum())
+                sliding = RigidMode(contact, self._slide_direction(fd, sticking, tangential), fd.pos[0::2])
+                impulse, v_after = self._impulse(fd, minv, sliding, friction, v)
+                if self._impact_consistent(fd, sliding, impulse, v_after, touching, friction):
+                    v[:] = v_after
+                    return sliding
+        raise SimulationError(f"no plastic impact of the contact points (heel, toe) = {touching} is consistent "
+                              f"at v = {v.tolist()}")
+
+    def _impulse(self, fd: FootDynamics, minv: np.ndarray, mode: RigidMode, friction: float,
+                 v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Impulses on the mode's rows (its points stop: G v+ = 0) and the velocity after them."""
+        G = fd.Jc[mode.rows]
+        W = G if mode.slip == 0 else G - (friction * mode.slip) * fd.Jc[mode.tangent_rows]
+        impulse = lapack.dgesv(G @ minv @ W.T, -(G @ v))[2]
+        return impulse, v + minv @ (W.T @ impulse)
+
+    def _impact_consistent(self, fd: FootDynamics, mode: RigidMode, impulse: np.ndarray, v_after: np.ndarray,
+                           touching: tuple[bool, bool], friction: float) -> bool:
+        tol = self.velocity_tol
+        vel_after = fd.Jc @ v_after
+        is_normal = np.isin(mode.rows, mode.normal_rows)
+        normal = impulse[is_normal]
+        if np.any(normal < -self.impulse_tol):
+            return False  # it would pull on the ground
+        for point, on in zip((HEEL, TOE), mode.active(), strict=True):
+            if touching[point] and not on and vel_after[2 * point + 1] < -tol:
+                return False  # a point let go would sink
+        if mode.contact == ContactMode.FLIGHT or not friction:
+            return True
+        if mode.slip == 0:  # inside the friction cone
+            return bool(np.abs(impulse[~is_normal]).sum() <= friction * normal.sum() + self.impulse_tol)
+        return bool(mode.slip * vel_after[mode.tangent_rows[0]] >= -tol)  # friction slows sliding, never reverses it
+
+    def _slide_direction(self, fd: FootDynamics, mode: RigidMode, tangential: float) -> int:
+        """Direction in which the foot slides on the ground (+1 along +x) in a mode's contact.
+
+        The tangential velocity's sign at the held points (a rigid foot's held points move
+        alike), or, when they are at rest (within ``velocity_tol``), the opposite of the
+        sticking tangential force or impulse ``tangential`` that the friction cone could not
+        supply. Never a trial of both signs, which round-off would decide.
+        """
+        velocity = fd.vel[mode.tangent_rows[0]]
+        if abs(velocity) > self.velocity_tol:
+            return 1 if velocity > 0 else -1
+        return -1 if tangential > 0 else 1
 
     def touching(self, fd: FootDynamics) -> tuple[bool, bool]:
         """Whether heel and toe are on the ground (within ``ground_tol``)."""
@@ -251,7 +306,7 @@ class RigidContact:
                     for point, (t, held) in enumerate(zip(touching, mode.active(), strict=True))]
         if not any(arriving):
             return False
-        self.impact(fd, RigidMode(ContactMode.of_contacts(*touching), 0, fd.pos[0::2]), v)
+        self.impact(fd, touching, v)
         fd.update(q, v)
         return True
 
@@ -270,9 +325,7 @@ class RigidContact:
         """
         fd.update(q, v)
         touching = self.touching(fd)
-        candidates = [(h, t) for h in (True, False) for t in (True, False)
-                      if (touching[HEEL] or not h) and (touching[TOE] or not t)]
-        candidates.sort(key=lambda c: -(c[0] + c[1]))
+        candidates = _subsets(touching)
         if event in UNLOAD:  # this point's normal force reached zero: it lets go
             released = UNLOAD.index(event)
             candidates = [c for c in candidates if not c[released]]
@@ -313,6 +366,13 @@ class RigidContact:
         accel_x = fd.Jc[row] @ qdd + fd.drift[row]
         # sliding must be in the direction its friction opposes (or already moving that way)
         return mode.slip * fd.vel[row] > eps or mode.slip * accel_x >= -eps
+
+
+def _subsets(touching: tuple[bool, bool]) -> list[tuple[bool, bool]]:
+    """The (heel on, toe on) sets of held points among the touching ones, largest first."""
+    subsets = [(h, t) for h in (True, False) for t in (True, False)
+               if (touching[HEEL] or not h) and (touching[TOE] or not t)]
+    return sorted(subsets, key=lambda c: -(c[0] + c[1]))
 
 
 # =========================================================================== compliant

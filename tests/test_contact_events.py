@@ -146,3 +146,24 @@ def test_touchdown_impulse_never_pulls_and_stays_in_the_cone(robot, case) -> Non
     assert pz > 0.0 and abs(px) <= mu * pz * (1 + 1e-9)  # it pushes, within the friction cone
     assert point_velocity(plant, ctx, point)[1] >= -1e-9  # the point stopped falling
     assert kinetic_energy(robot, ctx) < energy  # a plastic impact dissipates
+
+
+# ----------------------------------------------------------------------------- sliding is not sticking
+@pytest.mark.parametrize(("speed", "event", "sticks"), [(0.01, "toe_unload", False), (1e-7, "slip_stop", True)])
+def test_a_sliding_foot_is_never_taken_for_sticking(robot, speed, event, sticks) -> None:
+    """A flat foot sliding forward: at an event while it slides (the toe unloads) it goes on sliding, even though the
+    sticking forces would lie in the cone; once it has stopped (the slip-stop event) it sticks."""
+    q = posture(robot)
+    v = np.array([speed, 0.0, 0.0, 0.1, -0.1, 0.2])
+    plant, ctx = plant_context(robot, q, v, RigidMode(ContactMode.FLAT, 1, robot.points_xz(q, ("heel", "toe"))[:, 0]))
+    if event == "toe_unload":
+        null_force_input(plant, ctx, 3, "tau", 0)
+    handle(plant, ctx, event)
+    mode = ctx.discrete
+    assert (mode.slip == 0) == sticks
+    if not sticks:
+        assert (mode.contact, mode.slip) == (ContactMode.HEEL, 1)  # on the heel, still sliding forward
+        sticking = RigidMode(ContactMode.HEEL, 0, mode.anchor[0::2])
+        qdd, forces = np.zeros(6), np.zeros(4)
+        plant.contact.solve(ctx.scratch.dyn, sticking, ctx.inputs[0], ctx.inputs[1], qdd, forces)
+        assert abs(forces[0]) < plant.contact.friction * forces[1]  # the case: sticking forces in the cone

@@ -360,8 +360,9 @@ class RigidContact:
                     return False
         if mode.contact == ContactMode.FLIGHT:
             return True
-        if mode.slip == 0:
-            return abs(forces[0] + forces[2]) <= self.friction * (forces[1] + forces[3]) + eps
+        if mode.slip == 0:  # a sticking foot is at rest, with its force inside the friction cone
+            return (abs(fd.vel[mode.tangent_rows[0]]) <= self.velocity_tol
+                    and abs(forces[0] + forces[2]) <= self.friction * (forces[1] + forces[3]) + eps)
         row = mode.tangent_rows[0]
         accel_x = fd.Jc[row] @ qdd + fd.drift[row]
         # sliding must be in the direction its friction opposes (or already moving that way)

@@ -167,3 +167,43 @@ def test_a_sliding_foot_is_never_taken_for_sticking(robot, speed, event, sticks)
         qdd, forces = np.zeros(6), np.zeros(4)
         plant.contact.solve(ctx.scratch.dyn, sticking, ctx.inputs[0], ctx.inputs[1], qdd, forces)
         assert abs(forces[0]) < plant.contact.friction * forces[1]  # the case: sticking forces in the cone
+
+
+# ----------------------------------------------------------------------------- friction limit: which way it slides
+def at_friction_limit(plant: BipedPlant, ctx, sign: int, port: str, component: int) -> None:
+    """Set one input so that the sticking tangential force is ``sign * mu *`` the normal force: the friction limit."""
+    mu, index = plant.contact.friction, plant.input_port(port).index
+    value = ctx.inputs[index].copy()
+
+    def excess(trial: float) -> float:
+        value[component] = trial
+        ctx.fix_input(port, value)
+        f = ctx.eval_output("contact_forces")
+        return (f[0] + f[2]) - sign * mu * (f[1] + f[3])
+
+    e0, e1 = excess(0.0), excess(100.0)
+    excess(-100.0 * e0 / (e1 - e0))
+
+
+@pytest.mark.parametrize("sign", [1, -1])
+@pytest.mark.parametrize("contact", [ContactMode.HEEL, ContactMode.FLAT])
+def test_at_the_friction_limit_the_foot_slides_against_the_force_that_left_the_cone(robot, contact, sign) -> None:
+    """The foot at rest, its sticking friction at the cone: it slides opposite to that force, keeps its contact,
+    and no held point accelerates into the ground (after a 300 N backward push the heel pivot went to FLIGHT with
+    the heel accelerating into the ground at 39 m/s^2, because round-off failed both trial directions).
+    On a slippery floor (mu = 0.15) the knee torque brings the friction to the limit with the foot loaded."""
+    pivot, angle = (HEEL, -0.1) if contact == ContactMode.HEEL else (None, 0.0)
+    q = posture(robot, pivot, angle)
+    # the foot at rest up to the drift of that event (~1e-9 m/s): Baumgarte's pull-back then opposes the sliding
+    v = np.array([-sign * 1e-9, 2.5e-9, 0.0, 0.3, -0.2, 0.4])
+    anchors = robot.points_xz(q, ("heel", "toe"))[:, 0]
+    plant, ctx = plant_context(robot, q, v, RigidMode(contact, 0, anchors), friction=0.15)
+    at_friction_limit(plant, ctx, sign, "tau", 1)
+    assert ctx.eval_output("contact_forces")[1] > 100.0
+    handle(plant, ctx, "friction_limit")
+    mode = ctx.discrete
+    assert (mode.contact, mode.slip) == (contact, -sign)
+    forces = ctx.eval_output("contact_forces")
+    assert forces[0] + forces[2] == pytest.approx(sign * plant.contact.friction * (forces[1] + forces[3]))
+    heel = point_acceleration(plant, ctx, HEEL)
+    assert abs(heel[1]) < 1e-6 and -sign * heel[0] >= -1e-6  # held on the ground, sliding the way friction opposes

@@ -314,14 +314,14 @@ class RigidContact:
                     tau: np.ndarray, f_ext: np.ndarray, event: str | None = None) -> RigidMode:
         """After an event (and its impact, :meth:`touch_down`): the consistent mode, from the mode before it.
 
-        Candidates are the subsets of the touching points, largest first; a candidate is
-        consistent when its normal forces are compressive, its released points do not
-        accelerate into the ground, and friction is inside the cone (else it slides).
-        ``event`` is the name of the witness that fired (one of :data:`RIGID_WITNESSES`): at
-        the crossing its value is zero to round-off, so the state it rules out (the
-        unloading point held, sticking at the friction limit) is excluded outright;
-        otherwise round-off could keep it, with the witness no longer armed to see the
-        force turn tensile or the friction leave the cone.
+        Candidates are the subsets of the touching points, largest first, each sticking
+        and then sliding in the direction :meth:`_slide_direction` gives; the first
+        consistent one (:meth:`_consistent`) is the new mode. ``event`` is the name of the
+        witness that fired (one of :data:`RIGID_WITNESSES`): at the crossing its value is
+        zero to round-off, so the state it rules out (the unloading point held, sticking
+        at the friction limit) is excluded outright; otherwise round-off could keep it,
+        with the witness no longer armed to see the force turn tensile or the friction
+        leave the cone.
         """
         fd.update(q, v)
         touching = self.touching(fd)
@@ -332,41 +332,49 @@ class RigidContact:
         qdd, forces = np.zeros_like(v), np.zeros(len(CONTACT_FORCE_COLUMNS))
         for heel_on, toe_on in candidates:
             contact = ContactMode.of_contacts(heel_on, toe_on)
-            for slip in self._slip_options(mode, contact):
-                if event == FRICTION_LIMIT and slip == 0 and contact == mode.contact:
-                    continue  # at the friction limit: this contact slides
-                trial = RigidMode(contact, slip, fd.pos[0::2])
-                self.solve(fd, trial, tau, f_ext, qdd, forces)
+            trial = RigidMode(contact, 0, fd.pos[0::2])
+            self.solve(fd, trial, tau, f_ext, qdd, forces)
+            if contact == ContactMode.FLIGHT:
                 if self._consistent(fd, trial, qdd, forces, touching):
                     return trial
-        return RigidMode(ContactMode.of_contacts(*touching), 0, fd.pos[0::2])
+                continue
+            # at the friction limit the sticking contact slides: its force just left the cone
+            at_limit = event == FRICTION_LIMIT and contact == mode.contact and mode.slip == 0
+            if not at_limit and self._consistent(fd, trial, qdd, forces, touching):
+                return trial
+            trial = RigidMode(contact, self._slide_direction(fd, trial, forces[0] + forces[2]), fd.pos[0::2])
+            self.solve(fd, trial, tau, f_ext, qdd, forces)
+            if self._consistent(fd, trial, qdd, forces, touching):
+                return trial
+        raise SimulationError(f"no contact mode is consistent after the event '{event}' from {mode} "
+                              f"(heel, toe touching: {touching})")
 
-    def _slip_options(self, mode: RigidMode, contact: ContactMode) -> tuple[int, ...]:
-        if contact == ContactMode.FLIGHT:
-            return (0,)
-        if mode.slip and mode.contact == contact:
-            return (0, mode.slip, -mode.slip)
-        return (0, 1, -1)
+    @property
+    def accel_tol(self) -> float:
+        """m/s^2: what Baumgarte may ask of a point at rest within the tolerances (~4e-3 by default)."""
+        return self.baumgarte * (2.0 * self.velocity_tol + self.baumgarte * self.ground_tol)
 
     def _consistent(self, fd: FootDynamics, mode: RigidMode, qdd: np.ndarray, forces: np.ndarray,
                     touching: tuple[bool, bool]) -> bool:
-        eps = 1e-9
+        """A mode is consistent when its held points push on the ground, a touching point it lets go does not
+        accelerate into the ground (unless it is clearly rising), a sticking foot is at rest with its force in the
+        friction cone, and a sliding foot slides (or starts to) the way its friction opposes."""
+        eps, accel_tol, velocity_tol = 1e-9, self.accel_tol, self.velocity_tol
         for point, on in ((HEEL, mode.heel_on), (TOE, mode.toe_on)):
             if on and forces[2 * point + 1] < -eps:
                 return False
             if touching[point] and not on:
                 accel_z = fd.Jc[2 * point + 1] @ qdd + fd.drift[2 * point + 1]
-                if accel_z < -eps and fd.vel[2 * point + 1] <= eps:
+                if accel_z < -accel_tol and fd.vel[2 * point + 1] <= velocity_tol:
                     return False
         if mode.contact == ContactMode.FLIGHT:
             return True
-        if mode.slip == 0:  # a sticking foot is at rest, with its force inside the friction cone
-            return (abs(fd.vel[mode.tangent_rows[0]]) <= self.velocity_tol
-                    and abs(forces[0] + forces[2]) <= self.friction * (forces[1] + forces[3]) + eps)
         row = mode.tangent_rows[0]
+        if mode.slip == 0:
+            return (abs(fd.vel[row]) <= velocity_tol
+                    and abs(forces[0] + forces[2]) <= self.friction * (forces[1] + forces[3]) + eps)
         accel_x = fd.Jc[row] @ qdd + fd.drift[row]
-        # sliding must be in the direction its friction opposes (or already moving that way)
-        return mode.slip * fd.vel[row] > eps or mode.slip * accel_x >= -eps
+        return mode.slip * fd.vel[row] > velocity_tol or mode.slip * accel_x >= -accel_tol
 
 
 def _subsets(touching: tuple[bool, bool]) -> list[tuple[bool, bool]]:

@@ -11,6 +11,7 @@ from falldet.schema import ContactMode
 from falldet.sim.contact import FootDynamics
 from falldet.sim.framework import DiagramBuilder
 from falldet.sim.logger import Logger
+from falldet.sim.plant import BipedPlant, JointLimits
 from falldet.sim.scenario import build, simulate
 from falldet.sim.simulator import Simulator
 
@@ -177,15 +178,16 @@ def _array_attributes(system) -> dict[str, bytes]:
     return {key: value.tobytes() for key, value in vars(system).items() if isinstance(value, np.ndarray)}
 
 
-def _shared_blocks(sim_a, sim_b):
-    """A simulator of sim_b's disturbance wired to the very block instances of sim_a's diagram."""
-    swap = {sim_a.diagram.system("disturbance"): sim_b.diagram.system("disturbance")}
+def _rewired(sim, swap: dict):
+    """A simulator of sim's diagram with some blocks swapped for others (same port names), the rest the same
+    instances."""
     builder = DiagramBuilder()
-    for system in sim_a.diagram.systems:
+    for system in sim.diagram.systems:
         builder.add(swap.get(system, system))
-    for sink, source in sim_a.diagram.connections.items():
+    for sink, source in sim.diagram.connections.items():
+        sink = swap.get(sink.system, sink.system).input_port(sink.name)
         builder.connect(swap.get(source.system, source.system).output_port(source.name), sink)
-    return Simulator(builder.build(), rtol=sim_a.rtol, atol=sim_a.atol, max_step=sim_a.max_step)
+    return Simulator(builder.build(), rtol=sim.rtol, atol=sim.atol, max_step=sim.max_step)
 
 
 @pytest.mark.parametrize("contact", ["rigid", "compliant"])
@@ -207,7 +209,9 @@ def test_one_set_of_blocks_serves_two_simulators(robot, make_cfg, contact) -> No
     for sim in separate:
         run([sim])
     sim_a = build(cfgs[0], robot)
-    sim_b = _shared_blocks(sim_a, build(cfgs[1], robot))
+    # sim_b: the disturbance of the second push, every other block the very instance sim_a uses
+    disturbance = sim_a.diagram.system("disturbance")
+    sim_b = _rewired(sim_a, {disturbance: build(cfgs[1], robot).diagram.system("disturbance")})
     assert sim_b.diagram.system("plant") is sim_a.diagram.system("plant")
     arrays_before = [_array_attributes(system) for system in sim_a.diagram.systems]
     run([sim_a, sim_b])  # in turns, so any state kept on a block would leak from one to the other
@@ -220,3 +224,35 @@ def test_one_set_of_blocks_serves_two_simulators(robot, make_cfg, contact) -> No
         assert shared.stats.events == alone.stats.events
     monitors = [sim.contexts["monitor"].discrete for sim in separate]
     assert monitors[0].heel_lift and monitors[1].toe_lift  # both ran through contact events
+
+
+# ----------------------------------------------------------------------------- joint limits
+@pytest.mark.parametrize("contact", ["rigid", "compliant"])
+def test_joint_stops_hold_a_backward_push(robot, make_cfg, contact) -> None:
+    """A 300 N backward abrupt push (0.075 s) drove the knee to +0.44 rad against its 0.1 rad limit; the stops keep
+    every joint within 0.02 rad of the URDF's limits, all the way to the fall."""
+    cfg = make_cfg(**{"fault.magnitude": -300.0, "fault.onset": 0.3, "sim.t_final": 3.0, "sim.record_period": 0.001,
+                      "plant.contact": contact})
+    traj = simulate(cfg, robot)
+    joints = traj.samples[["ankle", "knee", "hip"]].to_numpy()
+    lower, upper = robot.model.lowerPositionLimit[3:], robot.model.upperPositionLimit[3:]
+    assert np.all(joints >= lower - 0.02) and np.all(joints <= upper + 0.02)
+    assert joints[:, 1].max() > upper[1] - 1e-3  # the knee did reach its stop (hyperextension)
+    assert traj.fell
+
+
+def test_joint_stops_change_nothing_until_a_limit_is_reached(robot, make_cfg) -> None:
+    """Standing and a forward push that keeps the joints inside their ranges: bitwise the same with the stops
+    removed."""
+    for overrides in ({"fault.type": "none", "sim.t_final": 3.0}, {"fault.magnitude": 600.0, "fault.onset": 0.3}):
+        sim = build(make_cfg(**overrides), robot)
+        plant = sim.diagram.system("plant")
+        free = BipedPlant(robot, plant.contact, plant.q0, plant.v0, JointLimits((-np.inf,) * 3, (np.inf,) * 3))
+        unlimited = _rewired(sim, {plant: free})
+        for s in (sim, unlimited):
+            s.initialize()
+            s.advance_to(3.0)
+        logged = Logger.table(sim.contexts["logger"])
+        joints = logged[:, 4:7]
+        assert np.all((joints > robot.model.lowerPositionLimit[3:]) & (joints < robot.model.upperPositionLimit[3:]))
+        np.testing.assert_array_equal(logged, Logger.table(unlimited.contexts["logger"]))

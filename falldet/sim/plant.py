@@ -4,19 +4,88 @@ Continuous state (q, v) (plus the compliant ground's two anchors); inputs joint
 torques (ankle, knee, hip) and the external force (x, z) on the torso; outputs the
 state, the heel and toe ground reactions (world frame, on the foot) and the contact
 mode. The contact model (``rigid`` or ``compliant``) is chosen at construction.
-The block holds parameters only; the Pinocchio terms and the last solve live in each
-context's :class:`PlantScratch`.
+The URDF's joint limits are mechanical stops (:class:`JointLimits`). The block holds
+parameters only; the Pinocchio terms and the last solve live in each context's
+:class:`PlantScratch`.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
+import pinocchio as pin
 from scipy.linalg import lapack
 
 from falldet.model import Robot
-from falldet.schema import CONTACT_FORCE_COLUMNS, EXTERNAL_FORCE_COLUMNS, JOINT_NAMES, ContactMode
+from falldet.schema import CONTACT_FORCE_COLUMNS, EXTERNAL_FORCE_COLUMNS, FIRST_ACTUATED, JOINT_NAMES, ContactMode
 from falldet.sim.contact import RIGID_WITNESSES, TOUCHDOWN, CompliantContact, FootDynamics, RigidContact, RigidMode
 from falldet.sim.framework import Context, System
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """The actuated joints' mechanical stops: a stiff one-sided spring with Hunt-Crossley damping.
+
+    Beyond a limit by ``d`` (signed, rad) the stop adds ``-stiffness d - damping |d| qdot``
+    to the joint torque, clipped so that it only pushes back (never holds the joint at
+    the stop). Zero inside the range, so nothing changes unless a limit is reached, and
+    continuous at engagement (the damping grows with the depth, Hunt & Crossley 1975), so
+    there is no torque jump, only a kink, which witnesses at each limit locate in time.
+    Why this and not a hybrid unilateral joint constraint with an impact map: it works
+    unchanged under both contact models, adds no modes to the rigid contact's mode
+    selection (joint stops times foot modes), and its dissipation is a smooth function of
+    the impact speed (a coefficient of restitution that falls with speed, like a rubber
+    bumper). The stiffness keeps a 300 N backward push within 0.02 rad of the knee stop.
+    """
+
+    lower: tuple[float, ...]  # rad, per actuated joint
+    upper: tuple[float, ...]
+    stiffness: float = 2.0e5  # N m/rad: ~75 kg at 1 m on the stop sinks 4e-3 rad
+    damping: float = 1.0e5  # N m s/rad^2 (per rad of depth)
+    _bounds: np.ndarray = field(init=False, repr=False, compare=False)  # (-lower, upper), for the witnesses
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_bounds", np.concatenate((np.negative(self.lower), self.upper)))
+
+    @classmethod
+    def of_model(cls, model: pin.Model, **parameters: float) -> JointLimits:
+        """The URDF's position limits of the actuated joints (``model.lower/upperPositionLimit``)."""
+        return cls(tuple(model.lowerPositionLimit[FIRST_ACTUATED:].tolist()),
+                   tuple(model.upperPositionLimit[FIRST_ACTUATED:].tolist()), **parameters)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Witness names, in the order of :meth:`witness_values`."""
+        return (tuple(f"{joint}_lower_limit" for joint in JOINT_NAMES)
+                + tuple(f"{joint}_upper_limit" for joint in JOINT_NAMES))
+
+    def torques(self, q: np.ndarray, v: np.ndarray) -> list[float] | None:
+        """The stops' torques on the actuated joints, or None while every joint is inside its range."""
+        qs = q.tolist()
+        out = None
+        for i, (qi, low, high) in enumerate(zip(qs, self.lower, self.upper, strict=True)):
+            if low <= qi <= high:
+                continue
+            if out is None:
+                out = [0.0] * len(qs)
+            depth = qi - high if qi > high else qi - low
+            torque = -self.stiffness * depth - self.damping * abs(depth) * float(v[i])
+            out[i] = min(torque, 0.0) if depth > 0 else max(torque, 0.0)
+        return out
+
+    def witness_values(self, q: np.ndarray) -> np.ndarray:
+        """Distances to the lower and to the upper limits (negative beyond them)."""
+        out = self._bounds.copy()
+        n = len(self.lower)
+        out[:n] += q
+        out[n:] -= q
+        return out
+
+    def energy(self, q: np.ndarray) -> float:
+        """Energy in the stops' springs (J)."""
+        beyond = np.minimum(self.witness_values(q), 0.0)
+        return 0.5 * self.stiffness * float(beyond @ beyond)
 
 
 class PlantScratch:
@@ -28,10 +97,11 @@ class PlantScratch:
     key, so the second solve is spared.
     """
 
-    __slots__ = ("dyn", "qdd", "forces", "anchor_rate", "key")
+    __slots__ = ("dyn", "qdd", "forces", "anchor_rate", "tau", "key")
 
     def __init__(self, robot: Robot, num_contact_states: int) -> None:
         self.dyn = FootDynamics(robot)
+        self.tau = np.zeros(len(JOINT_NAMES))  # joint torques with the stops' torques added
         self.qdd = np.zeros(robot.model.nv)
         self.forces = np.zeros(len(CONTACT_FORCE_COLUMNS))
         self.anchor_rate = np.zeros(num_contact_states)
@@ -42,10 +112,11 @@ class BipedPlant(System):
     """Pinocchio-based biped with rigid hybrid or compliant foot-ground contact."""
 
     def __init__(self, robot: Robot, contact: RigidContact | CompliantContact, q0: np.ndarray,
-                 v0: np.ndarray | None = None, name: str = "plant") -> None:
+                 v0: np.ndarray | None = None, limits: JointLimits | None = None, name: str = "plant") -> None:
         super().__init__(name)
         self.robot = robot
         self.contact = contact
+        self.limits = JointLimits.of_model(robot.model) if limits is None else limits
         self.nq = robot.model.nq
         self.q0 = np.asarray(q0, dtype=float).copy()
         self.v0 = np.zeros(self.nq) if v0 is None else np.asarray(v0, dtype=float).copy()
@@ -61,6 +132,8 @@ class BipedPlant(System):
         else:
             self.mode_port = self.declare_output_port("contact_mode", 1, self._calc_mode_compliant)
             self.declare_witnesses(TOUCHDOWN, self._heights, self._reset_anchor)
+        # the stops' torque has a kink at each limit: an event there makes the integrator restart on it
+        self.declare_witnesses(self.limits.names, self._limit_distances, self._on_limit, direction=0)
 
     # ------------------------------------------------------------------ state
     def create_scratch(self) -> PlantScratch:
@@ -97,6 +170,7 @@ class BipedPlant(System):
         nq = self.nq
         dyn = s.dyn
         dyn.update(x[:nq], x[nq: 2 * nq])
+        tau = self._joint_torques(ctx, tau)
         if self.rigid:
             self.contact.solve(dyn, ctx.discrete, tau, f_ext, s.qdd, s.forces)
         else:
@@ -106,6 +180,17 @@ class BipedPlant(System):
             s.qdd[:] = lapack.dgesv(dyn.M, b)[2]
         s.key = key
         return s
+
+    def _joint_torques(self, ctx: Context, tau: np.ndarray) -> np.ndarray:
+        """The input torques plus the joint stops' (the input itself while no joint is at a stop)."""
+        nq = self.nq
+        stops = self.limits.torques(ctx.x[FIRST_ACTUATED:nq], ctx.x[nq + FIRST_ACTUATED: 2 * nq])
+        if stops is None:
+            return tau
+        total = ctx.scratch.tau
+        total[:] = stops
+        total += tau
+        return total
 
     def calc_derivatives(self, ctx: Context, out: np.ndarray) -> None:
         nq = self.nq
@@ -151,12 +236,18 @@ class BipedPlant(System):
         again = current.event is not None and current.event[:2] == (ctx.time, name)
         before = current.event[2] if again else current.without_event()
         impacted = not again and self.contact.touch_down(dyn, before, q, v)
-        chosen = self.contact.select_mode(dyn, before, q, v, self.tau_port.value(ctx), self.f_ext_port.value(ctx),
-                                          name)
+        tau = self._joint_torques(ctx, self.tau_port.value(ctx))
+        chosen = self.contact.select_mode(dyn, before, q, v, tau, self.f_ext_port.value(ctx), name)
         chosen.event = (ctx.time, name, before)
         ctx.discrete = chosen
         ctx.scratch.key = ()  # the mode selection moved the Pinocchio terms
         return impacted or (chosen.contact, chosen.slip) != (current.contact, current.slip)
+
+    def _limit_distances(self, ctx: Context) -> np.ndarray:
+        return self.limits.witness_values(ctx.x[FIRST_ACTUATED: self.nq])
+
+    def _on_limit(self, ctx: Context, name: str) -> None:
+        """A joint reaches or leaves a stop: nothing to change; the event puts a step boundary on the kink."""
 
     def _heights(self, ctx: Context) -> np.ndarray:
         return self._solve(ctx).dyn.pos[1::2].copy()
@@ -168,9 +259,9 @@ class BipedPlant(System):
 
     # ------------------------------------------------------------------ energy
     def energy(self, ctx: Context) -> float:
-        """Kinetic + gravitational + ground-spring energy (J)."""
+        """Kinetic + gravitational + joint-stop spring + ground-spring energy (J)."""
         q, v = ctx.x[: self.nq], ctx.x[self.nq: 2 * self.nq]
-        total = self.robot.energy(q, v)
+        total = self.robot.energy(q, v) + self.limits.energy(q[FIRST_ACTUATED:])
         if not self.rigid:
             total += self.contact.spring_energy(self._solve(ctx).dyn, ctx.x[2 * self.nq:])
         return total

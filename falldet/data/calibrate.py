@@ -39,7 +39,9 @@ def _outcome(scenario: ScenarioConfig, kind: str, magnitude: float, onset: float
     cfg = copy.deepcopy(scenario)
     cfg.fault.type, cfg.fault.magnitude, cfg.fault.onset, cfg.fault.duration = kind, magnitude, onset, duration
     cfg.prepush.magnitude = prepush
-    cfg.sim.t_final = onset + duration + 3.0
+    # horizon: the scenario's sim.t_final, which calibrate() sets to the data set's own dataset.t_final (what the
+    # data set simulates), so a slow fall counts here exactly when it counts there (a 605 N push falls 3.24 s after
+    # it: past the former onset + duration + 3 s)
     traj = simulate(cfg, robot)
     return traj.fell, traj.heel_lift or traj.toe_lift
 
@@ -68,6 +70,8 @@ def calibrate(scenario: ScenarioConfig, dataset: DatasetConfig, *, prepush_fract
               n_jobs: int = 2, tol_fraction: float = 0.01) -> tuple[DatasetConfig, list[Thresholds]]:
     """Proposed ranges (a copy of ``dataset`` with new magnitudes) and the measured thresholds."""
     upper = {"abrupt": 5000.0, "incipient": 500.0}
+    scenario = copy.deepcopy(scenario)
+    scenario.sim.t_final = dataset.t_final  # the outcomes over the data set's horizon (see _outcome)
     abrupt_lift_at_rest = thresholds_at(scenario, "abrupt", 0.5, 0.0, dataset.abrupt.duration,
                                         upper["abrupt"], upper["abrupt"] * 1e-3).lift
     prepush_max = prepush_fraction * abrupt_lift_at_rest

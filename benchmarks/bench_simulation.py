@@ -4,22 +4,46 @@ MuJoCo simulates the same URDF (loaded by MuJoCo's own URDF compiler, with heel 
 contact spheres and a floor added) at 1 ms with the same PD law evaluated in Python at
 every step: what a user would write instead. Prints a table of medians over repeats.
 
-    python benchmarks/bench_simulation.py [--repeats 5] [--magnitude 600]
+``--baseline REV`` times falldet at another git revision too, in the same run: the
+revision is checked out with ``git worktree add`` into a temporary directory, and each
+side runs in its own subprocess (``PYTHONPATH`` set to its tree), alternating side by
+side for every repeat so that machine load hits both alike; the table gives both medians
+and their ratio. Revisions from before the layout move (``falldet/scenario.py``,
+``falldet/config.py``, e.g. e8d6d0b) work too.
+
+    python benchmarks/bench_simulation.py [--repeats 5] [--magnitude 600] [--baseline e8d6d0b]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
-from falldet import DEFAULT_URDF
-from falldet.sim.scenario import ScenarioConfig, simulate
+ROOT = Path(__file__).resolve().parents[1]
+CONTACTS = ("rigid", "compliant")
+
+
+def _scenario_api():
+    """ScenarioConfig and simulate of whichever falldet is importable (the layout moved in fa84a61)."""
+    try:
+        from falldet.sim.scenario import ScenarioConfig, simulate
+    except ImportError:  # before the move: falldet/config.py and falldet/scenario.py
+        from falldet.config import ScenarioConfig
+        from falldet.scenario import simulate
+    return ScenarioConfig, simulate
 
 
 def run_falldet(contact: str, magnitude: float, t_final: float) -> tuple[float, str]:
+    ScenarioConfig, simulate = _scenario_api()
     cfg = ScenarioConfig()
     cfg.plant.contact = contact
     cfg.fault.magnitude = magnitude
@@ -31,6 +55,8 @@ def run_falldet(contact: str, magnitude: float, t_final: float) -> tuple[float, 
 
 def build_mujoco():
     import mujoco
+
+    from falldet import DEFAULT_URDF
 
     spec = mujoco.MjSpec.from_file(str(DEFAULT_URDF))
     for geom in spec.geoms:  # the URDF's own collision shapes: off; heel and toe spheres make the contact
@@ -52,7 +78,7 @@ def build_mujoco():
 def run_mujoco(magnitude: float, t_final: float) -> tuple[float, str]:
     mujoco, model = build_mujoco()
     data = mujoco.MjData(model)
-    c = ScenarioConfig().controller
+    c = _scenario_api()[0]().controller
     q_ref, kp, kd, limit = (np.asarray(a, dtype=float) for a in (c.q_ref, c.kp, c.kd, c.torque_limit))
     data.qpos[3:] = q_ref
     torso = model.body("torso").id
@@ -78,12 +104,72 @@ def run_mujoco(magnitude: float, t_final: float) -> tuple[float, str]:
     return time.perf_counter() - start, f"fell={fell} t={data.time:.3f}"
 
 
+# --------------------------------------------------------------------------- one side, in its own process
+def worker(contact: str, magnitude: float, t_final: float, inner: int) -> None:
+    """Print, as one JSON line, the wall times of ``inner`` trajectories after a warm-up one."""
+    import falldet
+
+    run_falldet(contact, magnitude, t_final)  # warm-up: imports, first-call costs
+    runs = [run_falldet(contact, magnitude, t_final) for _ in range(inner)]
+    print(json.dumps({"times": [t for t, _ in runs], "outcome": runs[-1][1], "package": falldet.__file__}))
+
+
+def time_tree(tree: Path, contact: str, args: argparse.Namespace) -> tuple[list[float], str]:
+    """Run :func:`worker` with ``tree``'s falldet (PYTHONPATH and working directory set to it)."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    command = [sys.executable, str(Path(__file__).resolve()), "--worker", contact, "--magnitude", str(args.magnitude),
+               "--t-final", str(args.t_final), "--inner", str(args.inner)]
+    done = subprocess.run(command, cwd=tree, env=env, capture_output=True, text=True, check=True)
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    if not Path(report["package"]).resolve().is_relative_to(tree.resolve()):
+        raise RuntimeError(f"the worker for {tree} imported falldet from {report['package']}")
+    return report["times"], report["outcome"]
+
+
+def compare(args: argparse.Namespace) -> None:
+    """This tree against ``args.baseline``, alternating subprocesses repeat by repeat."""
+    revision = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", args.baseline], check=True,
+                              capture_output=True, text=True).stdout.strip()
+    with tempfile.TemporaryDirectory(prefix="bench-baseline-") as tmp:
+        baseline = Path(tmp) / revision
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(baseline), revision], check=True,
+                       capture_output=True)
+        try:
+            trees = {"this tree": ROOT, revision: baseline}
+            times = {(name, contact): [] for name in trees for contact in CONTACTS}
+            outcomes = {}
+            for _ in range(args.repeats):
+                for contact in CONTACTS:
+                    for name, tree in trees.items():
+                        runs, outcomes[name, contact] = time_tree(tree, contact, args)
+                        times[name, contact].extend(runs)
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(baseline)], check=True)
+    n = args.repeats * args.inner
+    print(f"one {args.t_final:g} s trajectory, abrupt push {args.magnitude:g} N at 3 s; {n} runs per cell "
+          f"({args.repeats} alternating processes x {args.inner})")
+    print(f"{'falldet':<10} {'this tree s':>11} {revision + ' s':>11} {'ratio':>6}  outcome (this tree | {revision})")
+    for contact in CONTACTS:
+        new, old = (statistics.median(times[name, contact]) for name in trees)
+        print(f"{contact:<10} {new:11.4f} {old:11.4f} {new / old:6.3f}  "
+              f"{outcomes['this tree', contact]} | {outcomes[revision, contact]}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--magnitude", type=float, default=600.0)
     parser.add_argument("--t-final", type=float, default=10.0)
+    parser.add_argument("--baseline", metavar="REV", help="also time falldet at this git revision, side by side")
+    parser.add_argument("--inner", type=int, default=3, help="trajectories per subprocess with --baseline")
+    parser.add_argument("--worker", choices=CONTACTS, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.worker:
+        worker(args.worker, args.magnitude, args.t_final, args.inner)
+        return
+    if args.baseline:
+        compare(args)
+        return
     runners = {
         "falldet rigid": lambda: run_falldet("rigid", args.magnitude, args.t_final),
         "falldet compliant": lambda: run_falldet("compliant", args.magnitude, args.t_final),

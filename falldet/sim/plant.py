@@ -63,14 +63,17 @@ class JointLimits:
     def torques(self, q: np.ndarray, v: np.ndarray) -> list[float] | None:
         """The stops' torques on the actuated joints, or None while every joint is inside its range."""
         qs = q.tolist()
-        out = None
-        for i, (qi, low, high) in enumerate(zip(qs, self.lower, self.upper, strict=True)):
+        for qi, low, high in zip(qs, self.lower, self.upper, strict=True):
+            if not low <= qi <= high:
+                break
+        else:
+            return None  # the common case, on the hot path: a few float comparisons
+        out = [0.0] * len(qs)
+        for i, (qi, vi, low, high) in enumerate(zip(qs, v.tolist(), self.lower, self.upper, strict=True)):
             if low <= qi <= high:
                 continue
-            if out is None:
-                out = [0.0] * len(qs)
             depth = qi - high if qi > high else qi - low
-            torque = -self.stiffness * depth - self.damping * abs(depth) * float(v[i])
+            torque = -self.stiffness * depth - self.damping * abs(depth) * vi
             out[i] = min(torque, 0.0) if depth > 0 else max(torque, 0.0)
         return out
 

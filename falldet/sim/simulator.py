@@ -120,6 +120,8 @@ class Simulator:
         self._witnesses = [(w, self.contexts[w.system.name]) for s in witness_systems for w in s.witnesses]
         # one entry per scalar witness: (group index, index in group)
         self._witness_index = [(g, i) for g, (w, _) in enumerate(self._witnesses) for i in range(len(w.names))]
+        directions = np.array([self._witnesses[g][0].direction for g, _ in self._witness_index], dtype=int)
+        self._watch_falling, self._watch_rising = directions <= 0, directions >= 0
         self._witness_plan = self._plan(diagram.upstream_outputs(witness_systems))
         self._all_plan = self._plan(diagram.output_order)
         self._periodic = [(e, self.contexts[e.system.name]) for s in diagram.systems for e in s.periodic_events]
@@ -318,14 +320,9 @@ class Simulator:
         """Earliest witness zero crossing in the step just taken, located on the Hermite interpolant."""
         if not w0.size:
             return None
-        candidates = []
-        for i, (group, _) in enumerate(self._witness_index):
-            w = self._witnesses[group][0]
-            a, b = w0[i], w1[i]
-            falling = a > 0.0 and b <= 0.0
-            rising = a < 0.0 and b >= 0.0
-            if (w.direction <= 0 and falling) or (w.direction >= 0 and rising):
-                candidates.append(i)
+        falling = (w0 > 0.0) & (w1 <= 0.0) & self._watch_falling
+        rising = (w0 < 0.0) & (w1 >= 0.0) & self._watch_rising
+        candidates = np.flatnonzero(falling | rising).tolist()
         if not candidates:
             return None
         t0 = self.time

@@ -16,6 +16,21 @@ from falldet.schema import FIRST_ACTUATED, JOINT_NAMES
 from falldet.sim.framework import Context, System
 
 
+class ControllerScratch:
+    """A controller context's Pinocchio work space and its last torque, keyed on the state (as bytes).
+
+    The witness check after a step and the last integration stage see the same state,
+    so the second evaluation (gravity, CoM: the costly part) is spared.
+    """
+
+    __slots__ = ("data", "key", "tau")
+
+    def __init__(self, model: pin.Model) -> None:
+        self.data = model.createData()
+        self.key = b""
+        self.tau: list[float] = []
+
+
 class PDController(System):
     """tau = g(q) + Kp (q_ref - q) - Kd v  + ankle CoM and foot-flat feedback, clipped to the limits."""
 
@@ -40,16 +55,20 @@ class PDController(System):
         self.state_port = self.declare_input_port("state", 2 * self.nq)
         self.declare_output_port("tau", self.n_joints, self._calc_tau)
 
-    def create_scratch(self) -> pin.Data:
-        """The context's Pinocchio work space (gravity, CoM)."""
-        return self.model.createData()
+    def create_scratch(self) -> ControllerScratch:
+        return ControllerScratch(self.model)
 
     def _calc_tau(self, ctx: Context, out: np.ndarray) -> None:
         if not self.enabled:
             out[:] = 0.0
             return
-        data = ctx.scratch
         x = self.state_port.value(ctx)
+        memo: ControllerScratch = ctx.scratch
+        key = x.tobytes()
+        if key == memo.key:
+            out[:] = memo.tau
+            return
+        data = memo.data
         q, v = x[: self.nq], x[self.nq:]
         # three joints: plain floats are several times cheaper than numpy here (the hot path)
         qs, vs = q.tolist(), v.tolist()
@@ -66,4 +85,5 @@ class PDController(System):
             com_error = com_x - qs[0] - self.com_x_ref
             ankle -= self.k_com * com_error + self.d_com * (data.vcom[0][0] - vs[0])
         tau[0] += ankle
-        out[:] = [min(max(t, -lim), lim) for t, lim in zip(tau, limit, strict=True)]
+        memo.key, memo.tau = key, [min(max(t, -lim), lim) for t, lim in zip(tau, limit, strict=True)]
+        out[:] = memo.tau

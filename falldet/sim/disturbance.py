@@ -37,8 +37,13 @@ class Disturbance(System):
         self.declare_breakpoints([t for p in self.pulses for t in (p.onset, p.onset + p.duration)])
 
     def force_at(self, t: float) -> float:
-        return sum(magnitude for start, end, magnitude in self._windows if start <= t < end)
+        """The horizontal force at time t (N); a loop, on the hot path (every derivative evaluation)."""
+        force = 0.0
+        for start, end, magnitude in self._windows:
+            if start <= t < end:
+                force += magnitude
+        return force
 
     def _calc(self, ctx: Context, out: np.ndarray) -> None:
-        out[:] = 0.0
-        out[0] = self.force_at(ctx.time)  # horizontal (x); z stays 0
+        out[0] = self.force_at(ctx.time)  # x, z of EXTERNAL_FORCE_COLUMNS
+        out[1] = 0.0

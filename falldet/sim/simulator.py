@@ -120,8 +120,7 @@ class Simulator:
         self._witnesses = [(w, self.contexts[w.system.name]) for s in witness_systems for w in s.witnesses]
         # one entry per scalar witness: (group index, index in group)
         self._witness_index = [(g, i) for g, (w, _) in enumerate(self._witnesses) for i in range(len(w.names))]
-        directions = np.array([self._witnesses[g][0].direction for g, _ in self._witness_index], dtype=int)
-        self._watch_falling, self._watch_rising = directions <= 0, directions >= 0
+        self._directions = [self._witnesses[g][0].direction for g, _ in self._witness_index]
         self._witness_plan = self._plan(diagram.upstream_outputs(witness_systems))
         self._all_plan = self._plan(diagram.output_order)
         self._periodic = [(e, self.contexts[e.system.name]) for s in diagram.systems for e in s.periodic_events]
@@ -318,11 +317,11 @@ class Simulator:
         self, w0: np.ndarray, w1: np.ndarray, x0: np.ndarray, x1: np.ndarray, h: float
     ) -> tuple[int, float, np.ndarray] | None:
         """Earliest witness zero crossing in the step just taken, located on the Hermite interpolant."""
-        if not w0.size:
-            return None
-        falling = (w0 > 0.0) & (w1 <= 0.0) & self._watch_falling
-        rising = (w0 < 0.0) & (w1 >= 0.0) & self._watch_rising
-        candidates = np.flatnonzero(falling | rising).tolist()
+        if not w0.size or (w0 * w1).min() > 0.0:
+            return None  # no witness changed sign: the common case, one vector operation
+        ends = zip(w0.tolist(), w1.tolist(), self._directions, strict=True)
+        candidates = [i for i, (a, b, direction) in enumerate(ends)
+                      if (direction <= 0 and a > 0.0 and b <= 0.0) or (direction >= 0 and a < 0.0 and b >= 0.0)]
         if not candidates:
             return None
         t0 = self.time

@@ -97,17 +97,17 @@ class RigidMode:
     mode, so they are worked out once here and not at every evaluation. A mode is
     replaced at an event, never changed in place.
 
-    ``event`` is ``(time, witness name, mode before)`` of the event that chose this mode
-    (None for an initial mode): a handler called again at that event decides again from
-    the mode before it, so a point released at this event is not taken for a new touchdown.
+    ``event`` is ``(time, witness name, mode before)`` of the event that chose this mode,
+    set by the plant's handler as it makes the mode the state (None for an initial mode):
+    a handler called again at that event decides again from the mode before it, so a
+    point released at this event is not taken for a new touchdown.
     """
 
     __slots__ = ("contact", "slip", "anchor", "rows", "normal_rows", "tangent_rows", "heel_on", "toe_on", "event")
 
-    def __init__(self, contact: ContactMode, slip: int = 0, anchor_x: np.ndarray | None = None,
-                 event: tuple[float, str, RigidMode] | None = None) -> None:
+    def __init__(self, contact: ContactMode, slip: int = 0, anchor_x: np.ndarray | None = None) -> None:
         self.contact = ContactMode(contact)
-        self.event = event
+        self.event: tuple[float, str, RigidMode] | None = None
         self.slip = int(slip)
         self.heel_on = self.contact in (ContactMode.FLAT, ContactMode.HEEL)
         self.toe_on = self.contact in (ContactMode.FLAT, ContactMode.TOE)

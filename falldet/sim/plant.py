@@ -142,24 +142,23 @@ class BipedPlant(System):
     def create_scratch(self) -> PlantScratch:
         return PlantScratch(self.robot, self.contact.num_states)
 
-    def _initial_points(self) -> np.ndarray:
-        """Heel and toe (x, z) at the initial state, stacked as :attr:`FootDynamics.pos`."""
+    def _initial_dynamics(self) -> FootDynamics:
+        """The Pinocchio terms at the initial state (the initial-state methods get no context)."""
         dyn = FootDynamics(self.robot)
         dyn.update(self.q0, self.v0)
-        return dyn.pos
+        return dyn
 
     def initial_continuous_state(self) -> np.ndarray:
         x = np.concatenate([self.q0, self.v0, np.zeros(self.contact.num_states)])
         if not self.rigid:
-            x[2 * self.nq:] = self._initial_points()[0::2]
+            x[2 * self.nq:] = self._initial_dynamics().pos[0::2]
         return x
 
     def initial_discrete_state(self) -> RigidMode | None:
         if not self.rigid:
             return None
-        pos = self._initial_points()
-        heel_down, toe_down = (bool(pos[i] <= self.contact.ground_tol) for i in (1, 3))
-        return RigidMode(ContactMode.of_contacts(heel_down, toe_down), 0, pos[0::2])
+        dyn = self._initial_dynamics()
+        return RigidMode(ContactMode.of_contacts(*self.contact.touching(dyn)), 0, dyn.pos[0::2])
 
     # ------------------------------------------------------------------ dynamics
     def _solve(self, ctx: Context) -> PlantScratch:

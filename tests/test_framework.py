@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from falldet.errors import DiagramError
+from falldet.errors import DiagramError, SimulationError
 from falldet.sim import Context, DiagramBuilder, Simulator, System
 
 
@@ -46,7 +46,7 @@ class Oscillator(System):
     def initial_discrete_state(self) -> list[float]:
         return []
 
-    def _on_zero(self, ctx: Context, index: int) -> None:
+    def _on_zero(self, ctx: Context, name: str) -> None:
         ctx.discrete.append(ctx.time)
         if len(ctx.discrete) == 2:
             ctx.stop_requested = True
@@ -63,6 +63,35 @@ def test_block_alone_with_fixed_input() -> None:
     np.testing.assert_allclose(ctx.eval_output("y"), [3.0, -6.0])
     with pytest.raises(DiagramError, match="expects size 2"):
         ctx.fix_input("u", [1.0])
+
+
+def test_each_context_has_its_own_scratch_and_reads_inputs_by_port() -> None:
+    """One block, two contexts: the memo in each context's scratch serves that context only."""
+
+    class Square(System):
+        def __init__(self) -> None:
+            super().__init__("square")
+            self.offset = self.declare_input_port("offset", 1)
+            self.u = self.declare_input_port("u", 1)
+            self.declare_output_port("y", 1, self._calc)
+
+        def create_scratch(self) -> dict:
+            return {"key": None, "value": 0.0, "solves": 0}
+
+        def _calc(self, ctx: Context, out: np.ndarray) -> None:
+            memo, u = ctx.scratch, float(self.u.value(ctx)[0])
+            if memo["key"] != u:
+                memo["key"], memo["value"], memo["solves"] = u, u * u, memo["solves"] + 1
+            out[0] = memo["value"] + self.offset.value(ctx)[0]
+
+    block = Square()
+    a, b = block.create_context(), block.create_context()
+    a.fix_input("u", 2.0)
+    b.fix_input("u", 3.0)
+    b.fix_input("offset", 1.0)
+    assert [a.eval_output("y")[0], b.eval_output("y")[0], a.eval_output("y")[0]] == [4.0, 10.0, 4.0]
+    assert (a.scratch["solves"], b.scratch["solves"]) == (1, 1)
+    assert block.u.value(b) is b.inputs[1]
 
 
 def test_size_mismatch_double_wiring_and_unconnected() -> None:
@@ -174,3 +203,19 @@ def test_discrete_update_holds_its_value_between_samples() -> None:
     sim.advance_to(0.55)
     # x(0.55) = sum over held intervals of t_k * dt: 0*0.1 + 0.1*0.1 + 0.2*0.1 + 0.3*0.1 + 0.4*0.1 + 0.5*0.05
     assert sim.x[0] == pytest.approx(0.01 + 0.02 + 0.03 + 0.04 + 0.025, abs=1e-12)
+
+
+def test_a_handler_that_never_settles_is_an_error() -> None:
+    """A handler still asking to run again after the cap raises, naming the block, the witness and the time."""
+
+    class Restless(Oscillator):
+        def _on_zero(self, ctx: Context, name: str) -> bool:
+            return True
+
+    b = DiagramBuilder()
+    osc, g = b.add(Restless(1.0)), b.add(Gain(0.0))
+    b.connect(osc.output_port("x"), g.input_port("u"))
+    b.connect(g.output_port("y"), osc.input_port("u"))
+    sim = Simulator(b.build(), rtol=1e-9, atol=1e-12)
+    with pytest.raises(SimulationError, match=r"osc: the handler of witness 'x_zero' .* 5 calls at t = 1\.5707963"):
+        sim.advance_to(3.0)

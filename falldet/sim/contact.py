@@ -15,16 +15,26 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from falldet.errors import SimulationError
 from falldet.model import LWA, Robot
-from falldet.schema import ContactMode
+from falldet.schema import CONTACT_FORCE_COLUMNS, FIRST_ACTUATED, ContactMode
 
 HEEL, TOE = 0, 1  # indices of the two contact points
+#: Witnesses of a contact point's events, indexed by HEEL, TOE.
+UNLOAD = ("heel_unload", "toe_unload")  # a held point's normal force falls to zero
+TOUCHDOWN = ("heel_touchdown", "toe_touchdown")  # a lifted point reaches the ground
+FRICTION_LIMIT = "friction_limit"  # the tangential force of a sticking foot reaches the cone
+SLIP_STOP = "slip_stop"  # a sliding point stops
+#: The rigid contact's witnesses, in the order of :meth:`RigidContact.witness_values`.
+RIGID_WITNESSES = (*UNLOAD, *TOUCHDOWN, FRICTION_LIMIT, SLIP_STOP)
 
 
 class FootDynamics:
     """Pinocchio terms for one (q, v), recomputed in place by :meth:`update`.
 
-    Contact quantities are stacked by row: heel x, heel z, toe x, toe z.
+    It owns a Pinocchio ``Data`` and the work arrays of the rigid solve, so it is
+    per-context scratch (a plant context's), never shared. Contact quantities are
+    stacked by row: heel x, heel z, toe x, toe z.
     """
 
     def __init__(self, robot: Robot) -> None:
@@ -33,15 +43,20 @@ class FootDynamics:
         self.point_ids = (robot.frame_ids["heel"], robot.frame_ids["toe"])
         self.push_id = robot.frame_ids["push"]
         nv = self.model.nv
+        rows = len(CONTACT_FORCE_COLUMNS)
+        self.nv = nv
         self._zero = np.zeros(nv)
         self.q = np.zeros(nv)
         self.M = np.zeros((nv, nv))
         self.nle = np.zeros(nv)
-        self.Jc = np.zeros((4, nv))  # d(heel x, heel z, toe x, toe z)/dq
-        self.drift = np.zeros(4)  # Jdot v of the same rows
-        self.pos = np.zeros(4)
-        self.vel = np.zeros(4)
+        self.Jc = np.zeros((rows, nv))  # d(heel x, heel z, toe x, toe z)/dq
+        self.drift = np.zeros(rows)  # Jdot v of the same rows
+        self.pos = np.zeros(rows)
+        self.vel = np.zeros(rows)
         self.J_push = np.zeros((2, nv))
+        # the rigid solve's KKT system [[M, -W^T], [G, 0]] and right-hand side, one per number of rows
+        self.kkt = [np.zeros((nv + k, nv + k)) for k in range(rows + 1)]
+        self.kkt_rhs = [np.zeros(nv + k) for k in range(rows + 1)]
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         model, data = self.model, self.data
@@ -69,7 +84,7 @@ class FootDynamics:
         """Generalized force without contact: B u + J_push^T f_ext - (C qd + G)."""
         b = f_ext @ self.J_push
         b -= self.nle
-        b[3:] += tau  # the actuated joints are the last three coordinates
+        b[FIRST_ACTUATED:] += tau  # the actuated joints are the last coordinates
         return b
 
 
@@ -79,14 +94,20 @@ class RigidMode:
     """Discrete state of the rigid contact: held points, slip direction, anchors.
 
     The constraint rows (into the stacked heel x, heel z, toe x, toe z) are fixed per
-    mode, so they are worked out once here and not at every evaluation.
+    mode, so they are worked out once here and not at every evaluation. A mode is
+    replaced at an event, never changed in place.
+
+    ``event`` is ``(time, witness name, mode before)`` of the event that chose this mode,
+    set by the plant's handler as it makes the mode the state (None for an initial mode):
+    a handler called again at that event decides again from the mode before it, so a
+    point released at this event is not taken for a new touchdown.
     """
 
-    __slots__ = ("contact", "slip", "anchor", "rows", "normal_rows", "tangent_rows", "heel_on", "toe_on", "kkt",
-                 "kkt_rhs")
+    __slots__ = ("contact", "slip", "anchor", "rows", "normal_rows", "tangent_rows", "heel_on", "toe_on", "event")
 
     def __init__(self, contact: ContactMode, slip: int = 0, anchor_x: np.ndarray | None = None) -> None:
         self.contact = ContactMode(contact)
+        self.event: tuple[float, str, RigidMode] | None = None
         self.slip = int(slip)
         self.heel_on = self.contact in (ContactMode.FLAT, ContactMode.HEEL)
         self.toe_on = self.contact in (ContactMode.FLAT, ContactMode.TOE)
@@ -103,11 +124,13 @@ class RigidMode:
         self.rows = np.array(rows, dtype=int)
         self.normal_rows = np.array([r for r in rows if r % 2 == 1], dtype=int)
         self.tangent_rows = self.normal_rows - 1
-        self.kkt = np.zeros((6 + len(rows), 6 + len(rows)))  # scratch for the solve
-        self.kkt_rhs = np.zeros(6 + len(rows))
 
     def active(self) -> tuple[bool, bool]:
         return self.heel_on, self.toe_on
+
+    def without_event(self) -> RigidMode:
+        """The same mode without the record of the event that chose it (so records do not chain)."""
+        return RigidMode(self.contact, self.slip, self.anchor[0::2])
 
     def __repr__(self) -> str:
         return f"RigidMode({self.contact.name}, slip={self.slip})"
@@ -127,6 +150,8 @@ class RigidContact:
     friction: float = 0.8
     baumgarte: float = 20.0  # rad/s; Kp = b^2, Kd = 2 b
     ground_tol: float = 1e-6  # m: a point this close to the ground counts as touching
+    velocity_tol: float = 1e-4  # m/s: a contact point slower than this is at rest (a held point drifts ~1e-6)
+    impulse_tol: float = 1e-9  # N s: round-off on impulses
 
     num_states = 0
 
@@ -152,15 +177,16 @@ class RigidContact:
         G = fd.Jc[rows]
         W = G if mode.slip == 0 else G - (self.friction * mode.slip) * fd.Jc[mode.tangent_rows]
         # one KKT solve: [[M, -W^T], [G, 0]] [qdd; lam] = [b; rhs]
-        kkt, rhs = mode.kkt, mode.kkt_rhs
-        kkt[:6, :6] = fd.M
-        kkt[:6, 6:] = -W.T
-        kkt[6:, :6] = G
-        rhs[:6] = b
-        rhs[6:] = rhs_all[rows]
+        n = fd.nv
+        kkt, rhs = fd.kkt[k], fd.kkt_rhs[k]
+        kkt[:n, :n] = fd.M
+        kkt[:n, n:] = -W.T
+        kkt[n:, :n] = G
+        rhs[:n] = b
+        rhs[n:] = rhs_all[rows]
         sol = lapack.dgesv(kkt, rhs)[2]
-        qdd[:] = sol[:6]
-        lam = sol[6: 6 + k]
+        qdd[:] = sol[:n]
+        lam = sol[n:]
         forces[rows] = lam
         if mode.slip:
             forces[mode.tangent_rows] = -self.friction * mode.slip * forces[mode.normal_rows]
@@ -173,8 +199,11 @@ class RigidContact:
 
     # ---------------------------------------------------------------- events
     def witness_values(self, fd: FootDynamics, mode: RigidMode, forces: np.ndarray) -> np.ndarray:
-        """Zero crossings (falling) are switches: normal forces, gaps, friction margin, slip speed."""
-        out = np.ones(6)
+        """Zero crossings (falling) are switches: normal forces, gaps, friction margin, slip speed.
+
+        One value per name of :data:`RIGID_WITNESSES`, in that order.
+        """
+        out = np.ones(len(RIGID_WITNESSES))
         if mode.heel_on:
             out[0] = forces[1]
         else:
@@ -190,88 +219,169 @@ class RigidContact:
                 out[5] = mode.slip * fd.vel[mode.tangent_rows[0]]
         return out
 
-    def impact(self, fd: FootDynamics, mode: RigidMode, v: np.ndarray) -> RigidMode:
-        """Plastic impact: project v onto the held points' constraints (sticking impact).
+    def impact(self, fd: FootDynamics, touching: tuple[bool, bool], v: np.ndarray) -> RigidMode:
+        """Plastic impact of the touching points (v changed in place); returns the impact's mode.
 
-        A held point whose normal impulse comes out negative is released and the
-        impact recomputed, so impulses are always compressive. Returns the mode used.
+        Candidates, largest set of held points first: sticking (every held point stops),
+        then sliding (the normal impulse stops the fall, friction ``-mu s`` opposes the
+        sliding ``s``, see :meth:`_slide_direction`). The first consistent one is applied:
+        no normal impulse pulls on the ground, a sticking impulse lies in the friction
+        cone, a sliding point does not reverse, a point let go does not move into the
+        ground. A frictionless impact is the last resort (a Coulomb impact can have no
+        solution).
         """
-        Minv = fd.minv()
-        while mode.contact != ContactMode.FLIGHT:
-            G = fd.Jc[mode.rows]
-            impulse = lapack.dgesv(G @ Minv @ G.T, -(G @ v))[2]
-            normal = dict(zip(mode.rows.tolist(), impulse, strict=False))
-            negative = [(normal[r], r) for r in mode.normal_rows.tolist() if normal[r] < 0]
-            if not negative or mode.contact != ContactMode.FLAT:
-                v += Minv @ (G.T @ impulse)
-                return mode
-            released = min(negative)[1] // 2
-            mode = RigidMode(ContactMode.TOE if released == HEEL else ContactMode.HEEL, 0, fd.pos[0::2])
-        return mode
+        minv = fd.minv()
+        for friction in (self.friction, 0.0):
+            for heel_on, toe_on in _subsets(touching):
+                contact = ContactMode.of_contacts(heel_on, toe_on)
+                if contact == ContactMode.FLIGHT:
+                    if self._impact_consistent(fd, RigidMode(contact), np.zeros(0), v, touching, friction):
+                        return RigidMode(contact)
+                    continue
+                sticking = RigidMode(contact, 0, fd.pos[0::2])
+                impulse, v_after = self._impulse(fd, minv, sticking, friction, v)
+                if friction and self._impact_consistent(fd, sticking, impulse, v_after, touching, friction):
+                    v[:] = v_after
+                    return sticking
+                tangential = float(impulse[~np.isin(sticking.rows, sticking.normal_rows)].sum())
+                sliding = RigidMode(contact, self._slide_direction(fd, sticking, tangential), fd.pos[0::2])
+                impulse, v_after = self._impulse(fd, minv, sliding, friction, v)
+                if self._impact_consistent(fd, sliding, impulse, v_after, touching, friction):
+                    v[:] = v_after
+                    return sliding
+        raise SimulationError(f"no plastic impact of the contact points (heel, toe) = {touching} is consistent "
+                              f"at v = {v.tolist()}")
 
-    def select_mode(self, fd: FootDynamics, mode: RigidMode, q: np.ndarray, v: np.ndarray,
-                    tau: np.ndarray, f_ext: np.ndarray, event: int | None = None) -> RigidMode:
-        """After an event: impact the points that touch down, then pick a consistent mode.
+    def _impulse(self, fd: FootDynamics, minv: np.ndarray, mode: RigidMode, friction: float,
+                 v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Impulses on the mode's rows (its points stop: G v+ = 0) and the velocity after them."""
+        G = fd.Jc[mode.rows]
+        W = G if mode.slip == 0 else G - (friction * mode.slip) * fd.Jc[mode.tangent_rows]
+        impulse = lapack.dgesv(G @ minv @ W.T, -(G @ v))[2]
+        return impulse, v + minv @ (W.T @ impulse)
 
-        Candidates are the subsets of the touching points, largest first; a candidate is
-        consistent when its normal forces are compressive, its released points do not
-        accelerate into the ground, and friction is inside the cone (else it slides).
-        ``event`` is the index of the witness that fired (see :meth:`witness_values`): at
-        the crossing its value is zero to round-off, so the state it rules out (the
-        unloading point held, sticking at the friction limit) is excluded outright;
-        otherwise round-off could keep it, with the witness no longer armed to see the
-        force turn tensile or the friction leave the cone.
+    def _impact_consistent(self, fd: FootDynamics, mode: RigidMode, impulse: np.ndarray, v_after: np.ndarray,
+                           touching: tuple[bool, bool], friction: float) -> bool:
+        tol = self.velocity_tol
+        vel_after = fd.Jc @ v_after
+        is_normal = np.isin(mode.rows, mode.normal_rows)
+        normal = impulse[is_normal]
+        if np.any(normal < -self.impulse_tol):
+            return False  # it would pull on the ground
+        for point, on in zip((HEEL, TOE), mode.active(), strict=True):
+            if touching[point] and not on and vel_after[2 * point + 1] < -tol:
+                return False  # a point let go would sink
+        if mode.contact == ContactMode.FLIGHT or not friction:
+            return True
+        if mode.slip == 0:  # inside the friction cone
+            return bool(np.abs(impulse[~is_normal]).sum() <= friction * normal.sum() + self.impulse_tol)
+        return bool(mode.slip * vel_after[mode.tangent_rows[0]] >= -tol)  # friction slows sliding, never reverses it
+
+    def _slide_direction(self, fd: FootDynamics, mode: RigidMode, tangential: float) -> int:
+        """Direction in which the foot slides on the ground (+1 along +x) in a mode's contact.
+
+        The tangential velocity's sign at the held points (a rigid foot's held points move
+        alike), or, when they are at rest (within ``velocity_tol``), the opposite of the
+        sticking tangential force or impulse ``tangential`` that the friction cone could not
+        supply. Never a trial of both signs, which round-off would decide.
+        """
+        velocity = fd.vel[mode.tangent_rows[0]]
+        if abs(velocity) > self.velocity_tol:
+            return 1 if velocity > 0 else -1
+        return -1 if tangential > 0 else 1
+
+    def touching(self, fd: FootDynamics) -> tuple[bool, bool]:
+        """Whether heel and toe are on the ground (within ``ground_tol``)."""
+        return bool(fd.pos[1] <= self.ground_tol), bool(fd.pos[3] <= self.ground_tol)
+
+    def touch_down(self, fd: FootDynamics, mode: RigidMode, q: np.ndarray, v: np.ndarray) -> bool:
+        """Impact (v in place) when a point ``mode`` does not hold touches the ground moving into it.
+
+        ``mode`` is the mode before the event. A point it held and released at this event,
+        or one resting on the ground with no approach speed, is no touchdown. True if v changed.
         """
         fd.update(q, v)
-        touching = (bool(fd.pos[1] <= self.ground_tol), bool(fd.pos[3] <= self.ground_tol))
-        was = mode.active()
-        if any(t and not w for t, w in zip(touching, was, strict=False)):
-            self.impact(fd, RigidMode(ContactMode.of_contacts(*touching), 0, fd.pos[0::2]), v)
-            fd.update(q, v)
-        candidates = [(h, t) for h in (True, False) for t in (True, False)
-                      if (touching[HEEL] or not h) and (touching[TOE] or not t)]
-        candidates.sort(key=lambda c: -(c[0] + c[1]))
-        if event == 0:  # the heel's normal force reached zero: it lets go
-            candidates = [c for c in candidates if not c[0]]
-        elif event == 1:
-            candidates = [c for c in candidates if not c[1]]
-        qdd, forces = np.zeros_like(v), np.zeros(4)
+        touching = self.touching(fd)
+        arriving = [t and not held and fd.vel[2 * point + 1] < 0.0
+                    for point, (t, held) in enumerate(zip(touching, mode.active(), strict=True))]
+        if not any(arriving):
+            return False
+        self.impact(fd, touching, v)
+        fd.update(q, v)
+        return True
+
+    def select_mode(self, fd: FootDynamics, mode: RigidMode, q: np.ndarray, v: np.ndarray,
+                    tau: np.ndarray, f_ext: np.ndarray, event: str | None = None) -> RigidMode:
+        """After an event (and its impact, :meth:`touch_down`): the consistent mode, from the mode before it.
+
+        Candidates are the subsets of the touching points, largest first, each sticking
+        and then sliding in the direction :meth:`_slide_direction` gives; the first
+        consistent one (:meth:`_consistent`) is the new mode. ``event`` is the name of the
+        witness that fired (one of :data:`RIGID_WITNESSES`): at the crossing its value is
+        zero to round-off, so the state it rules out (the unloading point held, sticking
+        at the friction limit) is excluded outright; otherwise round-off could keep it,
+        with the witness no longer armed to see the force turn tensile or the friction
+        leave the cone.
+        """
+        fd.update(q, v)
+        touching = self.touching(fd)
+        candidates = _subsets(touching)
+        if event in UNLOAD:  # this point's normal force reached zero: it lets go
+            released = UNLOAD.index(event)
+            candidates = [c for c in candidates if not c[released]]
+        qdd, forces = np.zeros_like(v), np.zeros(len(CONTACT_FORCE_COLUMNS))
         for heel_on, toe_on in candidates:
             contact = ContactMode.of_contacts(heel_on, toe_on)
-            for slip in self._slip_options(mode, contact):
-                if event == 4 and slip == 0 and contact == mode.contact:
-                    continue  # at the friction limit: this contact slides
-                trial = RigidMode(contact, slip, fd.pos[0::2])
-                self.solve(fd, trial, tau, f_ext, qdd, forces)
+            trial = RigidMode(contact, 0, fd.pos[0::2])
+            self.solve(fd, trial, tau, f_ext, qdd, forces)
+            if contact == ContactMode.FLIGHT:
                 if self._consistent(fd, trial, qdd, forces, touching):
                     return trial
-        return RigidMode(ContactMode.of_contacts(*touching), 0, fd.pos[0::2])
+                continue
+            # at the friction limit the sticking contact slides: its force just left the cone
+            at_limit = event == FRICTION_LIMIT and contact == mode.contact and mode.slip == 0
+            if not at_limit and self._consistent(fd, trial, qdd, forces, touching):
+                return trial
+            trial = RigidMode(contact, self._slide_direction(fd, trial, forces[0] + forces[2]), fd.pos[0::2])
+            self.solve(fd, trial, tau, f_ext, qdd, forces)
+            if self._consistent(fd, trial, qdd, forces, touching):
+                return trial
+        raise SimulationError(f"no contact mode is consistent after the event '{event}' from {mode} "
+                              f"(heel, toe touching: {touching})")
 
-    def _slip_options(self, mode: RigidMode, contact: ContactMode) -> tuple[int, ...]:
-        if contact == ContactMode.FLIGHT:
-            return (0,)
-        if mode.slip and mode.contact == contact:
-            return (0, mode.slip, -mode.slip)
-        return (0, 1, -1)
+    @property
+    def accel_tol(self) -> float:
+        """m/s^2: what Baumgarte may ask of a point at rest within the tolerances (~4e-3 by default)."""
+        return self.baumgarte * (2.0 * self.velocity_tol + self.baumgarte * self.ground_tol)
 
     def _consistent(self, fd: FootDynamics, mode: RigidMode, qdd: np.ndarray, forces: np.ndarray,
                     touching: tuple[bool, bool]) -> bool:
-        eps = 1e-9
+        """A mode is consistent when its held points push on the ground, a touching point it lets go does not
+        accelerate into the ground (unless it is clearly rising), a sticking foot is at rest with its force in the
+        friction cone, and a sliding foot slides (or starts to) the way its friction opposes."""
+        eps, accel_tol, velocity_tol = 1e-9, self.accel_tol, self.velocity_tol
         for point, on in ((HEEL, mode.heel_on), (TOE, mode.toe_on)):
             if on and forces[2 * point + 1] < -eps:
                 return False
             if touching[point] and not on:
                 accel_z = fd.Jc[2 * point + 1] @ qdd + fd.drift[2 * point + 1]
-                if accel_z < -eps and fd.vel[2 * point + 1] <= eps:
+                if accel_z < -accel_tol and fd.vel[2 * point + 1] <= velocity_tol:
                     return False
         if mode.contact == ContactMode.FLIGHT:
             return True
-        if mode.slip == 0:
-            return abs(forces[0] + forces[2]) <= self.friction * (forces[1] + forces[3]) + eps
         row = mode.tangent_rows[0]
+        if mode.slip == 0:
+            return (abs(fd.vel[row]) <= velocity_tol
+                    and abs(forces[0] + forces[2]) <= self.friction * (forces[1] + forces[3]) + eps)
         accel_x = fd.Jc[row] @ qdd + fd.drift[row]
-        # sliding must be in the direction its friction opposes (or already moving that way)
-        return mode.slip * fd.vel[row] > eps or mode.slip * accel_x >= -eps
+        return mode.slip * fd.vel[row] > velocity_tol or mode.slip * accel_x >= -accel_tol
+
+
+def _subsets(touching: tuple[bool, bool]) -> list[tuple[bool, bool]]:
+    """The (heel on, toe on) sets of held points among the touching ones, largest first."""
+    subsets = [(h, t) for h in (True, False) for t in (True, False)
+               if (touching[HEEL] or not h) and (touching[TOE] or not t)]
+    return sorted(subsets, key=lambda c: -(c[0] + c[1]))
 
 
 # =========================================================================== compliant

@@ -10,8 +10,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from falldet.errors import ConfigError
-from falldet.sim.framework import Context, Diagram, OutputPort, System
+from falldet.errors import ConfigError, SimulationError
+from falldet.sim.framework import Context, Diagram, OutputPort, System, Witness
+
+#: How many times a witness handler may be called at one event (it asks to run again by returning True).
+MAX_HANDLER_CALLS = 5
 
 
 @dataclass(frozen=True)
@@ -117,6 +120,7 @@ class Simulator:
         self._witnesses = [(w, self.contexts[w.system.name]) for s in witness_systems for w in s.witnesses]
         # one entry per scalar witness: (group index, index in group)
         self._witness_index = [(g, i) for g, (w, _) in enumerate(self._witnesses) for i in range(len(w.names))]
+        self._directions = [self._witnesses[g][0].direction for g, _ in self._witness_index]
         self._witness_plan = self._plan(diagram.upstream_outputs(witness_systems))
         self._all_plan = self._plan(diagram.output_order)
         self._periodic = [(e, self.contexts[e.system.name]) for s in diagram.systems for e in s.periodic_events]
@@ -223,13 +227,7 @@ class Simulator:
                 self.x[:] = x
                 group, member = self._witness_index[index]
                 witness, ctx = self._witnesses[group]
-                self.evaluate_all_outputs()
-                # A handler that changed state (an impact map, a mode) returns True to run again once
-                # the outputs reflect that change: feedthrough inputs such as a PD torque depend on it.
-                for _ in range(5):
-                    if not witness.handler(ctx, member):
-                        break
-                    self.evaluate_all_outputs()
+                self._handle(witness, ctx, witness.names[member])
                 x = self.x.copy()  # the handler may apply an impact map
                 self.stats.events.append((t_event, f"{witness.system.name}.{witness.names[member]}"))
                 w_prev = self._witness_values(self.time, x)
@@ -251,6 +249,20 @@ class Simulator:
                 self._fsal_valid = False
         self.x[:] = x
         return self.time
+
+    def _handle(self, witness: Witness, ctx: Context, name: str) -> None:
+        """Run a witness handler at the current time until it stops asking to run again.
+
+        A handler that changed state (an impact map, a mode) returns True to run again once
+        the outputs reflect that change: feedthrough inputs such as a PD torque depend on it.
+        """
+        self.evaluate_all_outputs()
+        for _ in range(MAX_HANDLER_CALLS):
+            if not witness.handler(ctx, name):
+                return
+            self.evaluate_all_outputs()
+        raise SimulationError(f"{witness.system.name}: the handler of witness '{name}' still asks to run again "
+                              f"after {MAX_HANDLER_CALLS} calls at t = {self.time:.9g} s")
 
     def _publish_within(self, t0: float, x0: np.ndarray, x1: np.ndarray, h: float, t_last: float) -> None:
         """Run the publish events due in (t0, t_last] at states from the step's Hermite interpolant.
@@ -305,16 +317,11 @@ class Simulator:
         self, w0: np.ndarray, w1: np.ndarray, x0: np.ndarray, x1: np.ndarray, h: float
     ) -> tuple[int, float, np.ndarray] | None:
         """Earliest witness zero crossing in the step just taken, located on the Hermite interpolant."""
-        if not w0.size:
-            return None
-        candidates = []
-        for i, (group, _) in enumerate(self._witness_index):
-            w = self._witnesses[group][0]
-            a, b = w0[i], w1[i]
-            falling = a > 0.0 and b <= 0.0
-            rising = a < 0.0 and b >= 0.0
-            if (w.direction <= 0 and falling) or (w.direction >= 0 and rising):
-                candidates.append(i)
+        if not w0.size or (w0 * w1).min() > 0.0:
+            return None  # no witness changed sign: the common case, one vector operation
+        ends = zip(w0.tolist(), w1.tolist(), self._directions, strict=True)
+        candidates = [i for i, (a, b, direction) in enumerate(ends)
+                      if (direction <= 0 and a > 0.0 and b <= 0.0) or (direction >= 0 and a < 0.0 and b >= 0.0)]
         if not candidates:
             return None
         t0 = self.time

@@ -12,13 +12,10 @@ import numpy as np
 import pandas as pd
 import pytest
 from conftest_learning import FEATURES, make_dataset
-from hydra import compose, initialize_config_dir
 from hydra.errors import ConfigCompositionException
 from omegaconf import OmegaConf
 
-from falldet import CONF_DIR
 from falldet.errors import ConfigError
-from falldet.experiments.config import register_configs
 from falldet.learn.config import EvalConfig, SearchStrategy
 from falldet.learn.detectors import SVMDetector, WardEffortDetector
 from falldet.learn.evaluation import evaluate_detector, prepare_windows
@@ -144,14 +141,13 @@ def test_split_folds_stratified_disjoint_seeded():
 
 
 # --------------------------------------------------------------------------- the one evaluation config
-def compose_run_config(*overrides: str):
+@pytest.fixture()
+def compose_run_config(compose_config):
     """The app config of ``python -m falldet.run +experiment=abrupt OVERRIDES``, composed in-process."""
-    register_configs()
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
-        return compose(config_name="config", overrides=["+experiment=abrupt", *overrides])
+    return lambda *overrides: compose_config("+experiment=abrupt", *overrides)
 
 
-def test_the_app_eval_node_is_the_evaluation_config():
+def test_the_app_eval_node_is_the_evaluation_config(compose_run_config):
     run = OmegaConf.to_object(compose_run_config("eval.search=grid", "eval.n_folds=3"))
     assert type(run.eval) is EvalConfig
     assert run.eval == EvalConfig(search=SearchStrategy.grid, n_folds=3)
@@ -161,7 +157,7 @@ def test_the_app_eval_node_is_the_evaluation_config():
     assert (defaults.search, defaults.train_stride, defaults.n_jobs) == (SearchStrategy.coarse_to_fine, 2, 2)
 
 
-def test_bad_eval_settings_are_rejected_with_the_setting_named():
+def test_bad_eval_settings_are_rejected_with_the_setting_named(compose_run_config):
     with pytest.raises(ConfigCompositionException) as error:
         compose_run_config("eval.search=fastest")
     assert "Invalid value 'fastest', expected one of [top_down, grid, coarse_to_fine]" in str(error.value.__cause__)

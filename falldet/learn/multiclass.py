@@ -1,0 +1,179 @@
+"""Per-fold evaluation of the multi-class detector (Section IV), on the folds of the binary pipeline.
+
+Per fold, using the fold's training (and validation) trajectories only:
+
+1. the identifier (:mod:`falldet.learn.identifier`) is fitted on the training windows'
+   abrupt / incipient labels and run, latched, over every training trajectory;
+2. the windows are routed as the switching rule will route them at run time: the abrupt
+   detector trains on all windows of the abrupt trajectories plus the windows of
+   incipient ones at or after a (wrong) switch; the incipient detector on all windows of
+   the incipient trajectories plus the windows of abrupt ones before the switch (the push
+   windows the identifier missed, or the whole trajectory if it never switched);
+3. each detector has its own training-lead-time search
+   (:func:`~falldet.learn.tlt_search.search_training_lead_time`), fitted on its routed
+   training windows and scored on its own fault type's train + validation trajectories;
+4. the composite (:class:`~falldet.learn.detectors.multiclass.MulticlassDetector`) scores
+   the test trajectories.
+
+The result is an :class:`~falldet.learn.evaluation.Evaluation` with the binary pipeline's
+per-fold structure; each fold's ``training_lead_time`` is the incipient detector's (its
+output is the default one), the two detectors' TLTs and the identifier's figures are extra keys.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from falldet.learn.config import EvalConfig
+from falldet.learn.detectors.multiclass import MulticlassDetector, select_features
+from falldet.learn.evaluation import Evaluation, FoldResult, FoldTiming, summarize
+from falldet.learn.identifier import UNLABELLED, identification_times, identifier_labels, identifier_report, switched
+from falldet.learn.metrics import faulty_from_decision, outcome_metrics, trajectory_outcomes
+from falldet.learn.splits import FoldSplit
+from falldet.learn.tlt_search import TLTSearch, new_detector, search_training_lead_time
+from falldet.learn.windows import Windows, thin_windows
+from falldet.schema import PREDICTION_COLUMNS
+
+FAULT_TYPES: tuple[str, str] = ("abrupt", "incipient")
+
+
+@dataclass
+class MulticlassFeatures:
+    """The features each of the three models reads (names from the windows' pool)."""
+
+    identifier: tuple[str, ...]
+    abrupt: tuple[str, ...]
+    incipient: tuple[str, ...]
+
+
+@dataclass
+class MulticlassFoldResult(FoldResult):
+    """A fold of the composite: :class:`FoldResult` plus both detectors' TLTs, the identifier's figures, the models."""
+
+    tlt_abrupt: float = float("nan")
+    tlt_incipient: float = float("nan")
+    identifier_val: dict[str, Any] = field(default_factory=dict)
+    identifier_test: dict[str, Any] = field(default_factory=dict)
+    composite: MulticlassDetector | None = field(default=None, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The binary fold entry plus ``training_lead_time_abrupt / _incipient`` and ``identifier``."""
+        return super().to_dict() | {
+            "training_lead_time_abrupt": self.tlt_abrupt,
+            "training_lead_time_incipient": self.tlt_incipient,
+            "identifier": {"val": self.identifier_val, "test": self.identifier_test},
+        }
+
+
+def fault_type_ids(trajectories: pd.DataFrame, ids: np.ndarray, fault_type: str) -> np.ndarray:
+    """The trajectories of ``ids`` of one fault type."""
+    kind = trajectories.set_index("trajectory_id")["fault_type"].reindex(ids).to_numpy()
+    return np.asarray(ids)[kind == fault_type]
+
+
+def routed(windows: Windows, is_switched: np.ndarray, trajectories: pd.DataFrame) -> dict[str, Windows]:
+    """The windows each detector sees under the switching rule (module doc, step 2)."""
+    kind = trajectories.set_index("trajectory_id")["fault_type"].reindex(windows.trajectory_id).to_numpy()
+    return {"abrupt": windows.subset((kind == "abrupt") | is_switched),
+            "incipient": windows.subset((kind == "incipient") | ~is_switched)}
+
+
+def fit_identifier(make_identifier: Any, train: Windows, trajectories: pd.DataFrame) -> Any:
+    """The identifier fitted on the labelled training windows (UNLABELLED ones dropped)."""
+    y = identifier_labels(train, trajectories)
+    keep = y != UNLABELLED
+    return new_detector(make_identifier).fit(train.X[keep], y[keep])
+
+
+def evaluate_multiclass(
+    name: str,
+    make_detector: Any,
+    make_identifier: Any,
+    windows: Windows,
+    trajectories: pd.DataFrame,
+    cfg: EvalConfig,
+    folds: Sequence[FoldSplit],
+    features: MulticlassFeatures,
+    *,
+    period: float,
+) -> Evaluation:
+    """The composite on every fold (sequential: each fold runs two TLT searches); ``period`` the sample period (s)."""
+    results = [_evaluate_fold(name, make_detector, make_identifier, windows, trajectories, split, cfg, features,
+                              period) for split in folds]
+    pred = pd.concat([r.outcomes for r in results], ignore_index=True)[list(PREDICTION_COLUMNS)]
+    return Evaluation(detector=name, folds=list(results), predictions=pred, summary=summarize(results, pred),
+                      config=cfg, feature_names=windows.feature_names, n_window=windows.n_window)
+
+
+def _evaluate_fold(
+    name: str,
+    make_detector: Any,
+    make_identifier: Any,
+    windows: Windows,
+    trajectories: pd.DataFrame,
+    split: FoldSplit,
+    cfg: EvalConfig,
+    features: MulticlassFeatures,
+    period: float,
+) -> MulticlassFoldResult:
+    start = time.perf_counter()
+    train_all = windows.for_trajectories(split.train)
+    identifier = fit_identifier(make_identifier, select_features(thin_windows(train_all, cfg.train_stride),
+                                                                 features.identifier), trajectories)
+
+    def identify(w: Windows) -> tuple[np.ndarray, np.ndarray]:
+        decision = identifier.decision_function(select_features(w, features.identifier).X)
+        return decision, switched(w, identification_times(w, decision))
+
+    _, train_switched = identify(train_all)
+    train = routed(train_all, train_switched, trajectories)
+    eval_ids = np.concatenate([split.train, split.val])
+    searches: dict[str, TLTSearch] = {}
+    for kind in FAULT_TYPES:
+        own = fault_type_ids(trajectories, eval_ids, kind)
+        names = getattr(features, kind)
+        searches[kind] = search_training_lead_time(
+            make_detector, select_features(thin_windows(train[kind], cfg.train_stride), names),
+            select_features(windows.for_trajectories(own), names), trajectories, own, cfg)
+    composite = MulticlassDetector(identifier, searches["abrupt"].model, searches["incipient"].model,
+                                   features.identifier, features.abrupt, features.incipient)
+    search_s = time.perf_counter() - start
+
+    tested = time.perf_counter()
+    test = windows.for_trajectories(split.test)
+    decision = composite.decision_function(test)
+    outcomes = trajectory_outcomes(test, faulty_from_decision(decision), trajectories, split.test,
+                                   n_monitor=cfg.n_monitor)
+    test_s = time.perf_counter() - tested
+    val = windows.for_trajectories(split.val)
+    tables = [s.table.assign(fold=split.fold, component=k) for k, s in searches.items()]
+    timing = FoldTiming(
+        fold=split.fold, search_s=search_s, n_fits=sum(int((t["fit_s"] > 0).sum()) for t in tables),
+        fit_s=float(sum(t["fit_s"].sum() for t in tables)), score_s=float(sum(t["score_s"].sum() for t in tables)),
+        n_train_windows=len(train_all), test_s=test_s, total_s=time.perf_counter() - start)
+    return MulticlassFoldResult(
+        fold=split.fold,
+        training_lead_time=searches["incipient"].tlt,
+        tlt_feasible=searches["abrupt"].feasible and searches["incipient"].feasible,
+        metrics=outcome_metrics(outcomes),
+        outcomes=outcomes.assign(detector=name, fold=split.fold),
+        decisions=pd.DataFrame({"detector": name, "fold": split.fold, "trajectory_id": test.trajectory_id,
+                                "t_end": test.t_end, "decision": decision}),
+        search=pd.concat(tables, ignore_index=True),
+        model=None,  # three models: see ``composite`` (run-directory models are saved per component)
+        timing=timing,
+        tlt_abrupt=searches["abrupt"].tlt,
+        tlt_incipient=searches["incipient"].tlt,
+        identifier_val=identifier_report(val, identify(val)[0], trajectories, period),
+        identifier_test=identifier_report(test, identify(test)[0], trajectories, period),
+        composite=composite,
+    )
+
+
+__all__ = ["MulticlassFeatures", "MulticlassFoldResult", "evaluate_multiclass", "fault_type_ids", "routed"]

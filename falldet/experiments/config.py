@@ -39,6 +39,16 @@ class WardConfig:
 
 
 @dataclass
+class MulticlassConfig:
+    """``+experiment=multiclass``: the fault-type identifier and the features of each model (Section IV)."""
+
+    identifier_features: list[str] = field(default_factory=lambda: ["v_com_x", "L_com", "v_torso_angle"])
+    identifier_C: float = 1.0
+    abrupt_features: list[str] | None = None  # None: features.names
+    incipient_features: list[str] | None = None  # None: features.names
+
+
+@dataclass
 class RunConfig(ScenarioConfig):
     """The whole app config: the scenario, data set, learning settings, and which job to run."""
 
@@ -48,6 +58,7 @@ class RunConfig(ScenarioConfig):
     eval: EvalConfig = field(default_factory=EvalConfig)  # the evaluation's own config, used as is
     svm: SVMConfig = field(default_factory=SVMConfig)
     ward: WardConfig = field(default_factory=WardConfig)
+    multiclass: MulticlassConfig = field(default_factory=MulticlassConfig)
     detectors: list[str] = field(default_factory=lambda: ["svm", "ward"])
     fault_types: list[str] = field(default_factory=lambda: ["abrupt", "incipient"])  # trajectories an experiment uses
 

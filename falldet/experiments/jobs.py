@@ -66,6 +66,13 @@ def job_experiment(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     run_experiment(cfg, run_dir, config_yaml)
 
 
+def job_multiclass(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """The multi-class detectors beside the binary ones on abrupt + incipient trajectories (Section IV)."""
+    from falldet.experiments.multiclass import run_multiclass
+
+    run_multiclass(cfg, run_dir, config_yaml)
+
+
 JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
     "simulate": job_simulate,
     "dataset": job_dataset,
@@ -73,4 +80,5 @@ JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
     "abrupt": job_experiment,
     "incipient": job_experiment,
     "both": job_experiment,
+    "multiclass": job_multiclass,
 }

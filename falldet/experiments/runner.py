@@ -63,7 +63,8 @@ DETECTOR_SETTINGS: dict[str, dict[str, str]] = {
 }
 #: The only types a saved model may contain beyond skops' defaults (see :func:`load_model`).
 TRUSTED_MODEL_TYPES: frozenset[str] = frozenset(
-    {"falldet.learn.detectors.svm.SVMDetector", "falldet.learn.detectors.ward.WardEffortDetector"}
+    {"falldet.learn.detectors.svm.SVMDetector", "falldet.learn.detectors.ward.WardEffortDetector",
+     "falldet.learn.identifier.FaultTypeIdentifier"}
 )
 #: dcor of the relevance table on at most this many samples (seeded subsample): O(n log n) per feature.
 MAX_RELEVANCE_SAMPLES = 20_000

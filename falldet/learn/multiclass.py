@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from joblib import Parallel, delayed
 
 from falldet.learn.config import EvalConfig
 from falldet.learn.detectors.multiclass import MulticlassDetector, select_features
@@ -103,9 +104,12 @@ def evaluate_multiclass(
     *,
     period: float,
 ) -> Evaluation:
-    """The composite on every fold (sequential: each fold runs two TLT searches); ``period`` the sample period (s)."""
-    results = [_evaluate_fold(name, make_detector, make_identifier, windows, trajectories, split, cfg, features,
-                              period) for split in folds]
+    """The composite on every fold (``cfg.n_jobs`` folds in parallel, as the binary pipeline); ``period`` (s) the
+    sample period, for the identification delay in samples."""
+    jobs = [delayed(_evaluate_fold)(name, make_detector, make_identifier, windows, trajectories, split, cfg,
+                                    features, period) for split in folds]
+    results = (Parallel(n_jobs=cfg.n_jobs)(jobs) if cfg.n_jobs != 1 and len(jobs) > 1
+               else [job[0](*job[1], **job[2]) for job in jobs])
     pred = pd.concat([r.outcomes for r in results], ignore_index=True)[list(PREDICTION_COLUMNS)]
     return Evaluation(detector=name, folds=list(results), predictions=pred, summary=summarize(results, pred),
                       config=cfg, feature_names=windows.feature_names, n_window=windows.n_window)

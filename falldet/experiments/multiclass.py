@@ -1,0 +1,146 @@
+"""``+experiment=multiclass``: the multi-class detectors of Section IV beside the binary ones, on the same folds.
+
+On abrupt + incipient trajectories, for each family in ``detectors`` (svm, ward): the
+binary detector trained on both fault types (``svm``, ``ward``, as ``+experiment=both``)
+and the composite (``multiclass-svm``, ``multiclass-ward``: identifier + abrupt and
+incipient detectors, :mod:`falldet.learn.multiclass`). The run directory holds what
+:func:`~falldet.experiments.runner.run_experiment` writes (results.json with the same
+per-fold entries, so the sweep summary and ``benchmarks/results_tables.py`` read it), plus:
+
+- in results.json, ``identifier``: per fold the window accuracy on the validation
+  trajectories and, on the test trajectories, the accuracy and the identification delay
+  on abrupt faults (mean and max, s and samples); ``multiclass``: each model's features;
+- ``models/multiclass-<family>_fold<k>_{identifier,abrupt,incipient}.skops``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from falldet.errors import ConfigError
+from falldet.experiments.config import RunConfig
+from falldet.experiments.runner import (
+    Timings,
+    check_config,
+    load_dataset,
+    make_detector,
+    save_model,
+    summary_lines,
+    write_json,
+    write_outputs,
+)
+from falldet.learn.detectors.multiclass import select_features
+from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
+from falldet.learn.features import FEATURES_ALL, compute_features
+from falldet.learn.identifier import FaultTypeIdentifier
+from falldet.learn.multiclass import MulticlassFeatures, MulticlassFoldResult, evaluate_multiclass
+from falldet.learn.splits import split_folds
+from falldet.model import Robot
+
+log = logging.getLogger(__name__)
+
+
+def multiclass_features(cfg: RunConfig) -> MulticlassFeatures:
+    """The features of the identifier and of each detector (a detector's default: ``features.names``)."""
+    m, default = cfg.multiclass, tuple(cfg.features.names)
+    chosen = MulticlassFeatures(
+        identifier=tuple(m.identifier_features),
+        abrupt=tuple(m.abrupt_features) if m.abrupt_features else default,
+        incipient=tuple(m.incipient_features) if m.incipient_features else default,
+    )
+    for key in ("identifier", "abrupt", "incipient"):
+        unknown = [f for f in getattr(chosen, key) if f not in FEATURES_ALL]
+        if unknown or not getattr(chosen, key):
+            raise ConfigError(f"multiclass.{key}_features: unknown or no features {unknown}")
+    return chosen
+
+
+def identifier_summary(evaluations: dict[str, Evaluation]) -> dict[str, Any]:
+    """Per composite: each fold's identifier figures and, over folds, accuracy and delay (fold means; max of maxima)."""
+    out: dict[str, Any] = {}
+    for name, ev in evaluations.items():
+        folds = [f for f in ev.folds if isinstance(f, MulticlassFoldResult)]
+        if not folds:
+            continue
+        test = pd.DataFrame([f.identifier_test for f in folds])
+        val = pd.DataFrame([f.identifier_val for f in folds])
+        out[name] = {
+            "folds": [{"fold": f.fold, "val": f.identifier_val, "test": f.identifier_test} for f in folds],
+            "val_accuracy": float(val["accuracy"].mean()),
+            "test_accuracy": float(test["accuracy"].mean()),
+            "delay_mean_s": float(test["delay_mean_s"].mean()),
+            "delay_max_s": float(test["delay_max_s"].max()),
+            "delay_mean_samples": float(test["delay_mean_samples"].mean()),
+            "delay_max_samples": int(test["delay_max_samples"].max()),
+            "n_abrupt_missed": int(test["n_abrupt_missed"].sum()),
+            "n_abrupt_early": int(test["n_abrupt_early"].sum()),
+            "n_incipient_switched": int(test["n_incipient_switched"].sum()),
+            "n_incipient": int(test["n_incipient"].sum()),
+        }
+    return out
+
+
+def run_multiclass(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str, Any]:
+    """Binary and multi-class detectors on the same folds; writes the run directory, returns results.json's dict."""
+    start = time.perf_counter()
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    check_config(cfg)
+    ecfg, binary_features = cfg.eval, tuple(cfg.features.names)
+    features = multiclass_features(cfg)
+    pool = tuple(dict.fromkeys(binary_features + features.identifier + features.abrupt + features.incipient))
+    timings = Timings()
+    with timings.stage("dataset"):
+        directory, trajectories, samples = load_dataset(cfg, config_yaml)
+    with timings.stage("features"):
+        features_df = compute_features(samples, Robot.from_urdf(cfg.robot.urdf or None))
+    with timings.stage("windows"):
+        windows = prepare_windows(features_df, trajectories, ecfg, feature_names=pool, n_window=cfg.features.n_window)
+    folds = split_folds(trajectories, ecfg.n_folds, val_fraction=ecfg.val_fraction, seed=ecfg.seed)
+    identifier = FaultTypeIdentifier(cfg.features.n_window, C=cfg.multiclass.identifier_C)
+
+    evaluations: dict[str, Evaluation] = {}
+    for family in cfg.detectors:
+        with timings.stage(f"evaluate_{family}"):
+            evaluations[family] = evaluate_detector(family, make_detector(family, cfg),
+                                                    select_features(windows, binary_features), trajectories, ecfg,
+                                                    folds=folds)
+        name = f"multiclass-{family}"
+        with timings.stage(f"evaluate_{name}"):
+            evaluations[name] = evaluate_multiclass(name, make_detector(family, cfg), identifier, windows,
+                                                    trajectories, ecfg, folds, features,
+                                                    period=cfg.sim.record_period)
+    with timings.stage("write"):
+        results = write_outputs(cfg, run_dir, directory, trajectories, evaluations)
+        results["identifier"] = identifier_summary(evaluations)
+        results["multiclass"] = {"identifier_features": list(features.identifier),
+                                 "abrupt_features": list(features.abrupt),
+                                 "incipient_features": list(features.incipient),
+                                 "identifier_C": cfg.multiclass.identifier_C}
+        write_json(results, run_dir / "results.json")
+        for name, ev in evaluations.items():
+            for f in ev.folds:
+                if isinstance(f, MulticlassFoldResult) and f.composite is not None:
+                    for part in ("identifier", "abrupt", "incipient"):
+                        save_model(getattr(f.composite, part), run_dir / "models" / f"{name}_fold{f.fold}_{part}.skops")
+    timings.stages["total"] = time.perf_counter() - start
+    write_json({"stages": timings.stages, "n_windows": len(windows), "n_trajectories": len(trajectories),
+                "detectors": {n: {"total_s": timings.stages[f"evaluate_{n}"],
+                                  "folds": [t.to_dict() for t in ev.timings]} for n, ev in evaluations.items()}},
+               run_dir / "timings.json")
+    for line in summary_lines(evaluations):
+        print(line)
+    for name, s in results["identifier"].items():
+        print(f"{name} identifier: test accuracy {s['test_accuracy']:.4f}, delay on abrupt faults "
+              f"mean {s['delay_mean_s']:.3f} s ({s['delay_mean_samples']:.2f} samples), "
+              f"max {s['delay_max_s']:.3f} s ({s['delay_max_samples']} samples)")
+    print(f"run dir: {run_dir.resolve()}")
+    return results
+
+
+__all__ = ["identifier_summary", "multiclass_features", "run_multiclass"]

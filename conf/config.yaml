@@ -4,6 +4,7 @@
 defaults:
   - falldet_schema
   - dataset: calibrated
+  - features: default
   - _self_
 
 hydra:

@@ -10,6 +10,7 @@ config, naming the allowed ones, and the jobs receive the enum members.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any
 
 from falldet.data.faults import DatasetConfig
@@ -18,10 +19,32 @@ from falldet.learn.features import FEATURES_MAIN
 from falldet.sim.scenario import ScenarioConfig
 
 
+class FeatureSelection(StrEnum):
+    """``features.selection`` (group ``features=default|sfs``): the multi-class detectors' features."""
+
+    none = "none"  # features.names (or multiclass.*_features)
+    sfs = "sfs"  # sequential forward selection per fold and detector (falldet/learn/selection.py)
+
+
+@dataclass
+class SFSConfig:
+    """``features=sfs``: forward selection with a Ward surrogate at a fixed TLT, on a subsample (docs/results.md)."""
+
+    n_abrupt: int = 6  # the paper's Table III: 6 abrupt-fault features
+    n_incipient: int = 4  # and 4 incipient-fault features
+    candidates: list[str] | None = None  # None: every feature compute_features produces
+    training_lead_time: float = 1.5  # s, the surrogate's labels (near the TLTs the binary search picks)
+    n_splits: int = 3  # GroupKFold folds (by trajectory)
+    max_trajectories: int | None = 120  # per fold and fault type (seeded, stratified); None: all
+    cache_dir: str = "outputs/feature_selection"  # chosen sets saved here and reused
+
+
 @dataclass
 class FeaturesConfig:
     n_window: int = 10
     names: list[str] = field(default_factory=lambda: list(FEATURES_MAIN))
+    selection: FeatureSelection = FeatureSelection.none
+    sfs: SFSConfig = field(default_factory=SFSConfig)
 
 
 @dataclass

@@ -17,13 +17,14 @@ from __future__ import annotations
 
 import logging
 import time
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
 from falldet.errors import ConfigError
-from falldet.experiments.config import RunConfig
+from falldet.experiments.config import FeatureSelection, RunConfig
 from falldet.experiments.runner import (
     Timings,
     check_config,
@@ -34,12 +35,14 @@ from falldet.experiments.runner import (
     write_json,
     write_outputs,
 )
+from falldet.learn.detectors import WardEffortDetector
 from falldet.learn.detectors.multiclass import select_features
 from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
 from falldet.learn.features import FEATURES_ALL, compute_features
 from falldet.learn.identifier import FaultTypeIdentifier
-from falldet.learn.multiclass import MulticlassFeatures, MulticlassFoldResult, evaluate_multiclass
-from falldet.learn.splits import split_folds
+from falldet.learn.multiclass import FAULT_TYPES, MulticlassFeatures, MulticlassFoldResult, evaluate_multiclass
+from falldet.learn.selection import SelectionConfig, select_for_folds
+from falldet.learn.splits import FoldSplit, split_folds
 from falldet.model import Robot
 
 log = logging.getLogger(__name__)
@@ -58,6 +61,29 @@ def multiclass_features(cfg: RunConfig) -> MulticlassFeatures:
         if unknown or not getattr(chosen, key):
             raise ConfigError(f"multiclass.{key}_features: unknown or no features {unknown}")
     return chosen
+
+
+def selected_features(cfg: RunConfig, features_df: pd.DataFrame, trajectories: pd.DataFrame,
+                      folds: list[FoldSplit], default: MulticlassFeatures,
+                      dataset_dir: Path) -> dict[int, MulticlassFeatures]:
+    """``features=sfs``: each fold's abrupt and incipient features by forward selection (Ward surrogate, cached)."""
+    sfs = cfg.features.sfs
+    candidates = tuple(sfs.candidates) if sfs.candidates else tuple(f for f in FEATURES_ALL if f in features_df)
+    unknown = [f for f in candidates if f not in features_df]
+    if unknown:
+        raise ConfigError(f"features.sfs.candidates: unknown features {unknown}")
+    surrogate = WardEffortDetector(cfg.features.n_window, ridge=cfg.ward.ridge,
+                                   max_dcor_samples=cfg.ward.max_dcor_samples, random_state=cfg.eval.seed)
+    settings = SelectionConfig(candidates=candidates, n_select=1, training_lead_time=sfs.training_lead_time,
+                               n_splits=sfs.n_splits, max_fpr=cfg.eval.max_fpr, max_fnr=cfg.eval.max_fnr)
+    chosen = select_for_folds(surrogate, features_df, trajectories, folds,
+                              {"abrupt": sfs.n_abrupt, "incipient": sfs.n_incipient}, settings, cfg.eval,
+                              n_window=cfg.features.n_window, max_trajectories=sfs.max_trajectories,
+                              cache_dir=Path(sfs.cache_dir), dataset=Path(dataset_dir).name)
+    for fold, kinds in chosen.items():
+        log.info("fold %d selected features: %s", fold, kinds)
+    return {fold: MulticlassFeatures(default.identifier, tuple(k["abrupt"]), tuple(k["incipient"]))
+            for fold, k in chosen.items()}
 
 
 def identifier_summary(evaluations: dict[str, Evaluation]) -> dict[str, Any]:
@@ -93,17 +119,23 @@ def run_multiclass(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
     check_config(cfg)
     ecfg, binary_features = cfg.eval, tuple(cfg.features.names)
     features = multiclass_features(cfg)
-    pool = tuple(dict.fromkeys(binary_features + features.identifier + features.abrupt + features.incipient))
     timings = Timings()
     with timings.stage("dataset"):
         directory, trajectories, samples = load_dataset(cfg, config_yaml)
     with timings.stage("features"):
         features_df = compute_features(samples, Robot.from_urdf(cfg.robot.urdf or None))
-    with timings.stage("windows"):
-        windows = prepare_windows(features_df, trajectories, ecfg, feature_names=pool, n_window=cfg.features.n_window)
     folds = split_folds(trajectories, ecfg.n_folds, val_fraction=ecfg.val_fraction, seed=ecfg.seed)
     identifier = FaultTypeIdentifier(cfg.features.n_window, C=cfg.multiclass.identifier_C)
+    per_fold: dict[int, MulticlassFeatures] = {split.fold: features for split in folds}
+    if cfg.features.selection == FeatureSelection.sfs:
+        with timings.stage("feature_selection"):
+            per_fold = selected_features(cfg, features_df, trajectories, folds, features, directory)
+        features = MulticlassFeatures(features.identifier, *(
+            tuple(dict.fromkeys(n for f in per_fold.values() for n in getattr(f, kind))) for kind in FAULT_TYPES))
 
+    pool = tuple(dict.fromkeys(binary_features + features.identifier + features.abrupt + features.incipient))
+    with timings.stage("windows"):
+        windows = prepare_windows(features_df, trajectories, ecfg, feature_names=pool, n_window=cfg.features.n_window)
     evaluations: dict[str, Evaluation] = {}
     for family in cfg.detectors:
         with timings.stage(f"evaluate_{family}"):
@@ -113,15 +145,14 @@ def run_multiclass(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
         name = f"multiclass-{family}"
         with timings.stage(f"evaluate_{name}"):
             evaluations[name] = evaluate_multiclass(name, make_detector(family, cfg), identifier, windows,
-                                                    trajectories, ecfg, folds, features,
+                                                    trajectories, ecfg, folds, per_fold,
                                                     period=cfg.sim.record_period)
     with timings.stage("write"):
         results = write_outputs(cfg, run_dir, directory, trajectories, evaluations)
         results["identifier"] = identifier_summary(evaluations)
-        results["multiclass"] = {"identifier_features": list(features.identifier),
-                                 "abrupt_features": list(features.abrupt),
-                                 "incipient_features": list(features.incipient),
-                                 "identifier_C": cfg.multiclass.identifier_C}
+        results["multiclass"] = {"identifier_C": cfg.multiclass.identifier_C,
+                                 "selection": str(cfg.features.selection),
+                                 "features": {fold: asdict(f) for fold, f in per_fold.items()}}
         write_json(results, run_dir / "results.json")
         for name, ev in evaluations.items():
             for f in ev.folds:

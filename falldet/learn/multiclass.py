@@ -23,8 +23,8 @@ output is the default one), the two detectors' TLTs and the identifier's figures
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -61,6 +61,7 @@ class MulticlassFoldResult(FoldResult):
     tlt_incipient: float = float("nan")
     identifier_val: dict[str, Any] = field(default_factory=dict)
     identifier_test: dict[str, Any] = field(default_factory=dict)
+    features: MulticlassFeatures | None = None
     composite: MulticlassDetector | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
@@ -69,6 +70,7 @@ class MulticlassFoldResult(FoldResult):
             "training_lead_time_abrupt": self.tlt_abrupt,
             "training_lead_time_incipient": self.tlt_incipient,
             "identifier": {"val": self.identifier_val, "test": self.identifier_test},
+            "features": asdict(self.features) if self.features is not None else None,
         }
 
 
@@ -100,14 +102,16 @@ def evaluate_multiclass(
     trajectories: pd.DataFrame,
     cfg: EvalConfig,
     folds: Sequence[FoldSplit],
-    features: MulticlassFeatures,
+    features: MulticlassFeatures | Mapping[int, MulticlassFeatures],
     *,
     period: float,
 ) -> Evaluation:
     """The composite on every fold (``cfg.n_jobs`` folds in parallel, as the binary pipeline); ``period`` (s) the
-    sample period, for the identification delay in samples."""
+    sample period, for the identification delay in samples. ``features`` may differ per fold (by fold number),
+    as per-fold feature selection gives them."""
+    per_fold = {s.fold: features for s in folds} if isinstance(features, MulticlassFeatures) else features
     jobs = [delayed(_evaluate_fold)(name, make_detector, make_identifier, windows, trajectories, split, cfg,
-                                    features, period) for split in folds]
+                                    per_fold[split.fold], period) for split in folds]
     results = (Parallel(n_jobs=cfg.n_jobs)(jobs) if cfg.n_jobs != 1 and len(jobs) > 1
                else [job[0](*job[1], **job[2]) for job in jobs])
     pred = pd.concat([r.outcomes for r in results], ignore_index=True)[list(PREDICTION_COLUMNS)]
@@ -176,6 +180,7 @@ def _evaluate_fold(
         tlt_incipient=searches["incipient"].tlt,
         identifier_val=identifier_report(val, identify(val)[0], trajectories, period),
         identifier_test=identifier_report(test, identify(test)[0], trajectories, period),
+        features=features,
         composite=composite,
     )
 

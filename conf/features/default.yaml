@@ -1,0 +1,2 @@
+# The paper's seven features (eq. 4) for every detector; windows of 10 samples (falldet/experiments/config.py).
+selection: none

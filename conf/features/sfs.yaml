@@ -1,0 +1,3 @@
+# +experiment=multiclass features=sfs: each multi-class detector's features chosen per fold by sequential
+# forward selection (falldet/learn/selection.py); the binary detectors keep features.names.
+selection: sfs

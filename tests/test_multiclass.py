@@ -272,3 +272,41 @@ def test_no_test_trajectory_reaches_training(data, evaluated, name, detector):
         np.testing.assert_array_equal(getattr(new.composite, part).decision_function(x),
                                       getattr(ref.composite, part).decision_function(x))
     assert not np.array_equal(new.decisions["decision"], ref.decisions["decision"])  # the noise did reach the test
+
+
+# --------------------------------------------------------------------------- the CLI, on real simulator data
+def test_cli_multiclass_with_feature_selection(tmp_path_factory, request):
+    """``+experiment=multiclass features=sfs`` on the test session's small real data set (40 + 40 trajectories)."""
+    import json
+    import subprocess
+    import sys
+
+    base = tmp_path_factory.getbasetemp()
+    workdir = (base.parent if hasattr(request.config, "workerinput") else base) / "experiment"  # test_experiment's
+    workdir.mkdir(exist_ok=True)
+    run = tmp_path_factory.mktemp("multiclass")
+    args = ["+experiment=multiclass", "features=sfs", "dataset.n_per_fault=40", "eval.n_folds=2", "eval.tlt_step=0.3",
+            f"dataset.root={workdir / 'datasets'}", "features.sfs.max_trajectories=12", "features.sfs.n_abrupt=2",
+            "features.sfs.n_incipient=1", "features.sfs.n_splits=2",
+            "features.sfs.candidates=[p_com_x,v_com_x,toe_minus_com_x,L_com,knee]",
+            f"features.sfs.cache_dir={run / 'sfs'}"]
+    result = subprocess.run([sys.executable, "-m", "falldet.run", *args], cwd=run, capture_output=True, text=True,
+                            timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    run_dir = next((run / "outputs" / "multiclass").iterdir())
+    r = json.loads((run_dir / "results.json").read_text())
+    assert set(r["detectors"]) == {"svm", "ward", "multiclass-svm", "multiclass-ward"}
+    for entry in r["detectors"].values():
+        assert [f["fold"] for f in entry["folds"]] == [1, 2]
+        for fold in entry["folds"]:
+            assert {"fold", "training_lead_time", "fpr", "fnr", "mean_lead_time", "n_fall", "n_safe"} <= set(fold)
+    for fold in r["detectors"]["multiclass-svm"]["folds"]:
+        assert len(fold["features"]["abrupt"]) == 2 and len(fold["features"]["incipient"]) == 1
+        assert fold["features"]["abrupt"] == r["multiclass"]["features"][str(fold["fold"])]["abrupt"]
+    ident = r["identifier"]["multiclass-svm"]
+    assert 0.5 < ident["test_accuracy"] <= 1 and ident["delay_max_samples"] >= 1
+    assert len(list((run / "sfs").glob("*.json"))) == 4  # 2 folds x 2 fault types, saved for reuse
+    md = (run_dir / "results.md").read_text()
+    assert "Table IV" in md and "Table V" in md and "Table III" in md
+    assert len(list((run_dir / "models").glob("multiclass-*_fold*_*.skops"))) == 12
+    assert "multiclass-svm identifier: test accuracy" in result.stdout

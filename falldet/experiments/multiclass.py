@@ -25,6 +25,7 @@ import pandas as pd
 
 from falldet.errors import ConfigError
 from falldet.experiments.config import FeatureSelection, RunConfig
+from falldet.experiments.report import multiclass_markdown
 from falldet.experiments.runner import (
     Timings,
     check_config,
@@ -32,6 +33,7 @@ from falldet.experiments.runner import (
     make_detector,
     save_model,
     summary_lines,
+    to_jsonable,
     write_json,
     write_outputs,
 )
@@ -154,6 +156,8 @@ def run_multiclass(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
                                  "selection": str(cfg.features.selection),
                                  "features": {fold: asdict(f) for fold, f in per_fold.items()}}
         write_json(results, run_dir / "results.json")
+        with (run_dir / "results.md").open("a", encoding="utf-8") as md:
+            md.write("\n" + multiclass_markdown(to_jsonable(results)))
         for name, ev in evaluations.items():
             for f in ev.folds:
                 if isinstance(f, MulticlassFoldResult) and f.composite is not None:

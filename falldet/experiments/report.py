@@ -169,6 +169,98 @@ def write_results_md(
     return path
 
 
+# ----------------------------------------------------------------------------- multi-class (Section IV)
+#: The paper's Table III: the features sequential forward selection chose (our column names).
+PAPER_SFS_FEATURES: dict[str, tuple[str, ...]] = {
+    "incipient": ("knee", "hip", "v_hip", "L_sum_signed"),
+    "abrupt": ("p_com_x", "v_com_x", "com_minus_heel_x", "foot_x", "v_foot_z", "v_hip"),
+}
+#: The paper's Tables IV (nearest-neighbour) and V (SVM): per fold 1-5, (multi-class, binary) lead time (s), and
+#: the Average rows as printed.
+PAPER_MULTICLASS: dict[str, tuple[tuple[float, float], ...]] = {
+    "nn": ((0.56, 0.49), (0.52, 0.49), (0.57, 0.51), (0.56, 0.51), (0.57, 0.51)),
+    "svm": ((0.7, 0.65), (0.73, 0.66), (0.70, 0.66), (0.70, 0.65), (0.67, 0.63)),
+}
+PAPER_MULTICLASS_AVERAGE: dict[str, tuple[float, float]] = {"nn": (0.56, 0.5), "svm": (0.7, 0.65)}
+PAPER_MULTICLASS_TABLE: dict[str, str] = {"nn": "Table IV (nearest-neighbour)", "svm": "Table V (SVM)"}
+
+
+def multiclass_table(detectors: Mapping[str, Sequence[Mapping[str, Any]]], family: str) -> str:
+    """Tables IV / V: per fold the multi-class and the binary lead time beside the paper's, with our rates and TLTs."""
+    key = paper_key(family) or ""
+    multi = pd.DataFrame(list(detectors.get(f"multiclass-{family}", [])))
+    binary = pd.DataFrame(list(detectors.get(family, [])))
+    paper = PAPER_MULTICLASS.get(key, ())
+    lines = ["| Fold | multi-class lead (s) | paper | binary lead (s) | paper | multi-class FPR / FNR "
+             "| binary FPR / FNR | TLT abrupt / incipient (s) | binary TLT (s) |", "|" + "---|" * 9]
+
+    def pick(frame: pd.DataFrame, k: int) -> Any:
+        return frame[frame["fold"] == k].iloc[0] if len(frame) and (frame["fold"] == k).any() else None
+
+    def rates(f: Any) -> str:
+        return "–" if f is None else f"{_fmt(f['fpr'], 3)} / {_fmt(f['fnr'], 3)}"
+
+    n_folds = max(len(multi), len(binary), len(paper))
+    for k in range(1, n_folds + 1):
+        m, b = pick(multi, k), pick(binary, k)
+        p = paper[k - 1] if k <= len(paper) else (None, None)
+        tlts = ("–" if m is None else
+                f"{_fmt(m['training_lead_time_abrupt'])} / {_fmt(m['training_lead_time_incipient'])}")
+        lines.append(f"| {k} | {_fmt(None if m is None else m['mean_lead_time'])} | {_fmt(p[0])} "
+                     f"| {_fmt(None if b is None else b['mean_lead_time'])} | {_fmt(p[1])} | {rates(m)} | {rates(b)} "
+                     f"| {tlts} | {_fmt(None if b is None else b['training_lead_time'])} |")
+    avg = PAPER_MULTICLASS_AVERAGE.get(key, (None, None))
+
+    def mean(frame: pd.DataFrame, column: str) -> float | None:
+        return float(frame[column].mean()) if len(frame) else None
+
+    m_rates = f"{_fmt(mean(multi, 'fpr'), 3)} / {_fmt(mean(multi, 'fnr'), 3)}"
+    b_rates = f"{_fmt(mean(binary, 'fpr'), 3)} / {_fmt(mean(binary, 'fnr'), 3)}"
+    lines.append(f"| **Average** | {_fmt(mean(multi, 'mean_lead_time'))} | {_fmt(avg[0])} "
+                 f"| {_fmt(mean(binary, 'mean_lead_time'))} | {_fmt(avg[1])} | {m_rates} | {b_rates} "
+                 f"| {_fmt(mean(multi, 'training_lead_time_abrupt'))} / "
+                 f"{_fmt(mean(multi, 'training_lead_time_incipient'))} | {_fmt(mean(binary, 'training_lead_time'))} |")
+    return "\n".join(lines)
+
+
+def features_table(per_fold: Mapping[Any, Mapping[str, Sequence[str]]]) -> str:
+    """Table III: the paper's selected features, then each fold's abrupt and incipient features."""
+    lines = ["| | incipient-fault features | abrupt-fault features |", "|---|---|---|",
+             f"| paper | {', '.join(PAPER_SFS_FEATURES['incipient'])} | {', '.join(PAPER_SFS_FEATURES['abrupt'])} |"]
+    for fold, f in per_fold.items():
+        lines.append(f"| fold {fold} | {', '.join(f['incipient'])} | {', '.join(f['abrupt'])} |")
+    return "\n".join(lines)
+
+
+def identifier_table(summary: Mapping[str, Mapping[str, Any]]) -> str:
+    """The identifier per composite: accuracy and the delay on abrupt faults (the paper: 0.07 s, 3 samples)."""
+    lines = ["| composite | val accuracy | test accuracy | delay mean (s) | delay max (s) | delay mean (samples) "
+             "| delay max (samples) | abrupt missed / early | incipient switched |", "|" + "---|" * 9]
+    for name, s in summary.items():
+        lines.append(f"| {name} | {_fmt(s['val_accuracy'], 4)} | {_fmt(s['test_accuracy'], 4)} "
+                     f"| {_fmt(s['delay_mean_s'], 3)} | {_fmt(s['delay_max_s'], 3)} | {_fmt(s['delay_mean_samples'])} "
+                     f"| {s['delay_max_samples']} | {s['n_abrupt_missed']} / {s['n_abrupt_early']} "
+                     f"| {s['n_incipient_switched']} of {s['n_incipient']} |")
+    lines.append("| paper (SVM identifier) | – | – | 0.07 | – | 3 | – | – | – |")
+    return "\n".join(lines)
+
+
+def multiclass_markdown(results: Mapping[str, Any]) -> str:
+    """The multi-class section of results.md (Tables III-V and the identifier), from results.json's dict."""
+    detectors = {name: entry["folds"] for name, entry in results["detectors"].items()}
+    families = [d for d in detectors if f"multiclass-{d}" in detectors]
+    parts = ["## Multi-class detection (Section IV)", ""]
+    for family in families:
+        key = paper_key(family)
+        label = f" -- compare {PAPER_MULTICLASS_TABLE[key]}" if key in PAPER_MULTICLASS_TABLE else ""
+        parts += [f"### multiclass-{family} vs {family}{label}", "", multiclass_table(detectors, family), ""]
+    parts += ["### Fault-type identifier", "", identifier_table(results["identifier"]), ""]
+    per_fold = {fold: f for fold, f in results["multiclass"]["features"].items()}
+    parts += [f"### Features of the detectors (selection: {results['multiclass']['selection']}) -- compare Table III",
+              "", features_table(per_fold), ""]
+    return "\n".join(parts)
+
+
 # ----------------------------------------------------------------------------- figures
 def choose_trajectories(predictions: pd.DataFrame, n: int = 6, *, seed: int = 0) -> list[int]:
     """Up to n test trajectories for a decision plot: half falling (TP first), half safe, seeded."""

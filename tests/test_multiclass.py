@@ -310,3 +310,18 @@ def test_cli_multiclass_with_feature_selection(tmp_path_factory, request):
     assert "Table IV" in md and "Table V" in md and "Table III" in md
     assert len(list((run_dir / "models").glob("multiclass-*_fold*_*.skops"))) == 12
     assert "multiclass-svm identifier: test accuracy" in result.stdout
+
+
+def test_features_group_keeps_the_defaults(compose_config):
+    """The ``features`` config group: default everywhere, ``features=sfs`` only switches the selection on."""
+    from omegaconf import OmegaConf
+
+    from falldet.learn.features import FEATURES_MAIN
+
+    for experiment in ("abrupt", "incipient", "both", "multiclass"):
+        cfg = OmegaConf.to_object(compose_config(f"+experiment={experiment}"))
+        assert tuple(cfg.features.names) == FEATURES_MAIN and cfg.features.n_window == 10
+        assert cfg.features.selection == "none" and cfg.job == experiment
+    sfs = OmegaConf.to_object(compose_config("+experiment=multiclass", "features=sfs"))
+    assert sfs.features.selection == "sfs" and tuple(sfs.features.names) == FEATURES_MAIN
+    assert (sfs.features.sfs.n_abrupt, sfs.features.sfs.n_incipient) == (6, 4)

@@ -225,11 +225,12 @@ def relevance_table(
 
 def summary_lines(evaluations: dict[str, Evaluation]) -> list[str]:
     """One line per detector: fold-mean FPR, FNR, early-alarm rate, lead time and TLT."""
-    lines = [f"{'detector':<10}{'FPR':>8}{'FNR':>8}{'early':>8}{'lead (s)':>10}{'TLT (s)':>9}  feasible"]
+    width = max([10] + [len(name) + 1 for name in evaluations])
+    lines = [f"{'detector':<{width}}{'FPR':>8}{'FNR':>8}{'early':>8}{'lead (s)':>10}{'TLT (s)':>9}  feasible"]
     for name, ev in evaluations.items():
         s = ev.summary
         lines.append(
-            f"{name:<10}{s.fpr:>8.3f}{s.fnr:>8.3f}{s.early_alarm_rate:>8.3f}"
+            f"{name:<{width}}{s.fpr:>8.3f}{s.fnr:>8.3f}{s.early_alarm_rate:>8.3f}"
             f"{s.mean_lead_time:>10.3f}{s.training_lead_time:>9.2f}  {'yes' if s.all_feasible else 'no'}"
         )
     return lines

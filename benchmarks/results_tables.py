@@ -6,7 +6,8 @@ Usage::
 
 Prints the markdown of :func:`falldet.experiments.report.results_markdown` over the runs (one
 column group per experiment, the paper's numbers beside ours), then per run the data
-set, wall time (timings.json) and per-detector early-alarm / feasibility counts.
+set, wall time (timings.json) and per-detector early-alarm / feasibility counts, and each run's
+oracle / baseline table.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import argparse
 import json
 from pathlib import Path
 
-from falldet.experiments.report import comparison_table, lead_time_table
+from falldet.experiments.report import bounds_table, comparison_table, lead_time_table
 
 
 def main() -> None:
@@ -23,9 +24,11 @@ def main() -> None:
     parser.add_argument("runs", nargs="+", type=Path)
     args = parser.parse_args()
     results: dict[str, dict[str, list]] = {}
-    lines = []
+    lines, bounds = [], []
     for run in args.runs:
         r = json.loads((run / "results.json").read_text())
+        if "oracle" in r:
+            bounds.append(f"\n### {r['experiment']}\n\n{bounds_table(r)}")
         t = json.loads((run / "timings.json").read_text())
         results[r["experiment"]] = {name: entry["folds"] for name, entry in r["detectors"].items()}
         lines.append(f"- `{r['experiment']}`: {run}, data set `{Path(r['dataset']).name}`, "
@@ -37,6 +40,9 @@ def main() -> None:
     for detector in detectors:
         print(f"\n## {detector}\n")
         print(lead_time_table(results, detector))
+    if bounds:
+        print("\n## Honest bounds: the oracle and the one-feature baseline")
+        print("\n".join(bounds))
     print("\n## Runs\n")
     print("\n".join(lines))
 

@@ -11,7 +11,7 @@ from conftest_learning import FEATURES, make_dataset
 from sklearn.utils.estimator_checks import check_param_validation, parametrize_with_checks
 
 from falldet.learn.config import EvalConfig
-from falldet.learn.detectors import OnlineDetector, SVMDetector, WardEffortDetector
+from falldet.learn.detectors import OnlineDetector, SVMDetector, ThresholdDetector, WardEffortDetector
 from falldet.learn.detectors.ward import distance_correlation_matrix, regularized_inverse
 from falldet.learn.evaluation import prepare_windows
 from falldet.learn.labels import window_labels
@@ -21,12 +21,13 @@ from falldet.learn.metrics import declaration_index, faulty_from_decision
 # --------------------------------------------------------------------------- scikit-learn conformance
 # Default parameters. Ward's default n_window=None makes each column one sample of one feature, so the
 # checks' arbitrary widths are valid windows; the experiments pass n_window=10.
-@parametrize_with_checks([WardEffortDetector(), SVMDetector()])
+@parametrize_with_checks([WardEffortDetector(), SVMDetector(), ThresholdDetector()])
 def test_sklearn_compatible(estimator, check):
     check(estimator)
 
 
-@pytest.mark.parametrize("estimator", [WardEffortDetector(), SVMDetector()], ids=["ward", "svm"])
+@pytest.mark.parametrize("estimator", [WardEffortDetector(), SVMDetector(), ThresholdDetector()],
+                         ids=["ward", "svm", "threshold"])
 def test_parameter_constraints_cover_every_parameter_and_fit_enforces_them(estimator):
     """scikit-learn's own check (not part of check_estimator): every parameter has a constraint, and fit
     raises InvalidParameterError on a value of a wrong type or out of range, for each parameter."""

@@ -93,17 +93,18 @@ def test_small_configuration_writes_everything_in_time(small_run, workdir) -> No
     assert d.parent == workdir / "outputs" / "abrupt"  # relative to the working directory
     for name in ("results.json", "results.md", "predictions.parquet", "decisions.parquet", "timings.json",
                  "feature_relevance.csv", "tlt_search.csv", "decisions_svm.png", "decisions_ward.png",
-                 "lead_time_histogram.png", ".hydra/config.yaml"):
+                 "decisions_threshold.png", "lead_time_histogram.png", ".hydra/config.yaml"):
         assert (d / name).is_file(), name
     for png in d.glob("*.png"):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
     assert sorted(p.name for p in (d / "models").iterdir()) == [
-        "svm_fold1.skops", "svm_fold2.skops", "ward_fold1.skops", "ward_fold2.skops"]
+        "svm_fold1.skops", "svm_fold2.skops", "threshold_fold1.skops", "threshold_fold2.skops",
+        "ward_fold1.skops", "ward_fold2.skops"]
     assert small_run["wall"] < 120, f"the small configuration took {small_run['wall']:.0f} s"
-    # The printed summary: a header, one line per detector, the run dir.
+    # The printed summary: a header, one line per detector, the oracle, the run dir.
     lines = small_run["stdout"].strip().splitlines()
-    assert lines[-4].split()[:3] == ["detector", "FPR", "FNR"]
-    assert [line.split()[0] for line in lines[-3:-1]] == ["svm", "ward"]
+    assert lines[-6].split()[:3] == ["detector", "FPR", "FNR"]
+    assert [line.split()[0] for line in lines[-5:-1]] == ["svm", "ward", "threshold", "oracle"]
 
 
 def test_results_json_schema(small_run) -> None:
@@ -113,7 +114,7 @@ def test_results_json_schema(small_run) -> None:
     trajectories, _ = read_dataset(Path(r["dataset"]))
     assert set(trajectories["fault_type"]) == {"abrupt", "incipient"}  # one cached data set serves all experiments
     assert r["n_trajectories"] == (trajectories["fault_type"] == "abrupt").sum() == 40
-    assert set(r["detectors"]) == {"svm", "ward"}
+    assert set(r["detectors"]) == {"svm", "ward", "threshold"}
     for entry in r["detectors"].values():
         assert [f["fold"] for f in entry["folds"]] == [1, 2]
         for fold in entry["folds"]:
@@ -124,6 +125,32 @@ def test_results_json_schema(small_run) -> None:
                 assert 0 <= fold[rate] <= 1
         assert SUMMARY_KEYS <= set(entry["summary"])
         assert entry["config"]["n_folds"] == 2 and entry["config"]["tlt_step"] == 0.3
+
+
+def test_no_detector_leads_the_oracle(small_run) -> None:
+    """The oracle (declaring at the first sample at or after the onset) bounds every true positive's lead."""
+    r = small_run["results"]
+    trajectories, samples = read_dataset(Path(r["dataset"]))
+    falls = trajectories[trajectories["fell"] & (trajectories["fault_type"] == "abrupt")].set_index("trajectory_id")
+    # the oracle written out independently: t_fall minus the first logged sample at or after the onset
+    first = {tid: samples.loc[(samples["trajectory_id"] == tid) & (samples["t"] >= row.onset), "t"].min()
+             for tid, row in falls.iterrows()}
+    bound = pd.Series({tid: falls.at[tid, "t_fall"] - t for tid, t in first.items()})
+    predictions = pd.read_parquet(small_run["dir"] / "predictions.parquet")
+    tp = predictions[predictions["outcome"] == "TP"]
+    assert len(tp) and (tp["t_fall"] - tp["t_declare"] <= bound.reindex(tp["trajectory_id"]).to_numpy() + 1e-9).all()
+    oracle = r["oracle"]
+    tested = predictions[predictions["detector"] == "svm"]
+    for fold in oracle["folds"]:
+        ids = tested.loc[(tested["fold"] == fold["fold"]) & tested["fell"], "trajectory_id"]
+        assert fold["mean_lead_time"] == pytest.approx(bound.reindex(ids).mean(), abs=1e-12)
+    assert oracle["mean_lead_time"] == pytest.approx(np.mean([f["mean_lead_time"] for f in oracle["folds"]]))
+    for name, entry in r["detectors"].items():
+        assert entry["summary"]["mean_lead_time"] <= oracle["mean_lead_time"] + 1e-9
+        assert oracle["lead_fraction"][name] == pytest.approx(entry["summary"]["mean_lead_time"]
+                                                              / oracle["mean_lead_time"])
+    assert r["baseline"]["detector"] == "threshold" and set(r["baseline"]["beaten_by"]) == {"svm", "ward"}
+    assert "## Honest bounds" in (small_run["dir"] / "results.md").read_text()
 
 
 def _outcome(row: pd.Series) -> str:

@@ -39,6 +39,13 @@ class WardConfig:
 
 
 @dataclass
+class ThresholdConfig:
+    """The one-feature baseline (``falldet.learn.detectors.ThresholdDetector``)."""
+
+    span: int = 3  # samples over which the feature's change is taken (0.09 s at the 0.03 s period)
+
+
+@dataclass
 class RunConfig(ScenarioConfig):
     """The whole app config: the scenario, data set, learning settings, and which job to run."""
 
@@ -48,7 +55,8 @@ class RunConfig(ScenarioConfig):
     eval: EvalConfig = field(default_factory=EvalConfig)  # the evaluation's own config, used as is
     svm: SVMConfig = field(default_factory=SVMConfig)
     ward: WardConfig = field(default_factory=WardConfig)
-    detectors: list[str] = field(default_factory=lambda: ["svm", "ward"])
+    threshold: ThresholdConfig = field(default_factory=ThresholdConfig)
+    detectors: list[str] = field(default_factory=lambda: ["svm", "ward", "threshold"])
     fault_types: list[str] = field(default_factory=lambda: ["abrupt", "incipient"])  # trajectories an experiment uses
 
     def scenario(self) -> ScenarioConfig:

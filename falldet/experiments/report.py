@@ -119,6 +119,39 @@ def comparison_table(results: Mapping[str, Mapping[str, Sequence[Mapping[str, An
     return "\n".join(lines)
 
 
+def bounds_table(results_json: Mapping[str, Any]) -> str:
+    """Markdown: each detector's lead beside the oracle's, as a fraction of it, and whether it beats the baseline.
+
+    ``results_json`` is a run's results.json content (``detectors``, ``oracle`` and, when
+    the baseline ran, ``baseline``).
+    """
+    oracle = results_json["oracle"]
+    baseline = results_json.get("baseline", {})
+    beaten = baseline.get("beaten_by", {})
+    lines = [
+        f"| Detector | lead (s) | of the oracle | FPR | FNR | beats `{baseline.get('detector', '-')}` |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, entry in results_json["detectors"].items():
+        summary = entry["summary"]
+        verdict = "(the baseline)" if name == baseline.get("detector") else (
+            "yes" if beaten.get(name) else "**no**" if name in beaten else "–")
+        lines.append(f"| {name} | {_fmt(summary['mean_lead_time'])} | {_fmt(oracle['lead_fraction'].get(name))} | "
+                     f"{_fmt(summary['fpr'], 3)} | {_fmt(summary['fnr'], 3)} | {verdict} |")
+    lines.append(f"| oracle | {_fmt(oracle['mean_lead_time'])} | 1.00 | 0.000 | 0.000 | |")
+    return "\n".join(lines)
+
+
+BOUNDS_NOTE = """\
+The oracle declares every fall at the first sample at or after the fault's onset: no detector
+can be earlier without an early alarm, so its lead time (t_fall minus that sample, mean over the
+falling test trajectories of each fold, then over folds) bounds every detector's. `threshold` is
+the one-feature baseline: the change of one feature over the last few samples of a window,
+thresholded just beyond its safe training extreme and tuned by the same training-lead-time search
+under the same FPR / FNR bounds. A detector beats it when its mean lead is longer at no worse FPR
+and FNR; where it does not, the table says **no**."""
+
+
 DEFINITIONS = """\
 Trajectory level, on the test sets: a falling trajectory is a true positive when the first
 declaration (n_monitor consecutive faulty windows) comes before the fall and, for an abrupt fault, at
@@ -136,8 +169,10 @@ def results_markdown(
     title: str = "Fall prediction results",
     notes: str | None = None,
     figures: Sequence[str | Path] = (),
+    bounds: Mapping[str, Any] | None = None,
 ) -> str:
-    """The whole results.md text: summary, one Table I/II-style table per detector, definitions, figures."""
+    """The whole results.md text: summary, honest bounds (``bounds``: the run's results.json, when given),
+    one Table I/II-style table per detector, definitions, figures."""
     detectors: list[str] = []
     for per_detector in results.values():
         detectors += [d for d in per_detector if d not in detectors]
@@ -147,6 +182,9 @@ def results_markdown(
     if notes:
         parts += [notes.strip(), ""]
     parts += ["## Summary (fold averages)", "", comparison_table(results), ""]
+    if bounds is not None and "oracle" in bounds:
+        parts += ["## Honest bounds: the oracle and the one-feature baseline", "", bounds_table(bounds), "",
+                  BOUNDS_NOTE, ""]
     for detector in detectors:
         key = paper_key(detector)
         label = f" -- compare {PAPER_TABLE[key]}" if key else ""

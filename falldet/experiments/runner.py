@@ -39,7 +39,8 @@ from tqdm import tqdm
 from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.config import RunConfig
 from falldet.experiments.report import plot_decisions, plot_lead_time_histogram, write_results_md
-from falldet.learn.detectors import SVMDetector, WardEffortDetector
+from falldet.learn.bounds import beats, oracle_lead_times, oracle_summary
+from falldet.learn.detectors import SVMDetector, ThresholdDetector, WardEffortDetector
 from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
 from falldet.learn.features import FEATURES_ALL, compute_features, feature_relevance
 from falldet.learn.splits import split_folds
@@ -53,17 +54,22 @@ EXPERIMENT_FAULT_TYPES: dict[str, tuple[str, ...]] = {
     "incipient": ("incipient",),
     "both": ("abrupt", "incipient"),
 }
-DETECTOR_CLASSES: dict[str, type[SVMDetector | WardEffortDetector]] = {"svm": SVMDetector, "ward": WardEffortDetector}
+DETECTOR_CLASSES: dict[str, type[SVMDetector | WardEffortDetector | ThresholdDetector]] = {
+    "svm": SVMDetector, "ward": WardEffortDetector, "threshold": ThresholdDetector}
+#: The one-feature baseline the paper's detectors are compared with (``results.json["baseline"]``).
+BASELINE = "threshold"
 DETECTORS: tuple[str, ...] = tuple(DETECTOR_CLASSES)
 #: Each detector parameter the run config sets, and its key there (the detector's group, or a shared setting).
 DETECTOR_SETTINGS: dict[str, dict[str, str]] = {
     "svm": {"C": "svm.C", "gamma": "svm.gamma"},
     "ward": {"n_window": "features.n_window", "ridge": "ward.ridge", "max_dcor_samples": "ward.max_dcor_samples",
              "random_state": "eval.seed"},
+    "threshold": {"n_window": "features.n_window", "span": "threshold.span"},
 }
 #: The only types a saved model may contain beyond skops' defaults (see :func:`load_model`).
 TRUSTED_MODEL_TYPES: frozenset[str] = frozenset(
-    {"falldet.learn.detectors.svm.SVMDetector", "falldet.learn.detectors.ward.WardEffortDetector"}
+    {"falldet.learn.detectors.svm.SVMDetector", "falldet.learn.detectors.ward.WardEffortDetector",
+     "falldet.learn.detectors.threshold.ThresholdDetector"}
 )
 #: dcor of the relevance table on at most this many samples (seeded subsample): O(n log n) per feature.
 MAX_RELEVANCE_SAMPLES = 20_000
@@ -222,15 +228,18 @@ def relevance_table(
     return table.assign(in_detectors=table["feature"].isin(selected), n_samples=len(rows), n_samples_total=n_total)
 
 
-def summary_lines(evaluations: dict[str, Evaluation]) -> list[str]:
-    """One line per detector: fold-mean FPR, FNR, early-alarm rate, lead time and TLT."""
-    lines = [f"{'detector':<10}{'FPR':>8}{'FNR':>8}{'early':>8}{'lead (s)':>10}{'TLT (s)':>9}  feasible"]
+def summary_lines(evaluations: dict[str, Evaluation], oracle: dict[str, Any]) -> list[str]:
+    """One line per detector (fold-mean FPR, FNR, early-alarm rate, lead time, its fraction of the oracle's, TLT),
+    then the oracle's lead time."""
+    bound = oracle["mean_lead_time"]
+    lines = [f"{'detector':<10}{'FPR':>8}{'FNR':>8}{'early':>8}{'lead (s)':>10}{'/oracle':>9}{'TLT (s)':>9}  feasible"]
     for name, ev in evaluations.items():
         s = ev.summary
         lines.append(
-            f"{name:<10}{s.fpr:>8.3f}{s.fnr:>8.3f}{s.early_alarm_rate:>8.3f}"
-            f"{s.mean_lead_time:>10.3f}{s.training_lead_time:>9.2f}  {'yes' if s.all_feasible else 'no'}"
+            f"{name:<10}{s.fpr:>8.3f}{s.fnr:>8.3f}{s.early_alarm_rate:>8.3f}{s.mean_lead_time:>10.3f}"
+            f"{s.mean_lead_time / bound:>9.2f}{s.training_lead_time:>9.2f}  {'yes' if s.all_feasible else 'no'}"
         )
+    lines.append(f"{'oracle':<10}{'':>24}{bound:>10.3f}{1.0:>9.2f}   (first sample at or after the onset)")
     return lines
 
 
@@ -261,6 +270,7 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
     log.info("%d windows of %d samples x %d features", len(windows), windows.n_window, windows.n_features)
 
     folds = split_folds(trajectories, ecfg.n_folds, val_fraction=ecfg.val_fraction, seed=ecfg.seed)
+    oracle = oracle_summary(oracle_lead_times(features_df, trajectories), folds)
     evaluations: dict[str, Evaluation] = {}
     detector_timings: dict[str, Any] = {}
     for name in tqdm(list(cfg.detectors), desc="detectors", unit="detector"):
@@ -273,14 +283,14 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
                                   "folds": [t.to_dict() for t in evaluations[name].timings]}
 
     with timings.stage("write"):
-        results = write_outputs(cfg, run_dir, directory, trajectories, evaluations)
+        results = write_outputs(cfg, run_dir, directory, trajectories, evaluations, oracle)
     timings.stages["total"] = time.perf_counter() - start
     write_json(
         {"stages": timings.stages, "detectors": detector_timings, "n_windows": len(windows),
          "n_trajectories": len(trajectories)},
         run_dir / "timings.json",
     )
-    for line in summary_lines(evaluations):
+    for line in summary_lines(evaluations, oracle):
         print(line)
     print(f"run dir: {run_dir.resolve()}")
     return results
@@ -292,6 +302,7 @@ def write_outputs(
     dataset_dir: Path,
     trajectories: pd.DataFrame,
     evaluations: dict[str, Evaluation],
+    oracle: dict[str, Any],
 ) -> dict[str, Any]:
     """results.json, results.md, predictions / decisions / TLT-search tables, figures and models."""
     results = {
@@ -301,9 +312,15 @@ def write_outputs(
         "n_trajectories": int(len(trajectories)),
         "n_fell": int(trajectories["fell"].sum()),
         "detectors": {name: ev.to_dict() for name, ev in evaluations.items()},
+        "oracle": honest_bounds(evaluations, oracle),
         "svm": asdict(cfg.svm),
         "ward": asdict(cfg.ward),
+        "threshold": asdict(cfg.threshold),
     }
+    if BASELINE in evaluations:
+        baseline = evaluations[BASELINE].summary.to_dict()
+        results["baseline"] = {"detector": BASELINE, "beaten_by": {
+            name: beats(ev.summary.to_dict(), baseline) for name, ev in evaluations.items() if name != BASELINE}}
     write_json(results, run_dir / "results.json")
 
     predictions = pd.concat([ev.predictions for ev in evaluations.values()], ignore_index=True)
@@ -339,8 +356,17 @@ def write_outputs(
         title=f"Fall prediction results: {cfg.job}",
         notes=notes,
         figures=figures,
+        bounds=results,
     )
     return results
+
+
+def honest_bounds(evaluations: dict[str, Evaluation], oracle: dict[str, Any]) -> dict[str, Any]:
+    """The oracle summary with each detector's mean lead as a fraction of the oracle's (fold means)."""
+    bound = oracle["mean_lead_time"]
+    fraction = {name: ev.summary.mean_lead_time / bound if bound > 0 else float("nan")
+                for name, ev in evaluations.items()}
+    return oracle | {"lead_fraction": fraction}
 
 
 __all__ = [

@@ -6,6 +6,7 @@ Sign convention shared by all: ``decision_function > 0`` means safe (label +1,
 
 from falldet.learn.detectors.online import OnlineDetector
 from falldet.learn.detectors.svm import SVMDetector
+from falldet.learn.detectors.threshold import ThresholdDetector
 from falldet.learn.detectors.ward import WardEffortDetector
 
-__all__ = ["OnlineDetector", "SVMDetector", "WardEffortDetector"]
+__all__ = ["OnlineDetector", "SVMDetector", "ThresholdDetector", "WardEffortDetector"]

@@ -273,7 +273,7 @@ def test_results_md_has_the_paper_beside_ours(small_run) -> None:
 
 def test_bad_detector_name_is_a_clear_error(compose_config, tmp_path) -> None:
     cfg = compose_config("+experiment=abrupt", "detectors=[svm,knn]", f"dataset.root={tmp_path / 'datasets'}")
-    with pytest.raises(ConfigError, match=re.escape("detectors must be a non-empty list of ['svm', 'ward']")):
+    with pytest.raises(ConfigError, match=re.escape("detectors must be a non-empty list of ['svm', 'ward', 'threshold']")):
         JOBS[cfg.job](OmegaConf.to_object(cfg), OmegaConf.to_yaml(cfg), tmp_path / "run")
     assert not (tmp_path / "datasets").exists()  # refused before any simulation
 
@@ -333,7 +333,7 @@ def test_tlt_sweep_with_joblib_writes_the_summary(small_run, workdir) -> None:
     [sweep] = list((workdir / "outputs" / "multirun" / "abrupt").iterdir())
     table = pd.read_csv(sweep / "sweep_summary.csv")
     assert (sweep / "sweep_summary.png").read_bytes()[:4] == b"\x89PNG"
-    assert len(table) == 4 and set(table["detector"]) == {"svm", "ward"}
+    assert len(table) == 6 and set(table["detector"]) == {"svm", "ward", "threshold"}
     assert sorted(table["training_lead_time"].unique()) == [0.0, 0.6]
     for job in ("0", "1"):
         hydra_cfg = (sweep / job / ".hydra" / "hydra.yaml").read_text()

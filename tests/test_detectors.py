@@ -204,3 +204,28 @@ def test_online_time_per_sample(trained, name, budget):
         online.update(x)
         times.append(time.perf_counter() - t0)
     assert np.median(times[20:]) < 2 * budget
+
+
+def collinear_windows(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Windows of two features x and 1 - x (as toe_minus_com_x and p_com_x with the foot still): R is singular."""
+    x = np.cumsum(rng.normal(0.0, 0.01, size=(n, 10)), axis=1)
+    return np.stack([x, 1.0 - x], axis=2).reshape(n, 20)
+
+
+def test_a_singular_r_puts_the_effort_on_one_direction_unless_the_floor_is_relative():
+    rng = np.random.default_rng(3)
+    X = np.vstack([collinear_windows(rng, 200), collinear_windows(rng, 50) * 3.0])
+    y = np.r_[np.ones(200), -np.ones(50)]
+    absolute = WardEffortDetector(n_window=10, random_state=0).fit(X, y)
+    np.testing.assert_allclose(absolute.correlation_, 1.0, atol=1e-9)  # distance correlation 1: singular R
+    weights, shares = absolute.effort_shares(X)
+    np.testing.assert_allclose(shares.sum(axis=1), 1.0)
+    assert weights.max() / weights.min() > 1e5  # the 1e-6 floor: the null direction weighs a million times more
+    assert np.median(shares[:, np.argmax(weights)]) > 0.999
+    relative = WardEffortDetector(n_window=10, floor="relative", ridge=0.01, random_state=0).fit(X, y)
+    weights, _ = relative.effort_shares(X)
+    assert weights.max() / weights.min() == pytest.approx(100.0)  # condition number bounded by 1 / ridge
+    # the effort is E = n_A/(n_A+1) d^T P d whatever the floor; check against the closed form
+    w = X.reshape(-1, 10, 2)
+    d = (w[:, -1] - w[:, :-1].mean(axis=1)) * relative.scale_
+    np.testing.assert_allclose(relative.effort(X), 0.9 * np.einsum("ni,ij,nj->n", d, relative.precision_, d))

@@ -35,6 +35,7 @@ class SVMConfig:
 @dataclass
 class WardConfig:
     ridge: float = 1e-6
+    floor: str = "absolute"  # absolute | relative: R's eigenvalue floor is ridge, or ridge x its largest (docs/results.md)
     max_dcor_samples: int = 3000
 
 

@@ -62,7 +62,8 @@ DETECTORS: tuple[str, ...] = tuple(DETECTOR_CLASSES)
 #: Each detector parameter the run config sets, and its key there (the detector's group, or a shared setting).
 DETECTOR_SETTINGS: dict[str, dict[str, str]] = {
     "svm": {"C": "svm.C", "gamma": "svm.gamma"},
-    "ward": {"n_window": "features.n_window", "ridge": "ward.ridge", "max_dcor_samples": "ward.max_dcor_samples",
+    "ward": {"n_window": "features.n_window", "ridge": "ward.ridge", "floor": "ward.floor",
+             "max_dcor_samples": "ward.max_dcor_samples",
              "random_state": "eval.seed"},
     "threshold": {"n_window": "features.n_window", "span": "threshold.span"},
 }

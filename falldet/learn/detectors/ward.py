@@ -21,7 +21,7 @@ from numbers import Integral, Real
 
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin, _fit_context
-from sklearn.utils._param_validation import Interval
+from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.multiclass import check_classification_targets, type_of_target
 from sklearn.utils.validation import check_is_fitted, check_random_state, validate_data
 
@@ -45,14 +45,17 @@ def distance_correlation_matrix(samples: np.ndarray) -> np.ndarray:
     return r
 
 
-def regularized_inverse(r: np.ndarray, ridge: float) -> np.ndarray:
-    """Inverse of a symmetric matrix with its eigenvalues floored at ``ridge``.
+def regularized_inverse(r: np.ndarray, ridge: float, *, relative: bool = False) -> np.ndarray:
+    """Inverse of a symmetric matrix with its eigenvalues floored at ``ridge`` (times the largest, if ``relative``).
 
     A distance-correlation matrix is symmetric with a unit diagonal but need not be
-    positive definite; flooring the spectrum keeps the weighted distance a metric.
+    positive definite; flooring the spectrum keeps the weighted distance a metric. An
+    absolute floor (the paper-like default, 1e-6) lets a near-null direction of R weigh
+    up to 1e6 times the others; a relative floor bounds R's condition number by ``1 / ridge``.
     """
     eigval, eigvec = np.linalg.eigh(0.5 * (r + r.T))
-    eigval = np.maximum(eigval, ridge)
+    floor = ridge * eigval.max() if relative else ridge
+    eigval = np.maximum(eigval, floor)
     return (eigvec / eigval) @ eigvec.T
 
 
@@ -73,7 +76,16 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
         all data). Scaling is per feature, shared by all positions in the window, so
         that B and A stay comparable.
     ridge : float, default=1e-6
-        Eigenvalue floor of R before inversion.
+        Eigenvalue floor of R before inversion (see ``floor``).
+    floor : {"absolute", "relative"}, default="absolute"
+        ``"absolute"``: R's eigenvalues are floored at ``ridge`` (the default, closest to
+        the paper's plain inverse). ``"relative"``: at ``ridge`` times R's largest
+        eigenvalue, bounding its condition number. On the eq. (4) features R is singular
+        (``toe_minus_com_x`` and ``p_com_x``, ``L_cop_minus_L_com`` and ``v_com_x`` have
+        distance correlation 1 on safe data, a foot that does not move), so with the
+        absolute floor one null direction carries nearly all of the effort
+        (:meth:`effort_shares`); ``floor="relative", ridge=0.01`` weighs it at most 100
+        times the strongest direction.
     max_dcor_samples : int or None, default=None
         Compute R on at most this many randomly chosen safe samples (speed); None = all.
     random_state : int, Generator-compatible seed or None
@@ -84,6 +96,7 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
         "n_window": [Interval(Integral, 2, None, closed="left"), None],  # cluster A needs a sample besides B
         "scale": ["boolean"],
         "ridge": [Interval(Real, 0.0, None, closed="neither")],  # a floor of 0 would allow a singular R
+        "floor": [StrOptions({"absolute", "relative"})],
         "max_dcor_samples": [Interval(Integral, 2, None, closed="left"), None],  # dcor needs 2 samples
         "random_state": ["random_state"],
     }
@@ -94,12 +107,14 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
         *,
         scale: bool = True,
         ridge: float = 1e-6,
+        floor: str = "absolute",
         max_dcor_samples: int | None = None,
         random_state: int | None = None,
     ) -> None:
         self.n_window = n_window
         self.scale = scale
         self.ridge = ridge
+        self.floor = floor
         self.max_dcor_samples = max_dcor_samples
         self.random_state = random_state
 
@@ -158,7 +173,7 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
             rng = check_random_state(self.random_state)
             last = last[np.sort(rng.choice(last.shape[0], self.max_dcor_samples, replace=False))]
         self.correlation_ = distance_correlation_matrix(last)
-        self.precision_ = regularized_inverse(self.correlation_, self.ridge)
+        self.precision_ = regularized_inverse(self.correlation_, self.ridge, relative=self.floor == "relative")
         self.threshold_ = float(self._effort(w_safe).max())
         return self
 
@@ -167,6 +182,24 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
         check_is_fitted(self)
         X = validate_data(self, X, dtype=np.float64, reset=False)
         return self._effort(self._windows(X))
+
+    def effort_shares(self, X) -> tuple[np.ndarray, np.ndarray]:
+        """How the effort of each window splits over the eigendirections of the weight matrix.
+
+        Returns ``(eigenvalues, shares)``: the weight matrix ``precision_``'s eigenvalues
+        (ascending, i.e. R's floored eigenvalues inverted) and an (n, d) array whose rows
+        sum to 1, the share of each direction in the window's effort (rows of zero effort
+        are zero). A share near 1 on one direction means the detector watches one
+        combination of features only.
+        """
+        check_is_fitted(self)
+        X = validate_data(self, X, dtype=np.float64, reset=False)
+        w = self._windows(X)
+        diff = w[:, -1, :] - w[:, :-1, :].mean(axis=1)
+        eigval, eigvec = np.linalg.eigh(self.precision_)
+        terms = (diff @ eigvec) ** 2 * eigval
+        total = terms.sum(axis=1, keepdims=True)
+        return eigval, np.divide(terms, total, out=np.zeros_like(terms), where=total > 0)
 
     def decision_function(self, X) -> np.ndarray:
         """``threshold_ - E`` (up to one ulp, see module doc): > 0 safe, <= 0 faulty."""

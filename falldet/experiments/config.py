@@ -35,7 +35,8 @@ class SVMConfig:
 @dataclass
 class WardConfig:
     ridge: float = 1e-6
-    floor: str = "absolute"  # absolute | relative: R's eigenvalue floor is ridge, or ridge x its largest (docs/results.md)
+    #: absolute | relative: R's eigenvalue floor is ridge, or ridge times its largest eigenvalue (docs/results.md)
+    floor: str = "absolute"
     max_dcor_samples: int = 3000
 
 

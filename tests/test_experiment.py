@@ -349,3 +349,25 @@ def test_tlt_sweep_with_joblib_writes_the_summary(small_run, workdir) -> None:
             assert row["fpr"] == pytest.approx(np.mean([f["fpr"] for f in entry["folds"]]))
             assert row["fnr"] == pytest.approx(np.mean([f["fnr"] for f in entry["folds"]]))
             assert f"eval.training_lead_time={tlt}" in row["overrides"]
+
+
+def test_tradeoff_evaluates_each_fpr_bound_on_the_same_folds(small_run, workdir, compose_config, tmp_path) -> None:
+    """+experiment=tradeoff: a looser FPR bound never picks a smaller training lead time (same data and folds)."""
+    cfg = compose_config("+experiment=tradeoff", *SMALL, "eval.search=grid", f"dataset.root={workdir / 'datasets'}",
+                         "detectors=[threshold,ward]", "tradeoff.max_fpr=[0.0,0.5]")
+    run_dir = tmp_path / "tradeoff"
+    JOBS[cfg.job](OmegaConf.to_object(cfg), OmegaConf.to_yaml(cfg), run_dir)
+    table = pd.read_csv(run_dir / "tradeoff.csv")
+    assert sorted(zip(table["detector"], table["max_fpr"], strict=True)) == [
+        ("threshold", 0.0), ("threshold", 0.5), ("ward", 0.0), ("ward", 0.5)]
+    for _, group in table.groupby("detector"):
+        tlt = group.sort_values("max_fpr")["training_lead_time"].to_numpy()
+        assert tlt[1] >= tlt[0]
+    r = strict_json(run_dir / "results.json")
+    assert r["dataset"] == small_run["results"]["dataset"]  # the cached data set
+    assert r["oracle"]["mean_lead_time"] == pytest.approx(small_run["results"]["oracle"]["mean_lead_time"])
+    assert (run_dir / "tradeoff.png").read_bytes()[:4] == b"\x89PNG"
+    bad = compose_config("+experiment=tradeoff", *SMALL, f"dataset.root={workdir / 'datasets'}",
+                         "tradeoff.max_fpr=[1.5]")
+    with pytest.raises(ConfigError, match=re.escape("tradeoff.max_fpr must be a non-empty list of rates in [0, 1]")):
+        JOBS[bad.job](OmegaConf.to_object(bad), OmegaConf.to_yaml(bad), tmp_path / "bad")

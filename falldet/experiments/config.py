@@ -48,6 +48,13 @@ class ThresholdConfig:
 
 
 @dataclass
+class TradeoffConfig:
+    """``+experiment=tradeoff``: the FPR bounds (``eval.max_fpr`` values) to evaluate the detectors at."""
+
+    max_fpr: list[float] = field(default_factory=lambda: [0.0, 0.01, 0.02, 0.05, 0.1])
+
+
+@dataclass
 class RunConfig(ScenarioConfig):
     """The whole app config: the scenario, data set, learning settings, and which job to run."""
 
@@ -58,6 +65,7 @@ class RunConfig(ScenarioConfig):
     svm: SVMConfig = field(default_factory=SVMConfig)
     ward: WardConfig = field(default_factory=WardConfig)
     threshold: ThresholdConfig = field(default_factory=ThresholdConfig)
+    tradeoff: TradeoffConfig = field(default_factory=TradeoffConfig)
     detectors: list[str] = field(default_factory=lambda: ["svm", "ward", "threshold"])
     fault_types: list[str] = field(default_factory=lambda: ["abrupt", "incipient"])  # trajectories an experiment uses
 

@@ -66,6 +66,13 @@ def job_experiment(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     run_experiment(cfg, run_dir, config_yaml)
 
 
+def job_tradeoff(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """Lead time against false alarms: the detectors at each FPR bound of ``tradeoff.max_fpr``."""
+    from falldet.experiments.tradeoff import run_tradeoff
+
+    run_tradeoff(cfg, run_dir, config_yaml)
+
+
 JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
     "simulate": job_simulate,
     "dataset": job_dataset,
@@ -73,4 +80,5 @@ JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
     "abrupt": job_experiment,
     "incipient": job_experiment,
     "both": job_experiment,
+    "tradeoff": job_tradeoff,
 }

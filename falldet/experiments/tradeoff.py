@@ -1,0 +1,91 @@
+"""``+experiment=tradeoff``: how much lead time each false-alarm budget buys.
+
+The training-lead-time search picks the largest TLT whose detector meets ``eval.max_fpr``
+on train + validation; a looser bound admits a larger TLT and so, usually, a longer lead at
+the price of false alarms. This experiment reruns the same evaluation (same data, windows
+and folds) for each bound in ``tradeoff.max_fpr`` and writes, into the run directory:
+
+- ``tradeoff.csv``: one row per detector and bound: the bound, the achieved test FPR and
+  FNR, the mean lead time and the chosen TLT (fold means), and the oracle's lead;
+- ``tradeoff.png``: mean lead against the achieved FPR, one line per detector;
+- ``results.json``: ``{"experiment", "dataset", "fault_types", "oracle", "tradeoff": [rows]}``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from matplotlib.figure import Figure
+from tqdm import tqdm
+
+from falldet.errors import ConfigError
+from falldet.experiments.config import RunConfig
+from falldet.experiments.runner import check_config, load_dataset, make_detector, write_json
+from falldet.learn.bounds import oracle_lead_times, oracle_summary
+from falldet.learn.evaluation import evaluate_detector, prepare_windows
+from falldet.learn.features import compute_features
+from falldet.learn.splits import split_folds
+from falldet.model import Robot
+
+log = logging.getLogger(__name__)
+
+TRADEOFF_COLUMNS: tuple[str, ...] = (
+    "detector", "max_fpr", "fpr", "fnr", "mean_lead_time", "training_lead_time", "oracle_lead_time",
+)
+
+
+def run_tradeoff(cfg: RunConfig, run_dir: Path, config_yaml: str) -> pd.DataFrame:
+    """Evaluate every detector at every FPR bound of ``cfg.tradeoff.max_fpr``; write the table, plot and JSON."""
+    bounds = [float(b) for b in cfg.tradeoff.max_fpr]
+    if not bounds or any(not 0.0 <= b <= 1.0 for b in bounds):
+        raise ConfigError(f"tradeoff.max_fpr must be a non-empty list of rates in [0, 1], got {bounds}")
+    check_config(cfg)
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    directory, trajectories, samples = load_dataset(cfg, config_yaml)
+    features_df = compute_features(samples, Robot.from_urdf(cfg.robot.urdf or None))
+    windows = prepare_windows(features_df, trajectories, cfg.eval, feature_names=tuple(cfg.features.names),
+                              n_window=cfg.features.n_window)
+    folds = split_folds(trajectories, cfg.eval.n_folds, val_fraction=cfg.eval.val_fraction, seed=cfg.eval.seed)
+    oracle = oracle_summary(oracle_lead_times(features_df, trajectories), folds)
+    rows: list[dict[str, Any]] = []
+    for bound in tqdm(bounds, desc="FPR bounds", unit="bound"):
+        ecfg = dataclasses.replace(cfg.eval, max_fpr=bound)
+        for name in cfg.detectors:
+            evaluation = evaluate_detector(name, make_detector(name, cfg), windows, trajectories, ecfg, folds=folds)
+            summary = evaluation.summary
+            rows.append({"detector": name, "max_fpr": bound, "fpr": summary.fpr, "fnr": summary.fnr,
+                         "mean_lead_time": summary.mean_lead_time, "training_lead_time": summary.training_lead_time,
+                         "oracle_lead_time": oracle["mean_lead_time"]})
+            log.info("%s at max_fpr %.3f: fpr %.3f, lead %.3f s", name, bound, summary.fpr, summary.mean_lead_time)
+    table = pd.DataFrame(rows, columns=list(TRADEOFF_COLUMNS))
+    table.to_csv(run_dir / "tradeoff.csv", index=False)
+    plot_tradeoff(table, run_dir / "tradeoff.png")
+    write_json({"experiment": cfg.job, "dataset": str(directory.resolve()), "fault_types": list(cfg.fault_types),
+                "oracle": oracle, "tradeoff": rows}, run_dir / "results.json")
+    print(table.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    print(f"run dir: {run_dir.resolve()}")
+    return table
+
+
+def plot_tradeoff(table: pd.DataFrame, path: Path) -> Path:
+    """Mean lead time against the achieved test FPR, one line per detector, the oracle as a dashed line."""
+    fig = Figure(figsize=(6, 4), layout="constrained")
+    ax = fig.subplots()
+    for detector, group in table.groupby("detector", sort=False):
+        group = group.sort_values("max_fpr")
+        ax.plot(group["fpr"], group["mean_lead_time"], "o-", label=detector)
+        for row in group.itertuples():
+            ax.annotate(f"{row.max_fpr:g}", (row.fpr, row.mean_lead_time), fontsize=7, xytext=(3, 3),
+                        textcoords="offset points")
+    ax.axhline(float(table["oracle_lead_time"].iloc[0]), color="k", ls="--", lw=1, label="oracle")
+    ax.set(xlabel="achieved FPR (test, fold mean)", ylabel="mean lead time (s)",
+           title="lead time against false alarms (labels: eval.max_fpr)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=120)
+    return path

@@ -79,9 +79,11 @@ def plot_tradeoff(table: pd.DataFrame, path: Path) -> Path:
     for detector, group in table.groupby("detector", sort=False):
         group = group.sort_values("max_fpr")
         ax.plot(group["fpr"], group["mean_lead_time"], "o-", label=detector)
+        labels: dict[tuple[float, float], list[str]] = {}  # bounds that give the same point share one label
         for row in group.itertuples():
-            ax.annotate(f"{row.max_fpr:g}", (row.fpr, row.mean_lead_time), fontsize=7, xytext=(3, 3),
-                        textcoords="offset points")
+            labels.setdefault((row.fpr, row.mean_lead_time), []).append(f"{row.max_fpr:g}")
+        for point, bounds in labels.items():
+            ax.annotate(",".join(bounds), point, fontsize=7, xytext=(3, 3), textcoords="offset points")
     ax.axhline(float(table["oracle_lead_time"].iloc[0]), color="k", ls="--", lw=1, label="oracle")
     ax.set(xlabel="achieved FPR (test, fold mean)", ylabel="mean lead time (s)",
            title="lead time against false alarms (labels: eval.max_fpr)")

@@ -122,8 +122,8 @@ def center_of_pressure(
     CoP height. The vertical forces are clipped at zero (a contact cannot pull), so a
     noisy negative force does not push the CoP outside the foot.
     """
-    fh = np.clip(np.asarray(f_heel_z, dtype=float), 0.0, None)
-    ft = np.clip(np.asarray(f_toe_z, dtype=float), 0.0, None)
+    fh = np.maximum(np.asarray(f_heel_z, dtype=float), 0.0)  # np.maximum, not np.clip: cheaper per online sample
+    ft = np.maximum(np.asarray(f_toe_z, dtype=float), 0.0)
     total = fh + ft
     with np.errstate(invalid="ignore", divide="ignore"):
         cop = (np.asarray(heel_x) * fh + np.asarray(toe_x) * ft) / total

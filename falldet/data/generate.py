@@ -77,18 +77,24 @@ def simulate_to_dataset(cfg: ScenarioConfig, directory: Path, config_yaml: str) 
     return f"{traj.summary_line()}  ->  {directory}"
 
 
+def draw_scenario(scenario: ScenarioConfig, dataset: DatasetConfig, draw: FaultDraw) -> ScenarioConfig:
+    """The scenario of one data set trajectory: its fault and pre-push on the data set's horizon."""
+    cfg = copy.deepcopy(scenario)
+    cfg.fault.type, cfg.fault.magnitude, cfg.fault.onset = draw.fault_type, draw.magnitude, draw.onset
+    cfg.fault.duration = draw.duration
+    cfg.prepush.magnitude, cfg.prepush.onset = draw.prepush_magnitude, 0.0
+    cfg.prepush.duration = dataset.prepush_duration
+    cfg.sim.t_final = dataset.t_final
+    return cfg
+
+
 def _simulate_chunk(scenario: ScenarioConfig, dataset: DatasetConfig, draws: list[FaultDraw],
                     directory: Path, index: int) -> int:
     """Simulate one chunk and write it atomically (samples first; the trajectories file marks completion)."""
     robot = Robot.from_urdf(scenario.robot.urdf or None)
     rows, samples = [], []
     for draw in draws:
-        cfg = copy.deepcopy(scenario)
-        cfg.fault.type, cfg.fault.magnitude, cfg.fault.onset = draw.fault_type, draw.magnitude, draw.onset
-        cfg.fault.duration = draw.duration
-        cfg.prepush.magnitude, cfg.prepush.onset = draw.prepush_magnitude, 0.0
-        cfg.prepush.duration = dataset.prepush_duration
-        cfg.sim.t_final = dataset.t_final
+        cfg = draw_scenario(scenario, dataset, draw)
         traj = simulate(cfg, robot)
         rows.append(trajectory_row(cfg, traj, draw.trajectory_id, dataset.seed))
         s = traj.samples

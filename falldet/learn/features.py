@@ -65,6 +65,10 @@ FEATURES_ALL: tuple[str, ...] = FEATURES_MAIN + FEATURES_EXTRA + Q_NAMES + V_NAM
 REQUIRED_COLUMNS: tuple[str, ...] = ("trajectory_id", "t") + Q_NAMES + V_NAMES + ("f_heel_z", "f_toe_z", "contact_mode")
 
 
+#: Contact-mode codes as plain ints (an IntEnum member look-up costs a microsecond per online sample).
+_HEEL, _TOE, _FLIGHT = int(ContactMode.HEEL), int(ContactMode.TOE), int(ContactMode.FLIGHT)
+
+
 def _cross_y(ax: np.ndarray, az: np.ndarray, bx: np.ndarray, bz: np.ndarray) -> np.ndarray:
     """y component of the cross product of two vectors of the x-z plane."""
     return az * bx - ax * bz
@@ -116,27 +120,49 @@ def compute_features(samples: pd.DataFrame, robot: Robot | None = None, *, min_l
     if missing:
         raise DatasetError(f"samples table lacks columns {missing}")
     robot = robot if robot is not None else Robot.from_urdf()
-    q = samples[list(Q_NAMES)].to_numpy(dtype=float)
-    v = samples[list(V_NAMES)].to_numpy(dtype=float)
     mode = samples["contact_mode"].to_numpy()
-    k = kinematics(q, v, robot)
+    columns = feature_columns(
+        samples[list(Q_NAMES)].to_numpy(dtype=float),
+        samples[list(V_NAMES)].to_numpy(dtype=float),
+        samples["f_heel_z"].to_numpy(float),
+        samples["f_toe_z"].to_numpy(float),
+        mode,
+        robot,
+        min_load=min_load,
+    )
+    out = {"trajectory_id": samples["trajectory_id"].to_numpy(), "t": samples["t"].to_numpy(dtype=float),
+           "contact_mode": mode, **columns}
+    return pd.DataFrame(out, index=samples.index)
 
+
+def feature_columns(
+    q: np.ndarray,
+    v: np.ndarray,
+    f_heel_z: np.ndarray,
+    f_toe_z: np.ndarray,
+    mode: np.ndarray,
+    robot: Robot,
+    *,
+    min_load: float = 1e-6,
+) -> dict[str, np.ndarray]:
+    """Every feature of FEATURES_ALL for the rows of q, v (n, 6), the vertical ground forces and the contact modes.
+
+    The one implementation of the features: :func:`compute_features` (a table) and
+    :class:`SampleFeatures` (one sample at a time, online) both call it.
+    """
+    k = kinematics(q, v, robot)
     heel_x, heel_z, toe_x, toe_z = k["p_heel_x"], k["p_heel_z"], k["p_toe_x"], k["p_toe_z"]
     fmid_x, fmid_z = 0.5 * (heel_x + toe_x), 0.5 * (heel_z + toe_z)
-    cop_x = center_of_pressure(
-        heel_x, toe_x, samples["f_heel_z"].to_numpy(float), samples["f_toe_z"].to_numpy(float), min_load=min_load
-    )
+    cop_x = center_of_pressure(heel_x, toe_x, f_heel_z, f_toe_z, min_load=min_load)
     # CoP height: the same force-weighted blend of the contact points' heights (ground level when flat).
-    cop_z = center_of_pressure(
-        heel_z, toe_z, samples["f_heel_z"].to_numpy(float), samples["f_toe_z"].to_numpy(float), min_load=min_load
-    )
+    cop_z = center_of_pressure(heel_z, toe_z, f_heel_z, f_toe_z, min_load=min_load)
     loaded = np.isfinite(cop_x)
     contact_x = np.where(loaded, cop_x, fmid_x)
     contact_z = np.where(loaded, cop_z, fmid_z)
-    contact_x = np.select([mode == ContactMode.HEEL, mode == ContactMode.TOE], [heel_x, toe_x], contact_x)
-    contact_z = np.select([mode == ContactMode.HEEL, mode == ContactMode.TOE], [heel_z, toe_z], contact_z)
-    contact_x = np.where(mode == ContactMode.FLIGHT, fmid_x, contact_x)
-    contact_z = np.where(mode == ContactMode.FLIGHT, fmid_z, contact_z)
+    # Rotation point while the foot rotates, mid-foot in flight (np.where, not np.select: 10x less per call online).
+    heel, toe, flight = mode == _HEEL, mode == _TOE, mode == _FLIGHT
+    contact_x = np.where(heel, heel_x, np.where(toe, toe_x, np.where(flight, fmid_x, contact_x)))
+    contact_z = np.where(heel, heel_z, np.where(toe, toe_z, np.where(flight, fmid_z, contact_z)))
 
     com_x, com_z, vcom_x, vcom_z, l_com = k["p_com_x"], k["p_com_z"], k["v_com_x"], k["v_com_z"], k["L_com"]
     # Angular momentum about a fixed point p: L_p = L_com + ((c - p) x m v_c)_y.
@@ -146,9 +172,6 @@ def compute_features(samples: pd.DataFrame, robot: Robot | None = None, *, min_l
     xcom = com_x + vcom_x / omega
 
     out = {
-        "trajectory_id": samples["trajectory_id"].to_numpy(),
-        "t": samples["t"].to_numpy(dtype=float),
-        "contact_mode": mode,
         "L_cop_minus_L_com": l_cop - l_com,
         "p_com_x": com_x,
         "v_com_x": vcom_x,
@@ -181,7 +204,33 @@ def compute_features(samples: pd.DataFrame, robot: Robot | None = None, *, min_l
         out[name] = q[:, j]
     for j, name in enumerate(V_NAMES):
         out[name] = v[:, j]
-    return pd.DataFrame(out, index=samples.index)
+    return out
+
+
+class SampleFeatures:
+    """The named features of one sample at a time (the online path), by :func:`feature_columns`.
+
+    Call it with the state ``[q, v]`` (12), the heel's and toe's vertical ground forces and
+    the contact mode; it returns the features in the order of ``names``, equal to the
+    row :func:`compute_features` gives for the same sample. The robot's Pinocchio data
+    is its work space (nothing carries over between calls).
+    """
+
+    def __init__(self, names: Sequence[str], robot: Robot | None = None, *, min_load: float = 1e-6) -> None:
+        self.names = tuple(names)
+        unknown = [n for n in self.names if n not in FEATURES_ALL]
+        if unknown or not self.names:
+            raise DatasetError(f"features must be a non-empty list of known features, unknown: {unknown}")
+        self.robot = robot if robot is not None else Robot.from_urdf()
+        self.min_load = float(min_load)
+        self._nq = len(Q_NAMES)
+
+    def __call__(self, state: np.ndarray, f_heel_z: float, f_toe_z: float, mode: int) -> np.ndarray:
+        q = state[None, : self._nq]
+        v = state[None, self._nq :]
+        columns = feature_columns(q, v, np.array([f_heel_z], dtype=float), np.array([f_toe_z], dtype=float),
+                                  np.array([mode]), self.robot, min_load=self.min_load)
+        return np.array([columns[name][0] for name in self.names])
 
 
 def lead_time_samples(features_df: pd.DataFrame, trajectories: pd.DataFrame) -> pd.DataFrame:

@@ -19,6 +19,7 @@ from falldet.model import Robot
 from falldet.schema import SAMPLE_COLUMNS, FaultType
 from falldet.sim.contact import CompliantContact, RigidContact
 from falldet.sim.controller import PDController
+from falldet.sim.detector import FallDetector
 from falldet.sim.disturbance import Disturbance, Pulse
 from falldet.sim.framework import DiagramBuilder
 from falldet.sim.logger import Logger
@@ -195,8 +196,8 @@ def make_contact(cfg: ScenarioConfig) -> RigidContact | CompliantContact:
 
 
 def build(cfg: ScenarioConfig, robot: Robot | None = None, q0: np.ndarray | None = None,
-          v0: np.ndarray | None = None) -> Simulator:
-    """Wire disturbance -> plant <- controller, plant -> monitor and logger; return a ready simulator."""
+          v0: np.ndarray | None = None, detector: FallDetector | None = None) -> Simulator:
+    """Wire disturbance -> plant <- controller, plant -> monitor and logger (and ``detector``); a ready simulator."""
     validate(cfg)
     robot = robot or Robot.from_urdf(cfg.robot.urdf or None)
     c = cfg.controller
@@ -222,13 +223,18 @@ def build(cfg: ScenarioConfig, robot: Robot | None = None, q0: np.ndarray | None
         builder.connect(plant.output_port(name), logger.input_port(name))
     builder.connect(controller.output_port("tau"), logger.input_port("tau"))
     builder.connect(disturbance.output_port("f_ext"), logger.input_port("f_ext"))
+    if detector is not None:
+        builder.add(detector)
+        for name in ("state", "contact_forces", "contact_mode"):
+            builder.connect(plant.output_port(name), detector.input_port(name))
     diagram = builder.build()
     return Simulator(diagram, rtol=cfg.sim.rtol, atol=cfg.sim.atol, max_step=cfg.sim.max_step, method=cfg.sim.method)
 
 
-def simulate(cfg: ScenarioConfig, robot: Robot | None = None, **initial) -> Trajectory:
-    """Run one trajectory to ``sim.t_final`` or the fall."""
-    sim = build(cfg, robot, **initial)
+def simulate(cfg: ScenarioConfig, robot: Robot | None = None, detector: FallDetector | None = None,
+             **initial) -> Trajectory:
+    """Run one trajectory to ``sim.t_final`` or the fall (with an online ``detector`` block, if given)."""
+    sim = build(cfg, robot, detector=detector, **initial)
     sim.initialize()
     sim.advance_to(float(cfg.sim.t_final))
     table = Logger.table(sim.contexts["logger"])

@@ -1,4 +1,5 @@
-"""The import rule (docs/ARCHITECTURE.md): experiments -> learn, data; data -> sim; sim, learn -> model, schema, errors.
+"""The import rule (docs/ARCHITECTURE.md): experiments -> learn, data, viz; data -> sim;
+sim, learn, viz -> model, schema, errors.
 
 Each module is imported alone in a fresh interpreter, which reports every ``falldet``
 module (and the heavy libraries) that import loaded. So a detector is usable on a real
@@ -24,6 +25,7 @@ ALLOWED: dict[str, tuple[str, ...]] = {
     "falldet.learn": (),
     "falldet.sim": (),
     "falldet.data": ("falldet.sim",),
+    "falldet.viz": (),
 }
 
 

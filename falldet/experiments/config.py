@@ -10,12 +10,14 @@ config, naming the allowed ones, and the jobs receive the enum members.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any
 
 from falldet.data.faults import DatasetConfig
 from falldet.learn.config import EvalConfig
 from falldet.learn.features import FEATURES_MAIN
 from falldet.sim.scenario import ScenarioConfig
+from falldet.viz.config import VizConfig
 
 
 @dataclass
@@ -38,6 +40,23 @@ class WardConfig:
     max_dcor_samples: int = 3000
 
 
+class DetectorName(StrEnum):
+    """``animate.detector``: which of a run's saved detectors to run online."""
+
+    svm = "svm"
+    ward = "ward"
+
+
+@dataclass
+class AnimateConfig:
+    """``+experiment=animate``: what to show (a data set trajectory, or the push of ``fault.*``) and which model."""
+
+    trajectory_id: int | None = None  # a trajectory of the data set (dataset.*), re-simulated; None: fault.*
+    model: str = ""  # run directory of an experiment (abrupt, incipient, both) whose models/ to use; "": none
+    detector: DetectorName = DetectorName.svm
+    fold: int = 1  # folds are numbered from 1 (models/<detector>_fold<k>.skops)
+
+
 @dataclass
 class RunConfig(ScenarioConfig):
     """The whole app config: the scenario, data set, learning settings, and which job to run."""
@@ -50,6 +69,8 @@ class RunConfig(ScenarioConfig):
     ward: WardConfig = field(default_factory=WardConfig)
     detectors: list[str] = field(default_factory=lambda: ["svm", "ward"])
     fault_types: list[str] = field(default_factory=lambda: ["abrupt", "incipient"])  # trajectories an experiment uses
+    animate: AnimateConfig = field(default_factory=AnimateConfig)
+    viz: VizConfig = field(default_factory=VizConfig)
 
     def scenario(self) -> ScenarioConfig:
         """The scenario part alone: what each trajectory is simulated with."""

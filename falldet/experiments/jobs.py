@@ -66,6 +66,13 @@ def job_experiment(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     run_experiment(cfg, run_dir, config_yaml)
 
 
+def job_animate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """One fall, detected online by a saved detector, as a meshcat animation (animation.html, or live)."""
+    from falldet.experiments.animate import run_animate
+
+    run_animate(cfg, run_dir, config_yaml)
+
+
 JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
     "simulate": job_simulate,
     "dataset": job_dataset,
@@ -73,4 +80,5 @@ JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
     "abrupt": job_experiment,
     "incipient": job_experiment,
     "both": job_experiment,
+    "animate": job_animate,
 }

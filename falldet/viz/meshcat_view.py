@@ -1,0 +1,195 @@
+"""The fall as a meshcat animation: the URDF's visual geometry, the push as an arrow, colour changes.
+
+The robot is drawn three times by Pinocchio's ``MeshcatVisualizer`` from the URDF's
+visual geometry (``pin.buildModelsFromUrdf``): in its own colours, tinted amber
+(declared) and tinted red (fallen). All three follow the same transforms; animation
+tracks on the ``visible`` property of the three group nodes switch between them at
+the declaration and at the fall. (meshcat 0.3.2's ``static_html()`` replays the scene
+root first, so a track on a material's colour binds to nothing in a saved file, while
+tracks on transforms and on ``visible`` work.) The push is an arrow made of two
+cylinders (shaft and cone), shown while the force acts; text labels (a ``_text``
+texture on a plane, which meshcat's viewer draws) name the push, and appear at the
+declaration (with the decision value) and at the fall. Clip time is simulation time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import meshcat.animation as ma
+import meshcat.geometry as mg
+import numpy as np
+import pinocchio as pin
+from pinocchio.visualize import MeshcatVisualizer
+
+from falldet.model import Robot
+
+#: Tints (RGBA) of the copies shown after the declaration and after the fall.
+DECLARED_RGBA = (1.0, 0.75, 0.0, 1.0)
+FALLEN_RGBA = (0.85, 0.05, 0.05, 1.0)
+ARROW_RGB = 0x10A010
+COPIES = ("normal", "declared", "fallen")
+#: Seconds the last pose is held at the end of the clip.
+HOLD_END_S = 1.0
+
+
+@dataclass(frozen=True)
+class Recording:
+    """What the animation shows: sample times ``t`` (from 0, one period apart), poses ``q`` (n, nq),
+    the horizontal push ``push_x`` (N) per sample, the decision value per sample (NaN: none),
+    ``t_declare`` and ``t_fall`` (NaN: never), and ``q_end`` the pose at the end of the simulation."""
+
+    t: np.ndarray
+    q: np.ndarray
+    push_x: np.ndarray
+    decision: np.ndarray
+    t_declare: float
+    t_fall: float
+    q_end: np.ndarray
+    title: str = ""
+
+
+class _Plane(mg.Geometry):
+    """three.js ``PlaneGeometry`` (not wrapped by meshcat-python 0.3.2)."""
+
+    def __init__(self, width: float, height: float) -> None:
+        super().__init__()
+        self.width, self.height = width, height
+
+    def lower(self, object_data) -> dict:
+        return {"uuid": self.uuid, "type": "PlaneGeometry", "width": self.width, "height": self.height}
+
+
+class _TextTexture(mg.Texture):
+    """meshcat's ``_text`` texture: text drawn on a canvas by the viewer."""
+
+    def __init__(self, text: str, font_size: int = 32) -> None:
+        super().__init__()
+        self.text, self.font_size = text, font_size
+
+    def lower(self, object_data) -> dict:
+        return {"uuid": self.uuid, "type": "_text", "text": self.text, "font_size": self.font_size,
+                "font_face": "sans-serif"}
+
+
+def _text_material(text: str) -> mg.MeshBasicMaterial:
+    return mg.MeshBasicMaterial(map=_TextTexture(text), transparent=True, side=2, depthWrite=False)
+
+
+def _frame_of(t: float, period: float) -> float:
+    return t / period
+
+
+class FallAnimation:
+    """Builds the scene in a meshcat visualizer and the animation of one recording."""
+
+    def __init__(self, visualizer, robot: Robot) -> None:
+        self.vis = visualizer
+        self.robot = robot
+        urdf = str(robot.urdf_path)
+        model, collision, visual = pin.buildModelsFromUrdf(urdf, str(Path(urdf).parent))
+        self.model, self.visual = model, visual
+        self.data = model.createData()
+        self.visual_data = pin.GeometryData(visual)
+        self.viewers = {}
+        for copy, color in zip(COPIES, (None, DECLARED_RGBA, FALLEN_RGBA), strict=True):
+            viewer = MeshcatVisualizer(model, collision, visual)
+            viewer.initViewer(viewer=visualizer)
+            viewer.loadViewerModel(rootNodeName=f"robot/{copy}", visual_color=None if color is None else list(color))
+            self.viewers[copy] = viewer
+        self.geometry_paths = [f"robot/{{copy}}/visuals/{obj.name}" for obj in visual.geometryObjects]
+        arrow = mg.MeshLambertMaterial(color=ARROW_RGB)
+        # meshcat's Cylinder runs along its local y axis; the arrow's group turns it to +x (or -x).
+        visualizer["push/arrow/shaft"].set_object(mg.Cylinder(0.35, 0.02), arrow)
+        visualizer["push/arrow/shaft"].set_transform(pin.SE3(np.eye(3), np.array([0.0, 0.175, 0.0])).homogeneous)
+        visualizer["push/arrow/head"].set_object(mg.Cylinder(0.1, radiusTop=0.0, radiusBottom=0.05), arrow)
+        visualizer["push/arrow/head"].set_transform(pin.SE3(np.eye(3), np.array([0.0, 0.4, 0.0])).homogeneous)
+        visualizer["ground"].set_object(mg.Box([4.0, 1.0, 0.01]), mg.MeshLambertMaterial(color=0xB0B0B0))
+        visualizer["ground"].set_transform(_translation(0.6, 0.0, -0.005))
+        visualizer["/Grid"].set_property("visible", False)
+        visualizer["/Axes"].set_property("visible", False)
+        visualizer["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
+        visualizer["/Background"].set_property("bottom_color", [0.88, 0.88, 0.88])
+        # Side view: the sagittal x-z plane seen from -y. The viewer's camera orbits the origin, so the
+        # scene is shifted to put the standing robot's middle there.
+        visualizer.set_transform(_translation(-0.6, 0.0, -0.8))
+        visualizer["/Cameras/default"].set_transform(np.eye(4))
+        visualizer["/Cameras/default/rotated/<object>"].set_property("position", [0.0, 0.1, 2.9])
+
+    def _label(self, name: str, text: str, x: float, z: float, visible: bool) -> None:
+        self.vis[f"labels/{name}"].set_object(_Plane(1.2, 1.2), _text_material(text))
+        # The plane faces +z; turned about x it faces -y (the camera), at the given place in the x-z plane.
+        rot = pin.utils.rotate("x", math.pi / 2)
+        self.vis[f"labels/{name}"].set_transform(pin.SE3(rot, np.array([x, -0.3, z])).homogeneous)
+        self.vis[f"labels/{name}"].set_property("visible", visible)
+
+    def animation(self, rec: Recording, period: float):
+        """The meshcat Animation of ``rec`` (``period``: the samples' spacing, one clip frame per sample)."""
+        anim = ma.Animation(default_framerate=1.0 / period)
+        poses = [(float(ti), qi) for ti, qi in zip(rec.t, rec.q, strict=True)]
+        t_end = float(rec.t_fall) if math.isfinite(rec.t_fall) else float(rec.t[-1])
+        if t_end > rec.t[-1]:
+            poses.append((t_end, rec.q_end))
+        poses.append((t_end + HOLD_END_S, poses[-1][1]))
+        push_id = self.model.getFrameId("push")
+        pushing_before = None
+        for ti, qi in poses:
+            frame = _frame_of(ti, period)
+            pin.forwardKinematics(self.model, self.data, qi)
+            pin.updateGeometryPlacements(self.model, self.data, self.visual, self.visual_data)
+            pin.updateFramePlacements(self.model, self.data)
+            with anim.at_frame(self.vis, frame) as f:
+                for path, placement in zip(self.geometry_paths, self.visual_data.oMg, strict=True):
+                    for copy in COPIES:
+                        f[path.format(copy=copy)].set_transform(placement.homogeneous)
+                k = min(int(round(ti / period)), len(rec.push_x) - 1)
+                force = float(rec.push_x[k]) if ti <= rec.t[-1] + 1e-9 else 0.0
+                point = self.data.oMf[push_id].translation
+                # The arrow ends at the push point, pointing along the force.
+                rot = pin.utils.rotate("z", -math.pi / 2 if force >= 0 else math.pi / 2)
+                tail = point - np.array([0.45 * (1 if force >= 0 else -1), 0.0, 0.0])
+                f["push"].set_transform(pin.SE3(rot, tail).homogeneous)
+                pushing = force != 0.0
+                if pushing != pushing_before:
+                    f["push"].set_property("visible", "boolean", pushing)
+                    pushing_before = pushing
+        self._switches(anim, rec, period)
+        return anim
+
+    def _switches(self, anim, rec: Recording, period: float) -> None:
+        """``visible`` keys: normal copy until the declaration, amber until the fall, red after; the labels."""
+        changes = [(0.0, "normal")]
+        if math.isfinite(rec.t_declare) and (not math.isfinite(rec.t_fall) or rec.t_declare < rec.t_fall):
+            changes.append((rec.t_declare, "declared"))
+        if math.isfinite(rec.t_fall):
+            changes.append((rec.t_fall, "fallen"))
+        for t, shown in changes:
+            with anim.at_frame(self.vis, _frame_of(t, period)) as f:
+                for copy in COPIES:
+                    f[f"robot/{copy}"].set_property("visible", "boolean", copy == shown)
+                f["labels/declared"].set_property("visible", "boolean", shown != "normal" and len(changes) > 1
+                                                  and changes[1][1] == "declared")
+                f["labels/fell"].set_property("visible", "boolean", shown == "fallen")
+
+    def show(self, rec: Recording, period: float, *, play: bool = True) -> None:
+        """Put the labels and the animation of ``rec`` into the visualizer."""
+        for copy in COPIES:
+            self.vis[f"robot/{copy}"].set_property("visible", copy == "normal")
+        self.vis["push"].set_property("visible", False)
+        self._label("title", rec.title, 0.6, 2.0, True)
+        decision = ""
+        if math.isfinite(rec.t_declare):
+            k = int(np.argmin(np.abs(rec.t - rec.t_declare)))
+            if math.isfinite(rec.decision[k]):
+                decision = f" (decision {rec.decision[k]:+.2f})"
+        self._label("declared", f"fall declared at {rec.t_declare:.2f} s{decision}", 0.6, 1.8, False)
+        self._label("fell", f"fell at {rec.t_fall:.2f} s", 0.6, 1.6, False)
+        self.vis.set_animation(self.animation(rec, period), play=play, repetitions=1)
+
+
+def _translation(x: float, y: float, z: float) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, 3] = (x, y, z)
+    return out

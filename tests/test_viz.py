@@ -1,0 +1,211 @@
+"""``+experiment=animate`` seen in a real headless Chromium: the saved animation.html and the live meshcat view.
+
+The browser is Debian's ``chromium`` (``.ci/install-browser``), driven by Playwright with
+``executable_path`` (no browser download). It loads the page, pauses the clip, seeks to
+times before the declaration, after it and after the fall, takes screenshots and reads
+the robot's colour from the pixels: its own colours (blue legs) before the
+declaration, amber after it, red after the fall. The live view's server listens on
+127.0.0.1 and is ended by Enter on the job's stdin. A missing browser fails the test.
+The errors of the job (missing model, unknown trajectory, other features, no free
+port) are checked in-process.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+from PIL import Image
+from test_experiment import run_app, small_run, workdir  # noqa: F401  (the shared small experiment run)
+
+from falldet.errors import ConfigError, DatasetError
+from falldet.experiments.animate import run_animate
+
+CHROMIUM = "/usr/bin/chromium"
+#: WebGL without a GPU in a closed network (see README, Tests).
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+                 "--use-angle=swiftshader", "--disable-background-networking", "--disable-component-update",
+                 "--disable-sync", "--no-first-run"]
+PUSH = ("fault.magnitude=750", "fault.onset=2.5", "sim.t_final=5.0")
+
+
+@contextmanager
+def chromium(tmp_path: Path):
+    """A fresh headless Chromium page (its own profile directory); fails loudly if the browser is missing."""
+    if not Path(CHROMIUM).is_file():
+        pytest.fail(f"{CHROMIUM} not found: install it with .ci/install-browser (apt-get install chromium)")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        context = p.chromium.launch_persistent_context(
+            str(tmp_path / "profile"), executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True,
+            viewport={"width": 800, "height": 600}, timeout=60_000)
+        try:
+            page = context.new_page()
+            page.set_default_timeout(60_000)
+            yield page
+        finally:
+            context.close()
+
+
+def screenshots(page, url: str, times: dict[str, float], out: Path) -> dict[str, np.ndarray]:
+    """Load ``url``, wait for the clip, and take one screenshot per named clip time (RGB arrays)."""
+    page.goto(url)
+    page.wait_for_function("typeof viewer !== 'undefined' && viewer.animator.duration > 0")
+    images = {}
+    for name, t in times.items():
+        page.evaluate(f"viewer.animator.pause(); viewer.animator.seek({t}); viewer.render()")
+        page.wait_for_timeout(300)
+        path = out / f"{name}.png"
+        page.screenshot(path=str(path))
+        images[name] = np.asarray(Image.open(path).convert("RGB")).astype(int)
+    return images
+
+
+def colour_counts(image: np.ndarray) -> dict[str, int]:
+    """Pixels of the robot's own blue (legs), of the amber tint and of the red tint; the background is grey."""
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    return {
+        "robot": int(((image.max(axis=2) - image.min(axis=2)) > 60).sum()),  # saturated: not background or ground
+        "blue": int(((b > r + 60) & (b > g + 20)).sum()),
+        "amber": int(((r > 170) & (g > 110) & (b < 90) & (r - g < 110)).sum()),
+        "red": int(((r > 120) & (g < 60) & (b < 60)).sum()),
+    }
+
+
+def assert_colours(images: dict[str, np.ndarray]) -> None:
+    counts = {name: colour_counts(image) for name, image in images.items()}
+    for name, c in counts.items():
+        assert c["robot"] > 1500, f"{name}: robot not drawn ({c})"
+    before, declared, fallen = counts["before"], counts["declared"], counts["fallen"]
+    assert before["blue"] > 300 and before["red"] < 50, before  # its own colours
+    assert declared["blue"] < 30 and declared["amber"] > before["amber"] + 1000, (before, declared)
+    assert fallen["red"] > 1000 and fallen["amber"] < 100 and fallen["blue"] < 30, fallen
+
+
+def parse_times(stdout: str) -> tuple[float, float, float]:
+    declared = float(re.search(r"^declared: ([\d.]+) s", stdout, re.MULTILINE).group(1))
+    fell = float(re.search(r"^fell: ([\d.]+) s", stdout, re.MULTILINE).group(1))
+    lead = float(re.search(r"^lead time: ([\d.]+) s", stdout, re.MULTILINE).group(1))
+    return declared, fell, lead
+
+
+def clip_times(declared: float, fell: float) -> dict[str, float]:
+    return {"before": declared - 0.3, "declared": 0.5 * (declared + fell), "fallen": fell + 0.5}
+
+
+def test_saved_animation_plays_offline_in_chromium(small_run, tmp_path) -> None:  # noqa: F811
+    result = run_app(tmp_path, "+experiment=animate", *PUSH, f"animate.model={small_run['dir']}",
+                     "animate.detector=svm", timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    declared, fell, lead = parse_times(result.stdout)
+    assert 2.5 <= declared < fell and lead == pytest.approx(fell - declared, abs=2e-3)
+    html = Path(re.search(r"^animation: (.+)$", result.stdout, re.MULTILINE).group(1))
+    text = html.read_text()
+    assert "<script src" not in text and "http://" not in text.replace("http://www.w3.org", "")  # self-contained
+    with chromium(tmp_path) as page:
+        requests: list[str] = []
+        page.on("request", lambda r: requests.append(r.url))
+        page.route(re.compile(r"^https?://"), lambda route: route.abort())  # no network: it must play offline
+        images = screenshots(page, html.as_uri(), clip_times(declared, fell), tmp_path)
+    assert not [u for u in requests if u.startswith(("http:", "https:"))], requests
+    assert_colours(images)
+
+
+def test_live_view_in_chromium_until_enter(small_run, tmp_path) -> None:  # noqa: F811
+    process = subprocess.Popen(
+        [sys.executable, "-m", "falldet.run", "+experiment=animate", *PUSH, f"animate.model={small_run['dir']}",
+         "viz.live=true", "viz.html=false", "viz.hold_s=120"],
+        cwd=tmp_path, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        lines, url = [], None
+        deadline = time.monotonic() + 120
+        while url is None and time.monotonic() < deadline:
+            line = process.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+            if line.startswith("live view: "):
+                url = line.removeprefix("live view: ").strip()
+        assert url and url.startswith("http://127.0.0.1:"), "".join(lines) + process.stderr.read()
+        declared, fell, _ = parse_times("".join(lines))
+        with chromium(tmp_path) as page:
+            images = screenshots(page, url, clip_times(declared, fell), tmp_path)
+        assert_colours(images)
+        process.stdin.write("\n")
+        process.stdin.flush()
+        assert process.wait(timeout=30) == 0
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait(timeout=10)
+    port = int(url.rsplit(":", 1)[1].split("/")[0])
+    with socket.socket() as s:  # the server process was ended: nothing listens there any more
+        assert s.connect_ex(("127.0.0.1", port)) != 0
+
+
+# --------------------------------------------------------------------------- errors
+def animate_config(run_config, *overrides: str):
+    return run_config("+experiment=animate", "viz.html=false", *PUSH, *overrides)
+
+
+def test_missing_model_path_is_a_clear_error(run_config, tmp_path) -> None:
+    with pytest.raises(ConfigError, match=r"animate.model=.*nowhere: no such directory"):
+        run_animate(animate_config(run_config, f"animate.model={tmp_path / 'nowhere'}"), tmp_path / "run", "")
+    with pytest.raises(ConfigError, match=r"not an experiment run directory"):
+        run_animate(animate_config(run_config, f"animate.model={tmp_path}"), tmp_path / "run", "")
+
+
+def test_missing_fold_is_a_clear_error(run_config, small_run, tmp_path) -> None:  # noqa: F811
+    with pytest.raises(ConfigError, match=r"no model svm_fold7.skops .*saved: \['svm_fold1'"):
+        run_animate(animate_config(run_config, f"animate.model={small_run['dir']}", "animate.fold=7"),
+                    tmp_path / "run", "")
+
+
+def test_trajectory_not_in_the_data_set_is_a_clear_error(run_config, tmp_path) -> None:
+    cfg = animate_config(run_config, "animate.trajectory_id=99")
+    with pytest.raises(DatasetError, match=r"animate.trajectory_id=99 is not in the data set .*ids 0 to 3"):
+        run_animate(cfg, tmp_path / "run", "")
+
+
+def test_model_trained_on_other_features_is_a_clear_error(run_config, small_run, tmp_path) -> None:  # noqa: F811
+    cfg = animate_config(run_config, f"animate.model={small_run['dir']}", "features.names=[p_com_x,v_com_x]")
+    with pytest.raises(ConfigError, match=r"trained on features \['L_cop_minus_L_com'.*not features.names=\['p_com_x'"):
+        run_animate(cfg, tmp_path / "run", "")
+    # A run directory whose recorded features disagree with its model's width.
+    fake = tmp_path / "fake_run"
+    shutil.copytree(small_run["dir"] / "models", fake / "models")
+    (fake / ".hydra").mkdir()
+    recorded = OmegaConf.load(small_run["dir"] / ".hydra" / "config.yaml")
+    recorded.features.n_window = 5
+    OmegaConf.save(recorded, fake / ".hydra" / "config.yaml")
+    cfg = animate_config(run_config, f"animate.model={fake}", "features.n_window=5")
+    with pytest.raises(ConfigError, match=r"fitted on 70 columns, not n_window \* features = 5 \* 7"):
+        run_animate(cfg, tmp_path / "run", "")
+
+
+def test_no_free_port_is_a_clear_error(run_config, tmp_path) -> None:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        cfg = animate_config(run_config, "viz.live=true", "viz.hold_s=0", f"viz.port={port}")
+        with pytest.raises(ConfigError, match=rf"viz.port={port}: no free port, 127.0.0.1:{port} is in use"):
+            run_animate(cfg, tmp_path / "run", "")
+
+
+def test_the_fall_alone_without_a_model(run_config, tmp_path) -> None:
+    """No model: the fall is shown, nothing is declared, animation.html is written; the server is gone after."""
+    cfg = run_config("+experiment=animate", *PUSH)
+    rec = run_animate(cfg, tmp_path / "run", "")
+    assert np.isfinite(rec.t_fall) and np.isnan(rec.t_declare) and np.isnan(rec.decision).all()
+    assert (tmp_path / "run" / "animation.html").stat().st_size > 100_000

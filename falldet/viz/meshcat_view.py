@@ -193,3 +193,18 @@ def _translation(x: float, y: float, z: float) -> np.ndarray:
     out = np.eye(4)
     out[:3, 3] = (x, y, z)
     return out
+
+
+def animation_html(rec: Recording, robot: Robot, period: float) -> str:
+    """The self-contained HTML of the animation of ``rec`` (a meshcat server runs only while it is built)."""
+    from falldet.viz.server import MeshcatServer
+
+    with MeshcatServer() as server:
+        FallAnimation(server.visualizer, robot).show(rec, period)
+        return server.visualizer.static_html()
+
+
+def notebook_iframe(html: str, height: int = 450) -> str:
+    """An ``<iframe srcdoc=...>`` that shows a saved animation inline in a notebook."""
+    escaped = html.replace("&", "&amp;").replace('"', "&quot;")
+    return f'<iframe srcdoc="{escaped}" style="width: 100%; height: {height}px; border: none"></iframe>'

@@ -29,46 +29,25 @@ from test_experiment import run_app, small_run, workdir  # noqa: F401  (the shar
 
 from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.animate import run_animate
+from falldet.viz.screenshot import CHROMIUM, capture, chromium_page, side_by_side
 
-CHROMIUM = "/usr/bin/chromium"
-#: WebGL without a GPU in a closed network (see README, Tests).
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-                 "--use-angle=swiftshader", "--disable-background-networking", "--disable-component-update",
-                 "--disable-sync", "--no-first-run"]
 PUSH = ("fault.magnitude=750", "fault.onset=2.5", "sim.t_final=5.0")
 
 
 @contextmanager
-def chromium(tmp_path: Path):
-    """A fresh headless Chromium page (its own profile directory); fails loudly if the browser is missing."""
-    if not Path(CHROMIUM).is_file():
+def chromium(width: int = 800, height: int = 600):
+    """A headless Chromium page; a missing browser fails the test (never a silent skip)."""
+    if not CHROMIUM.is_file():
         pytest.fail(f"{CHROMIUM} not found: install it with .ci/install-browser (apt-get install chromium)")
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        context = p.chromium.launch_persistent_context(
-            str(tmp_path / "profile"), executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True,
-            viewport={"width": 800, "height": 600}, timeout=60_000)
-        try:
-            page = context.new_page()
-            page.set_default_timeout(60_000)
-            yield page
-        finally:
-            context.close()
+    with chromium_page(width, height) as page:
+        yield page
 
 
 def screenshots(page, url: str, times: dict[str, float], out: Path) -> dict[str, np.ndarray]:
-    """Load ``url``, wait for the clip, and take one screenshot per named clip time (RGB arrays)."""
-    page.goto(url)
-    page.wait_for_function("typeof viewer !== 'undefined' && viewer.animator.duration > 0")
-    images = {}
-    for name, t in times.items():
-        page.evaluate(f"viewer.animator.pause(); viewer.animator.seek({t}); viewer.render()")
-        page.wait_for_timeout(300)
-        path = out / f"{name}.png"
-        page.screenshot(path=str(path))
-        images[name] = np.asarray(Image.open(path).convert("RGB")).astype(int)
-    return images
+    """One screenshot per named clip time, as RGB arrays."""
+    paths = capture(page, url, list(times.values()), out)
+    return {name: np.asarray(Image.open(path).convert("RGB")).astype(int)
+            for name, path in zip(times, paths, strict=True)}
 
 
 def colour_counts(image: np.ndarray) -> dict[str, int]:
@@ -112,13 +91,15 @@ def test_saved_animation_plays_offline_in_chromium(small_run, tmp_path) -> None:
     html = Path(re.search(r"^animation: (.+)$", result.stdout, re.MULTILINE).group(1))
     text = html.read_text()
     assert "<script src" not in text and "http://" not in text.replace("http://www.w3.org", "")  # self-contained
-    with chromium(tmp_path) as page:
+    with chromium() as page:
         requests: list[str] = []
         page.on("request", lambda r: requests.append(r.url))
         page.route(re.compile(r"^https?://"), lambda route: route.abort())  # no network: it must play offline
         images = screenshots(page, html.as_uri(), clip_times(declared, fell), tmp_path)
     assert not [u for u in requests if u.startswith(("http:", "https:"))], requests
     assert_colours(images)
+    strip = side_by_side(sorted(tmp_path.glob("frame_*.png")), tmp_path / "strip.png", crop=(150, 60, 650, 480))
+    assert Image.open(strip).size == (3 * 500, 420)
 
 
 def test_live_view_in_chromium_until_enter(small_run, tmp_path) -> None:  # noqa: F811
@@ -138,7 +119,7 @@ def test_live_view_in_chromium_until_enter(small_run, tmp_path) -> None:  # noqa
                 url = line.removeprefix("live view: ").strip()
         assert url and url.startswith("http://127.0.0.1:"), "".join(lines) + process.stderr.read()
         declared, fell, _ = parse_times("".join(lines))
-        with chromium(tmp_path) as page:
+        with chromium() as page:
             images = screenshots(page, url, clip_times(declared, fell), tmp_path)
         assert_colours(images)
         process.stdin.write("\n")

@@ -190,3 +190,19 @@ def test_the_fall_alone_without_a_model(run_config, tmp_path) -> None:
     rec = run_animate(cfg, tmp_path / "run", "")
     assert np.isfinite(rec.t_fall) and np.isnan(rec.t_declare) and np.isnan(rec.decision).all()
     assert (tmp_path / "run" / "animation.html").stat().st_size > 100_000
+
+
+def test_a_data_set_trajectory_is_simulated_again_as_recorded(run_config, tmp_path) -> None:
+    """``animate.trajectory_id``: the data set's fault and pre-push, the very samples it stored."""
+    from falldet.data.generate import generate_dataset
+    from falldet.data.store import read_dataset
+    from falldet.schema import Q_NAMES
+
+    cfg = animate_config(run_config, "animate.trajectory_id=1")
+    rec = run_animate(cfg, tmp_path / "run", "")
+    trajectories, samples = read_dataset(generate_dataset(cfg.scenario(), cfg.dataset, progress=False))
+    stored = samples[samples.trajectory_id == 1]
+    np.testing.assert_array_equal(rec.q, stored[list(Q_NAMES)].to_numpy())
+    np.testing.assert_array_equal(rec.push_x, stored["f_ext_x"].to_numpy())
+    row = trajectories.set_index("trajectory_id").loc[1]
+    assert (np.isfinite(rec.t_fall) and rec.t_fall == row.t_fall) or (not row.fell and np.isnan(rec.t_fall))

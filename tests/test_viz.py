@@ -98,8 +98,8 @@ def test_saved_animation_plays_offline_in_chromium(small_run, tmp_path) -> None:
         images = screenshots(page, html.as_uri(), clip_times(declared, fell), tmp_path)
     assert not [u for u in requests if u.startswith(("http:", "https:"))], requests
     assert_colours(images)
-    strip = side_by_side(sorted(tmp_path.glob("frame_*.png")), tmp_path / "strip.png", crop=(150, 60, 650, 480))
-    assert Image.open(strip).size == (3 * 500, 420)
+    strip = side_by_side(sorted(tmp_path.glob("frame_*.png")), tmp_path / "strip.png", crop=(60, 60, 660, 480))
+    assert Image.open(strip).size == (3 * 600, 420)
 
 
 def test_live_view_in_chromium_until_enter(small_run, tmp_path) -> None:  # noqa: F811

@@ -9,7 +9,10 @@ root first, so a track on a material's colour binds to nothing in a saved file, 
 tracks on transforms and on ``visible`` work.) The push is an arrow made of two
 cylinders (shaft and cone), shown while the force acts; text labels (a ``_text``
 texture on a plane, which meshcat's viewer draws) name the push, and appear at the
-declaration (with the decision value) and at the fall. Clip time is simulation time.
+declaration (with the decision value) and at the fall; a bar scaled by a ``scale`` track
+shows each sample's decision value. Clip time is simulation time (the viewer's time
+scrubber); a changing text overlay is beyond meshcat's tracks (transforms, scale,
+visibility).
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ DECLARED_RGBA = (1.0, 0.75, 0.0, 1.0)
 FALLEN_RGBA = (0.85, 0.05, 0.05, 1.0)
 ARROW_RGB = 0x10A010
 COPIES = ("normal", "declared", "fallen")
+#: Half length (m) of the decision-value gauge.
+GAUGE_HALF = 0.3
 #: Seconds the last pose is held at the end of the clip.
 HOLD_END_S = 1.0
 
@@ -156,7 +161,27 @@ class FallAnimation:
                     f["push"].set_property("visible", "boolean", pushing)
                     pushing_before = pushing
         self._switches(anim, rec, period)
+        self._gauge(anim, rec, period)
         return anim
+
+    def _gauge(self, anim, rec: Recording, period: float) -> None:
+        """A bar for the decision value: right of the zero tick is safe, left is faulty (scale: the largest |value|)."""
+        finite = np.isfinite(rec.decision)
+        if not finite.any():
+            return
+        full = float(np.abs(rec.decision[finite]).max()) or 1.0
+        shown = None
+        for k, (ti, value) in enumerate(zip(rec.t, rec.decision, strict=True)):
+            visible = bool(np.isfinite(value))
+            with anim.at_frame(self.vis, _frame_of(float(ti), period)) as f:
+                if visible != shown:
+                    f["gauge/bar"].set_property("visible", "boolean", visible)
+                    shown = visible
+                if visible or k == 0:
+                    length = max(abs(float(value)) / full, 1e-3) * GAUGE_HALF if visible else 1e-3
+                    x = length / 2 if (visible and value > 0) else -length / 2
+                    f["gauge/bar"].set_transform(_translation(x, 0.0, 0.0))
+                    f["gauge/bar"].set_property("scale", "vector3", [length, 1.0, 1.0])
 
     def _switches(self, anim, rec: Recording, period: float) -> None:
         """``visible`` keys: normal copy until the declaration, amber until the fall, red after; the labels."""
@@ -183,9 +208,16 @@ class FallAnimation:
         if math.isfinite(rec.t_declare):
             k = int(np.argmin(np.abs(rec.t - rec.t_declare)))
             if math.isfinite(rec.decision[k]):
-                decision = f" (decision {rec.decision[k]:+.2f})"
-        self._label("declared", f"fall declared at {rec.t_declare:.2f} s{decision}", 0.6, 1.8, False)
+                decision = f", decision {rec.decision[k]:+.2f}"
+        self._label("declared", f"declared at {rec.t_declare:.2f} s{decision}", 0.6, 1.8, False)
         self._label("fell", f"fell at {rec.t_fall:.2f} s", 0.6, 1.6, False)
+        if np.isfinite(rec.decision).any():
+            # The gauge: a unit box scaled along x by the animation, a zero tick, and its caption.
+            self.vis["gauge"].set_transform(_translation(-0.7, -0.3, 1.3))
+            self.vis["gauge/bar"].set_object(mg.Box([1.0, 0.01, 0.05]), mg.MeshBasicMaterial(color=0x303030))
+            self.vis["gauge/bar"].set_property("visible", False)
+            self.vis["gauge/zero"].set_object(mg.Box([0.008, 0.01, 0.12]), mg.MeshBasicMaterial(color=0x000000))
+            self._label("gauge_caption", "faulty < decision > safe", -0.7, 1.4, True)
         self.vis.set_animation(self.animation(rec, period), play=play, repetitions=1)
 
 

@@ -49,6 +49,11 @@ def capture(page, url: str, times: Sequence[float], directory: Path) -> list[Pat
     """Load ``url``, wait for the clip, pause it and save one PNG per clip time (s) into ``directory``."""
     page.goto(url)
     page.wait_for_function("typeof viewer !== 'undefined' && viewer.animator.duration > 0")
+    # A live server replays the scene over a websocket: wait until the meshes stop arriving (two polls alike).
+    page.wait_for_function(
+        "() => { let n = 0; viewer.scene.traverse(o => { if (o.isMesh) n++; });"
+        " const last = window.falldetMeshes; window.falldetMeshes = n; return n > 0 && n === last; }",
+        polling=500)
     paths = []
     for i, t in enumerate(times):
         page.evaluate(f"viewer.animator.pause(); viewer.animator.seek({float(t)}); viewer.render()")
@@ -84,7 +89,7 @@ def main() -> None:
     url = args.page if "://" in args.page else Path(args.page).resolve().as_uri()
     with tempfile.TemporaryDirectory() as tmp, chromium_page() as page:
         shots = capture(page, url, args.at, Path(tmp))
-        print(side_by_side(shots, args.output, crop=(150, 60, 650, 480)))
+        print(side_by_side(shots, args.output, crop=(60, 60, 660, 480)))
 
 
 if __name__ == "__main__":

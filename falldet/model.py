@@ -7,6 +7,7 @@ learning side can compute its features from a samples table without the simulato
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -57,9 +58,9 @@ class Robot:
         return cls(model=model, data=model.createData(), frame_ids=frame_ids, urdf_path=urdf_path, mass=mass)
 
     # ----------------------------------------------------------------- geometry
-    @property
+    @cached_property
     def gravity(self) -> float:
-        """Magnitude of gravity (m/s^2), from the model."""
+        """Magnitude of gravity (m/s^2), from the model (read once: the online features use it every sample)."""
         return float(-self.model.gravity.linear[2])
 
     def foot_points(self) -> tuple[np.ndarray, np.ndarray]:
@@ -125,6 +126,5 @@ def center_of_pressure(
     fh = np.maximum(np.asarray(f_heel_z, dtype=float), 0.0)  # np.maximum, not np.clip: cheaper per online sample
     ft = np.maximum(np.asarray(f_toe_z, dtype=float), 0.0)
     total = fh + ft
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cop = (np.asarray(heel_x) * fh + np.asarray(toe_x) * ft) / total
-    return np.where(total > min_load, cop, np.nan)
+    moment = np.asarray(heel_x) * fh + np.asarray(toe_x) * ft
+    return np.divide(moment, total, out=np.full(np.shape(total), np.nan), where=total > min_load)

@@ -73,6 +73,13 @@ def job_tradeoff(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     run_tradeoff(cfg, run_dir, config_yaml)
 
 
+def job_animate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """One fall, detected online by a saved detector, as a meshcat animation (animation.html, or live)."""
+    from falldet.experiments.animate import run_animate
+
+    run_animate(cfg, run_dir, config_yaml)
+
+
 JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
     "simulate": job_simulate,
     "dataset": job_dataset,
@@ -81,4 +88,5 @@ JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
     "incipient": job_experiment,
     "both": job_experiment,
     "tradeoff": job_tradeoff,
+    "animate": job_animate,
 }

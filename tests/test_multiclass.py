@@ -295,7 +295,7 @@ def test_cli_multiclass_with_feature_selection(tmp_path_factory, request):
     assert result.returncode == 0, result.stderr[-3000:]
     run_dir = next((run / "outputs" / "multiclass").iterdir())
     r = json.loads((run_dir / "results.json").read_text())
-    assert set(r["detectors"]) == {"svm", "ward", "multiclass-svm", "multiclass-ward"}
+    assert set(r["detectors"]) == {"svm", "ward", "threshold", "multiclass-svm", "multiclass-ward"}
     for entry in r["detectors"].values():
         assert [f["fold"] for f in entry["folds"]] == [1, 2]
         for fold in entry["folds"]:

@@ -17,6 +17,7 @@ from falldet.data.faults import DatasetConfig
 from falldet.learn.config import EvalConfig
 from falldet.learn.features import FEATURES_MAIN
 from falldet.sim.scenario import ScenarioConfig
+from falldet.viz.config import VizConfig
 
 
 class FeatureSelection(StrEnum):
@@ -58,7 +59,40 @@ class SVMConfig:
 @dataclass
 class WardConfig:
     ridge: float = 1e-6
+    #: absolute | relative: R's eigenvalue floor is ridge, or ridge times its largest eigenvalue (docs/results.md)
+    floor: str = "absolute"
     max_dcor_samples: int = 3000
+
+
+class DetectorName(StrEnum):
+    """``animate.detector``: which of a run's saved detectors to run online."""
+
+    svm = "svm"
+    ward = "ward"
+
+
+@dataclass
+class AnimateConfig:
+    """``+experiment=animate``: what to show (a data set trajectory, or the push of ``fault.*``) and which model."""
+
+    trajectory_id: int | None = None  # a trajectory of the data set (dataset.*), re-simulated; None: fault.*
+    model: str = ""  # run directory of an experiment (abrupt, incipient, both) whose models/ to use; "": none
+    detector: DetectorName = DetectorName.svm
+    fold: int = 1  # folds are numbered from 1 (models/<detector>_fold<k>.skops)
+
+
+@dataclass
+class ThresholdConfig:
+    """The one-feature baseline (``falldet.learn.detectors.ThresholdDetector``)."""
+
+    span: int = 3  # samples over which the feature's change is taken (0.09 s at the 0.03 s period)
+
+
+@dataclass
+class TradeoffConfig:
+    """``+experiment=tradeoff``: the FPR bounds (``eval.max_fpr`` values) to evaluate the detectors at."""
+
+    max_fpr: list[float] = field(default_factory=lambda: [0.0, 0.01, 0.02, 0.05, 0.1])
 
 
 @dataclass
@@ -81,9 +115,13 @@ class RunConfig(ScenarioConfig):
     eval: EvalConfig = field(default_factory=EvalConfig)  # the evaluation's own config, used as is
     svm: SVMConfig = field(default_factory=SVMConfig)
     ward: WardConfig = field(default_factory=WardConfig)
+    threshold: ThresholdConfig = field(default_factory=ThresholdConfig)
+    tradeoff: TradeoffConfig = field(default_factory=TradeoffConfig)
     multiclass: MulticlassConfig = field(default_factory=MulticlassConfig)
-    detectors: list[str] = field(default_factory=lambda: ["svm", "ward"])
+    detectors: list[str] = field(default_factory=lambda: ["svm", "ward", "threshold"])
     fault_types: list[str] = field(default_factory=lambda: ["abrupt", "incipient"])  # trajectories an experiment uses
+    animate: AnimateConfig = field(default_factory=AnimateConfig)
+    viz: VizConfig = field(default_factory=VizConfig)
 
     def scenario(self) -> ScenarioConfig:
         """The scenario part alone: what each trajectory is simulated with."""

@@ -66,6 +66,20 @@ def job_experiment(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     run_experiment(cfg, run_dir, config_yaml)
 
 
+def job_tradeoff(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """Lead time against false alarms: the detectors at each FPR bound of ``tradeoff.max_fpr``."""
+    from falldet.experiments.tradeoff import run_tradeoff
+
+    run_tradeoff(cfg, run_dir, config_yaml)
+
+
+def job_animate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """One fall, detected online by a saved detector, as a meshcat animation (animation.html, or live)."""
+    from falldet.experiments.animate import run_animate
+
+    run_animate(cfg, run_dir, config_yaml)
+
+
 def job_multiclass(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     """The multi-class detectors beside the binary ones on abrupt + incipient trajectories (Section IV)."""
     from falldet.experiments.multiclass import run_multiclass
@@ -80,5 +94,7 @@ JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
     "abrupt": job_experiment,
     "incipient": job_experiment,
     "both": job_experiment,
+    "tradeoff": job_tradeoff,
+    "animate": job_animate,
     "multiclass": job_multiclass,
 }

@@ -2,7 +2,7 @@
 
 On abrupt + incipient trajectories, for each family in ``detectors`` (svm, ward): the
 binary detector trained on both fault types (``svm``, ``ward``, as ``+experiment=both``)
-and the composite (``multiclass-svm``, ``multiclass-ward``: identifier + abrupt and
+and, for svm and ward, the composite (``multiclass-svm``, ``multiclass-ward``: identifier + abrupt and
 incipient detectors, :mod:`falldet.learn.multiclass`). The run directory holds what
 :func:`~falldet.experiments.runner.run_experiment` writes (results.json with the same
 per-fold entries, so the sweep summary and ``benchmarks/results_tables.py`` read it), plus:
@@ -37,6 +37,7 @@ from falldet.experiments.runner import (
     write_json,
     write_outputs,
 )
+from falldet.learn.bounds import oracle_lead_times, oracle_summary
 from falldet.learn.detectors import WardEffortDetector
 from falldet.learn.detectors.multiclass import select_features
 from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
@@ -48,6 +49,9 @@ from falldet.learn.splits import FoldSplit, split_folds
 from falldet.model import Robot
 
 log = logging.getLogger(__name__)
+
+#: The detector families that get a multi-class composite (the paper's two); others run binary only.
+COMPOSITE_FAMILIES: tuple[str, ...] = ("svm", "ward")
 
 
 def multiclass_features(cfg: RunConfig) -> MulticlassFeatures:
@@ -127,6 +131,7 @@ def run_multiclass(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
     with timings.stage("features"):
         features_df = compute_features(samples, Robot.from_urdf(cfg.robot.urdf or None))
     folds = split_folds(trajectories, ecfg.n_folds, val_fraction=ecfg.val_fraction, seed=ecfg.seed)
+    oracle = oracle_summary(oracle_lead_times(features_df, trajectories), folds)
     identifier = FaultTypeIdentifier(cfg.features.n_window, C=cfg.multiclass.identifier_C)
     per_fold: dict[int, MulticlassFeatures] = {split.fold: features for split in folds}
     if cfg.features.selection == FeatureSelection.sfs:
@@ -144,13 +149,15 @@ def run_multiclass(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
             evaluations[family] = evaluate_detector(family, make_detector(family, cfg),
                                                     select_features(windows, binary_features), trajectories, ecfg,
                                                     folds=folds)
+        if family not in COMPOSITE_FAMILIES:
+            continue  # the one-feature baseline runs as a binary detector only
         name = f"multiclass-{family}"
         with timings.stage(f"evaluate_{name}"):
             evaluations[name] = evaluate_multiclass(name, make_detector(family, cfg), identifier, windows,
                                                     trajectories, ecfg, folds, per_fold,
                                                     period=cfg.sim.record_period)
     with timings.stage("write"):
-        results = write_outputs(cfg, run_dir, directory, trajectories, evaluations)
+        results = write_outputs(cfg, run_dir, directory, trajectories, evaluations, oracle)
         results["identifier"] = identifier_summary(evaluations)
         results["multiclass"] = {"identifier_C": cfg.multiclass.identifier_C,
                                  "selection": str(cfg.features.selection),
@@ -168,7 +175,7 @@ def run_multiclass(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
                 "detectors": {n: {"total_s": timings.stages[f"evaluate_{n}"],
                                   "folds": [t.to_dict() for t in ev.timings]} for n, ev in evaluations.items()}},
                run_dir / "timings.json")
-    for line in summary_lines(evaluations):
+    for line in summary_lines(evaluations, oracle):
         print(line)
     for name, s in results["identifier"].items():
         print(f"{name} identifier: test accuracy {s['test_accuracy']:.4f}, delay on abrupt faults "

@@ -39,7 +39,8 @@ from tqdm import tqdm
 from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.config import RunConfig
 from falldet.experiments.report import plot_decisions, plot_lead_time_histogram, write_results_md
-from falldet.learn.detectors import SVMDetector, WardEffortDetector
+from falldet.learn.bounds import beats, oracle_lead_times, oracle_summary
+from falldet.learn.detectors import SVMDetector, ThresholdDetector, WardEffortDetector
 from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
 from falldet.learn.features import FEATURES_ALL, compute_features, feature_relevance
 from falldet.learn.splits import split_folds
@@ -53,17 +54,23 @@ EXPERIMENT_FAULT_TYPES: dict[str, tuple[str, ...]] = {
     "incipient": ("incipient",),
     "both": ("abrupt", "incipient"),
 }
-DETECTOR_CLASSES: dict[str, type[SVMDetector | WardEffortDetector]] = {"svm": SVMDetector, "ward": WardEffortDetector}
+DETECTOR_CLASSES: dict[str, type[SVMDetector | WardEffortDetector | ThresholdDetector]] = {
+    "svm": SVMDetector, "ward": WardEffortDetector, "threshold": ThresholdDetector}
+#: The one-feature baseline the paper's detectors are compared with (``results.json["baseline"]``).
+BASELINE = "threshold"
 DETECTORS: tuple[str, ...] = tuple(DETECTOR_CLASSES)
 #: Each detector parameter the run config sets, and its key there (the detector's group, or a shared setting).
 DETECTOR_SETTINGS: dict[str, dict[str, str]] = {
     "svm": {"C": "svm.C", "gamma": "svm.gamma"},
-    "ward": {"n_window": "features.n_window", "ridge": "ward.ridge", "max_dcor_samples": "ward.max_dcor_samples",
+    "ward": {"n_window": "features.n_window", "ridge": "ward.ridge", "floor": "ward.floor",
+             "max_dcor_samples": "ward.max_dcor_samples",
              "random_state": "eval.seed"},
+    "threshold": {"n_window": "features.n_window", "span": "threshold.span"},
 }
 #: The only types a saved model may contain beyond skops' defaults (see :func:`load_model`).
 TRUSTED_MODEL_TYPES: frozenset[str] = frozenset(
     {"falldet.learn.detectors.svm.SVMDetector", "falldet.learn.detectors.ward.WardEffortDetector",
+     "falldet.learn.detectors.threshold.ThresholdDetector",
      "falldet.learn.identifier.FaultTypeIdentifier"}
 )
 #: dcor of the relevance table on at most this many samples (seeded subsample): O(n log n) per feature.
@@ -223,16 +230,20 @@ def relevance_table(
     return table.assign(in_detectors=table["feature"].isin(selected), n_samples=len(rows), n_samples_total=n_total)
 
 
-def summary_lines(evaluations: dict[str, Evaluation]) -> list[str]:
-    """One line per detector: fold-mean FPR, FNR, early-alarm rate, lead time and TLT."""
+def summary_lines(evaluations: dict[str, Evaluation], oracle: dict[str, Any]) -> list[str]:
+    """One line per detector (fold-mean FPR, FNR, early-alarm rate, lead time, its fraction of the oracle's, TLT),
+    then the oracle's lead time."""
+    bound = oracle["mean_lead_time"]
     width = max([10] + [len(name) + 1 for name in evaluations])
-    lines = [f"{'detector':<{width}}{'FPR':>8}{'FNR':>8}{'early':>8}{'lead (s)':>10}{'TLT (s)':>9}  feasible"]
+    lines = [f"{'detector':<{width}}{'FPR':>8}{'FNR':>8}{'early':>8}{'lead (s)':>10}{'/oracle':>9}{'TLT (s)':>9}"
+             "  feasible"]
     for name, ev in evaluations.items():
         s = ev.summary
         lines.append(
-            f"{name:<{width}}{s.fpr:>8.3f}{s.fnr:>8.3f}{s.early_alarm_rate:>8.3f}"
-            f"{s.mean_lead_time:>10.3f}{s.training_lead_time:>9.2f}  {'yes' if s.all_feasible else 'no'}"
+            f"{name:<{width}}{s.fpr:>8.3f}{s.fnr:>8.3f}{s.early_alarm_rate:>8.3f}{s.mean_lead_time:>10.3f}"
+            f"{s.mean_lead_time / bound:>9.2f}{s.training_lead_time:>9.2f}  {'yes' if s.all_feasible else 'no'}"
         )
+    lines.append(f"{'oracle':<{width}}{'':>24}{bound:>10.3f}{1.0:>9.2f}   (first sample at or after the onset)")
     return lines
 
 
@@ -263,6 +274,7 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
     log.info("%d windows of %d samples x %d features", len(windows), windows.n_window, windows.n_features)
 
     folds = split_folds(trajectories, ecfg.n_folds, val_fraction=ecfg.val_fraction, seed=ecfg.seed)
+    oracle = oracle_summary(oracle_lead_times(features_df, trajectories), folds)
     evaluations: dict[str, Evaluation] = {}
     detector_timings: dict[str, Any] = {}
     for name in tqdm(list(cfg.detectors), desc="detectors", unit="detector"):
@@ -275,14 +287,14 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
                                   "folds": [t.to_dict() for t in evaluations[name].timings]}
 
     with timings.stage("write"):
-        results = write_outputs(cfg, run_dir, directory, trajectories, evaluations)
+        results = write_outputs(cfg, run_dir, directory, trajectories, evaluations, oracle)
     timings.stages["total"] = time.perf_counter() - start
     write_json(
         {"stages": timings.stages, "detectors": detector_timings, "n_windows": len(windows),
          "n_trajectories": len(trajectories)},
         run_dir / "timings.json",
     )
-    for line in summary_lines(evaluations):
+    for line in summary_lines(evaluations, oracle):
         print(line)
     print(f"run dir: {run_dir.resolve()}")
     return results
@@ -294,6 +306,7 @@ def write_outputs(
     dataset_dir: Path,
     trajectories: pd.DataFrame,
     evaluations: dict[str, Evaluation],
+    oracle: dict[str, Any],
 ) -> dict[str, Any]:
     """results.json, results.md, predictions / decisions / TLT-search tables, figures and models."""
     results = {
@@ -303,9 +316,15 @@ def write_outputs(
         "n_trajectories": int(len(trajectories)),
         "n_fell": int(trajectories["fell"].sum()),
         "detectors": {name: ev.to_dict() for name, ev in evaluations.items()},
+        "oracle": honest_bounds(evaluations, oracle),
         "svm": asdict(cfg.svm),
         "ward": asdict(cfg.ward),
+        "threshold": asdict(cfg.threshold),
     }
+    if BASELINE in evaluations:
+        baseline = evaluations[BASELINE].summary.to_dict()
+        results["baseline"] = {"detector": BASELINE, "beaten_by": {
+            name: beats(ev.summary.to_dict(), baseline) for name, ev in evaluations.items() if name != BASELINE}}
     write_json(results, run_dir / "results.json")
 
     predictions = pd.concat([ev.predictions for ev in evaluations.values()], ignore_index=True)
@@ -341,8 +360,17 @@ def write_outputs(
         title=f"Fall prediction results: {cfg.job}",
         notes=notes,
         figures=figures,
+        bounds=results,
     )
     return results
+
+
+def honest_bounds(evaluations: dict[str, Evaluation], oracle: dict[str, Any]) -> dict[str, Any]:
+    """The oracle summary with each detector's mean lead as a fraction of the oracle's (fold means)."""
+    bound = oracle["mean_lead_time"]
+    fraction = {name: ev.summary.mean_lead_time / bound if bound > 0 else float("nan")
+                for name, ev in evaluations.items()}
+    return oracle | {"lead_fraction": fraction}
 
 
 __all__ = [

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from falldet.errors import ConfigError
-from falldet.learn.detectors.online import make_scorer
+from falldet.learn.detectors.online import DeclarationLatch, SlidingWindow, make_scorer
 from falldet.learn.identifier import identification_times, switched
 from falldet.learn.windows import Windows, unflatten
 
@@ -89,44 +89,43 @@ class MulticlassOnlineDetector:
         self._cols = {k: feature_columns(pool, getattr(model, f"{k}_features"))
                       for k in ("identifier", "abrupt", "incipient")}
         self._score = {k: make_scorer(getattr(model, k), n_window, len(c)) for k, c in self._cols.items()}
-        self._buffer = np.zeros((2 * n_window, self.n_features))
+        self._window = SlidingWindow(n_window, self.n_features)
+        self._latch = DeclarationLatch(n_monitor)
         self.reset()
 
     def reset(self) -> None:
         """Forget the buffer, the switch and the declaration (start of a new trajectory)."""
-        self._buffer[:] = 0.0
-        self._pos = 0
-        self.n_seen = 0
-        self.n_faulty_run = 0
+        self._window.reset()
+        self._latch.reset()
         self.switched = False
         self.switched_at: int | None = None  # index of the sample at which the identifier said abrupt
-        self.declared = False
-        self.declared_at: int | None = None
         self.last_decision = float("nan")
+
+    @property
+    def n_seen(self) -> int:
+        """Samples fed since the last reset."""
+        return self._window.n_seen
+
+    @property
+    def declared(self) -> bool:
+        return self._latch.declared
+
+    @property
+    def declared_at(self) -> int | None:
+        """Index of the sample at which the declaration latched (None before)."""
+        return self._latch.declared_at
 
     def update(self, x: np.ndarray) -> bool:
         """Add one pool sample (length ``len(pool)``); True if a fall is (or was) declared."""
-        n, i = self.n_window, self._pos
-        self._buffer[i] = x
-        self._buffer[i + n] = x
-        i += 1
-        self._pos = 0 if i == n else i
-        self.n_seen += 1
-        if self.n_seen < n:
-            return self.declared
-        window = self._buffer[i : i + n]
+        window = self._window.push(x)
+        if window is None:
+            return self._latch.declared
+        index = self._window.n_seen - 1
         if not self.switched and self._score["identifier"](window[:, self._cols["identifier"]]) > 0.0:
-            self.switched, self.switched_at = True, self.n_seen - 1
+            self.switched, self.switched_at = True, index
         which = "abrupt" if self.switched else "incipient"
-        value = self._score[which](window[:, self._cols[which]])
-        self.last_decision = value
-        if value <= 0.0:
-            self.n_faulty_run += 1
-            if not self.declared and self.n_faulty_run >= self.n_monitor:
-                self.declared, self.declared_at = True, self.n_seen - 1
-        else:
-            self.n_faulty_run = 0
-        return self.declared
+        self.last_decision = value = self._score[which](window[:, self._cols[which]])
+        return self._latch.observe(value, index)
 
 
 __all__ = ["MulticlassDetector", "MulticlassOnlineDetector", "combine", "feature_columns", "select_features"]

@@ -28,6 +28,55 @@ def make_scorer(detector, n_window: int, n_features: int) -> Callable[[np.ndarra
     return score
 
 
+class SlidingWindow:
+    """The last ``n_window`` samples, oldest first, as one contiguous view (a ring buffer written twice)."""
+
+    def __init__(self, n_window: int, n_features: int) -> None:
+        self.n_window = n_window
+        self._buffer = np.zeros((2 * n_window, n_features))
+        self.reset()
+
+    def reset(self) -> None:
+        """Empty the window."""
+        self._buffer[:] = 0.0
+        self._pos = 0
+        self.n_seen = 0
+
+    def push(self, x: np.ndarray) -> np.ndarray | None:
+        """Add one sample; the full window (a view, valid until the next push), or None while filling."""
+        n, i = self.n_window, self._pos
+        self._buffer[i] = x
+        self._buffer[i + n] = x
+        i += 1
+        self._pos = 0 if i == n else i
+        self.n_seen += 1
+        return self._buffer[i : i + n] if self.n_seen >= n else None
+
+
+class DeclarationLatch:
+    """Declares after ``n_monitor`` consecutive faulty decisions (value <= 0) and stays declared until reset."""
+
+    def __init__(self, n_monitor: int) -> None:
+        self.n_monitor = n_monitor
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the run of faulty decisions and the declaration."""
+        self.n_faulty_run = 0
+        self.declared = False
+        self.declared_at: int | None = None  # index of the sample at which the declaration latched
+
+    def observe(self, value: float, index: int) -> bool:
+        """One window's decision value at sample ``index``; True if a fall is (or was) declared."""
+        if value <= 0.0:
+            self.n_faulty_run += 1
+            if not self.declared and self.n_faulty_run >= self.n_monitor:
+                self.declared, self.declared_at = True, index
+        else:
+            self.n_faulty_run = 0
+        return self.declared
+
+
 class OnlineDetector:
     """Feed samples with :meth:`update`; it returns True once a fall is declared (latched)."""
 
@@ -44,36 +93,34 @@ class OnlineDetector:
         self.n_features = n_features
         self.n_monitor = n_monitor
         self._score = make_scorer(detector, n_window, n_features)
-        self._buffer = np.zeros((2 * n_window, n_features))
+        self._window = SlidingWindow(n_window, n_features)
+        self._latch = DeclarationLatch(n_monitor)
         self.reset()
 
     def reset(self) -> None:
         """Forget the buffer and the declaration (start of a new trajectory)."""
-        self._buffer[:] = 0.0
-        self._pos = 0
-        self.n_seen = 0
-        self.n_faulty_run = 0
-        self.declared = False
-        self.declared_at: int | None = None  # index of the sample at which the declaration latched
+        self._window.reset()
+        self._latch.reset()
         self.last_decision = float("nan")
+
+    @property
+    def n_seen(self) -> int:
+        """Samples fed since the last reset."""
+        return self._window.n_seen
+
+    @property
+    def declared(self) -> bool:
+        return self._latch.declared
+
+    @property
+    def declared_at(self) -> int | None:
+        """Index of the sample at which the declaration latched (None before)."""
+        return self._latch.declared_at
 
     def update(self, x: np.ndarray) -> bool:
         """Add one feature sample (length n_features); True if a fall is (or was) declared."""
-        n, i = self.n_window, self._pos
-        self._buffer[i] = x
-        self._buffer[i + n] = x
-        i += 1
-        self._pos = 0 if i == n else i
-        self.n_seen += 1
-        if self.n_seen < n:
-            return self.declared
-        value = self._score(self._buffer[i : i + n])
-        self.last_decision = value
-        if value <= 0.0:
-            self.n_faulty_run += 1
-            if not self.declared and self.n_faulty_run >= self.n_monitor:
-                self.declared = True
-                self.declared_at = self.n_seen - 1
-        else:
-            self.n_faulty_run = 0
-        return self.declared
+        window = self._window.push(x)
+        if window is None:
+            return self._latch.declared
+        self.last_decision = value = self._score(window)
+        return self._latch.observe(value, self._window.n_seen - 1)

@@ -24,8 +24,9 @@ from numbers import Integral
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin, _fit_context
 from sklearn.utils._param_validation import Interval
-from sklearn.utils.multiclass import check_classification_targets, type_of_target
 from sklearn.utils.validation import check_is_fitted, validate_data
+
+from falldet.learn.detectors.windowed import safe_faulty_target, window_shape
 
 
 class ThresholdDetector(ClassifierMixin, BaseEstimator):
@@ -64,22 +65,11 @@ class ThresholdDetector(ClassifierMixin, BaseEstimator):
     def fit(self, X, y) -> ThresholdDetector:
         """Choose the feature, direction and threshold (see the module doc)."""
         X, y = validate_data(self, X, y, dtype=np.float64)
-        check_classification_targets(y)
-        y_type = type_of_target(y, input_name="y", raise_unknown=True)
-        if y_type != "binary":
-            raise ValueError(f"Only binary classification is supported. The type of the target is {y_type}.")
-        m = X.shape[1] if self.n_window is None else self.n_window
-        if m < 2 or X.shape[1] % m:
-            raise ValueError(f"n_features = {X.shape[1]} columns are not a whole number of n_window={m} (>= 2) samples")
-        self.n_window_, self.n_features_per_sample_ = m, X.shape[1] // m
-        self.span_ = min(self.span, m - 1)
+        self.classes_, safe = safe_faulty_target(y, "ThresholdDetector")
+        self.n_window_, self.n_features_per_sample_ = window_shape(X.shape[1], self.n_window, "ThresholdDetector")
+        self.span_ = min(self.span, self.n_window_ - 1)
         if self.feature is not None and self.feature >= self.n_features_per_sample_:
             raise ValueError(f"feature={self.feature} but a sample has {self.n_features_per_sample_} features")
-        self.classes_, y_idx = np.unique(y, return_inverse=True)
-        if len(self.classes_) != 2:
-            raise ValueError("ThresholdDetector needs 2 classes (faulty, safe) to know which is safe, "
-                             f"got {len(self.classes_)} class")
-        safe = y_idx == 1
         change = self._changes(X)
         candidates = range(self.n_features_per_sample_) if self.feature is None else [self.feature]
         best: tuple[int, int, float, int] | None = None  # (flagged, feature, threshold, sign); ties: first

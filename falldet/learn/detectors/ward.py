@@ -22,8 +22,9 @@ from numbers import Integral, Real
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin, _fit_context
 from sklearn.utils._param_validation import Interval, StrOptions
-from sklearn.utils.multiclass import check_classification_targets, type_of_target
 from sklearn.utils.validation import check_is_fitted, check_random_state, validate_data
+
+from falldet.learn.detectors.windowed import safe_faulty_target, window_shape
 
 
 def distance_correlation_matrix(samples: np.ndarray) -> np.ndarray:
@@ -119,17 +120,6 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
         self.random_state = random_state
 
     # ------------------------------------------------------------------ helpers
-    def _window_shape(self, n_columns: int) -> tuple[int, int]:
-        m = n_columns if self.n_window is None else self.n_window
-        if m < 2:  # n_window=None on a single column (n_window itself is validated in fit)
-            raise ValueError(
-                f"WardEffortDetector needs windows of at least 2 samples (n_window={self.n_window!r}, "
-                f"n_features = {n_columns})"
-            )
-        if n_columns % m:
-            raise ValueError(f"n_features = {n_columns} columns are not a whole number of n_window={m} samples")
-        return m, n_columns // m
-
     def _windows(self, X: np.ndarray) -> np.ndarray:
         """Scaled windows (n, m, d)."""
         w = X.reshape(X.shape[0], self.n_window_, self.n_features_per_sample_)
@@ -147,18 +137,8 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
     def fit(self, X, y) -> WardEffortDetector:
         """Learn scaling, R (on safe windows' last samples) and the threshold (max safe effort)."""
         X, y = validate_data(self, X, y, dtype=np.float64)
-        check_classification_targets(y)
-        y_type = type_of_target(y, input_name="y", raise_unknown=True)
-        if y_type != "binary":
-            raise ValueError(f"Only binary classification is supported. The type of the target is {y_type}.")
-        self.n_window_, self.n_features_per_sample_ = self._window_shape(X.shape[1])
-        self.classes_, y_idx = np.unique(y, return_inverse=True)
-        if len(self.classes_) != 2:
-            raise ValueError(
-                "WardEffortDetector needs 2 classes (faulty, safe) to know which is safe, "
-                f"got {len(self.classes_)} class"
-            )
-        safe = y_idx == 1
+        self.classes_, safe = safe_faulty_target(y, "WardEffortDetector")
+        self.n_window_, self.n_features_per_sample_ = window_shape(X.shape[1], self.n_window, "WardEffortDetector")
         d = self.n_features_per_sample_
         samples = X.reshape(-1, d)
         if self.scale:

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from falldet.errors import ConfigError
-from falldet.learn.detectors.online import DeclarationLatch, SlidingWindow, make_scorer
+from falldet.learn.detectors.online import StreamingDeclarations, make_scorer
 from falldet.learn.identifier import identification_times, switched
 from falldet.learn.windows import Windows, unflatten
 
@@ -72,7 +72,7 @@ class MulticlassDetector:
         return combine(self.switched(windows), a, i)
 
 
-class MulticlassOnlineDetector:
+class MulticlassOnlineDetector(StreamingDeclarations):
     """Streaming :class:`MulticlassDetector`: :meth:`update` one pool sample, True once a fall is declared.
 
     ``pool`` names the features of each sample fed to :meth:`update`. Only the models the
@@ -89,43 +89,20 @@ class MulticlassOnlineDetector:
         self._cols = {k: feature_columns(pool, getattr(model, f"{k}_features"))
                       for k in ("identifier", "abrupt", "incipient")}
         self._score = {k: make_scorer(getattr(model, k), n_window, len(c)) for k, c in self._cols.items()}
-        self._window = SlidingWindow(n_window, self.n_features)
-        self._latch = DeclarationLatch(n_monitor)
-        self.reset()
+        self._init_stream(n_window, self.n_features, n_monitor)
 
     def reset(self) -> None:
         """Forget the buffer, the switch and the declaration (start of a new trajectory)."""
-        self._window.reset()
-        self._latch.reset()
+        super().reset()
         self.switched = False
         self.switched_at: int | None = None  # index of the sample at which the identifier said abrupt
-        self.last_decision = float("nan")
 
-    @property
-    def n_seen(self) -> int:
-        """Samples fed since the last reset."""
-        return self._window.n_seen
-
-    @property
-    def declared(self) -> bool:
-        return self._latch.declared
-
-    @property
-    def declared_at(self) -> int | None:
-        """Index of the sample at which the declaration latched (None before)."""
-        return self._latch.declared_at
-
-    def update(self, x: np.ndarray) -> bool:
-        """Add one pool sample (length ``len(pool)``); True if a fall is (or was) declared."""
-        window = self._window.push(x)
-        if window is None:
-            return self._latch.declared
-        index = self._window.n_seen - 1
+    def _decision(self, window: np.ndarray, index: int) -> float:
+        """The identifier may switch (latched); then the incipient or the abrupt detector decides."""
         if not self.switched and self._score["identifier"](window[:, self._cols["identifier"]]) > 0.0:
             self.switched, self.switched_at = True, index
         which = "abrupt" if self.switched else "incipient"
-        self.last_decision = value = self._score[which](window[:, self._cols[which]])
-        return self._latch.observe(value, index)
+        return self._score[which](window[:, self._cols[which]])
 
 
 __all__ = ["MulticlassDetector", "MulticlassOnlineDetector", "combine", "feature_columns", "select_features"]

@@ -77,25 +77,21 @@ class DeclarationLatch:
         return self.declared
 
 
-class OnlineDetector:
-    """Feed samples with :meth:`update`; it returns True once a fall is declared (latched)."""
+class StreamingDeclarations:
+    """The part every streaming detector shares: the sliding window, the latch and their state.
 
-    def __init__(self, detector, n_window: int, n_features: int, n_monitor: int = 1) -> None:
-        if n_window < 1 or n_features < 1 or n_monitor < 1:
-            raise ConfigError(f"need n_window, n_features, n_monitor >= 1, got {n_window}, {n_features}, {n_monitor}")
-        expected = getattr(detector, "n_features_in_", n_window * n_features)
-        if expected != n_window * n_features:
-            raise ConfigError(
-                f"detector was fitted on {expected} columns, not n_window * n_features = {n_window * n_features}"
-            )
-        self.detector = detector
-        self.n_window = n_window
-        self.n_features = n_features
-        self.n_monitor = n_monitor
-        self._score = make_scorer(detector, n_window, n_features)
+    A subclass sets ``self._window`` / ``self._latch`` through :meth:`_init_stream` and
+    implements :meth:`_decision` (one full window -> decision value); :meth:`update`,
+    :meth:`reset` and the read-outs are the same for all.
+    """
+
+    def _init_stream(self, n_window: int, n_features: int, n_monitor: int) -> None:
         self._window = SlidingWindow(n_window, n_features)
         self._latch = DeclarationLatch(n_monitor)
         self.reset()
+
+    def _decision(self, window: np.ndarray, index: int) -> float:
+        raise NotImplementedError
 
     def reset(self) -> None:
         """Forget the buffer and the declaration (start of a new trajectory)."""
@@ -118,9 +114,32 @@ class OnlineDetector:
         return self._latch.declared_at
 
     def update(self, x: np.ndarray) -> bool:
-        """Add one feature sample (length n_features); True if a fall is (or was) declared."""
+        """Add one feature sample; True if a fall is (or was) declared."""
         window = self._window.push(x)
         if window is None:
             return self._latch.declared
-        self.last_decision = value = self._score(window)
-        return self._latch.observe(value, self._window.n_seen - 1)
+        index = self._window.n_seen - 1
+        self.last_decision = value = self._decision(window, index)
+        return self._latch.observe(value, index)
+
+
+class OnlineDetector(StreamingDeclarations):
+    """Feed samples with :meth:`update`; it returns True once a fall is declared (latched)."""
+
+    def __init__(self, detector, n_window: int, n_features: int, n_monitor: int = 1) -> None:
+        if n_window < 1 or n_features < 1 or n_monitor < 1:
+            raise ConfigError(f"need n_window, n_features, n_monitor >= 1, got {n_window}, {n_features}, {n_monitor}")
+        expected = getattr(detector, "n_features_in_", n_window * n_features)
+        if expected != n_window * n_features:
+            raise ConfigError(
+                f"detector was fitted on {expected} columns, not n_window * n_features = {n_window * n_features}"
+            )
+        self.detector = detector
+        self.n_window = n_window
+        self.n_features = n_features
+        self.n_monitor = n_monitor
+        self._score = make_scorer(detector, n_window, n_features)
+        self._init_stream(n_window, n_features, n_monitor)
+
+    def _decision(self, window: np.ndarray, index: int) -> float:
+        return self._score(window)

@@ -29,24 +29,22 @@ from falldet.experiments.report import multiclass_markdown
 from falldet.experiments.runner import (
     Timings,
     check_config,
-    load_dataset,
     make_detector,
+    prepare_experiment,
     save_model,
     summary_lines,
     to_jsonable,
     write_json,
     write_outputs,
 )
-from falldet.learn.bounds import oracle_lead_times, oracle_summary
 from falldet.learn.detectors import WardEffortDetector
 from falldet.learn.detectors.multiclass import select_features
 from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
-from falldet.learn.features import FEATURES_ALL, compute_features
+from falldet.learn.features import FEATURES_ALL
 from falldet.learn.identifier import FaultTypeIdentifier
 from falldet.learn.multiclass import FAULT_TYPES, MulticlassFeatures, MulticlassFoldResult, evaluate_multiclass
 from falldet.learn.selection import SelectionConfig, select_for_folds
-from falldet.learn.splits import FoldSplit, split_folds
-from falldet.model import Robot
+from falldet.learn.splits import FoldSplit
 
 log = logging.getLogger(__name__)
 
@@ -126,12 +124,7 @@ def run_multiclass(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
     ecfg, binary_features = cfg.eval, tuple(cfg.features.names)
     features = multiclass_features(cfg)
     timings = Timings()
-    with timings.stage("dataset"):
-        directory, trajectories, samples = load_dataset(cfg, config_yaml)
-    with timings.stage("features"):
-        features_df = compute_features(samples, Robot.from_urdf(cfg.robot.urdf or None))
-    folds = split_folds(trajectories, ecfg.n_folds, val_fraction=ecfg.val_fraction, seed=ecfg.seed)
-    oracle = oracle_summary(oracle_lead_times(features_df, trajectories), folds)
+    directory, trajectories, features_df, folds, oracle = prepare_experiment(cfg, config_yaml, timings)
     identifier = FaultTypeIdentifier(cfg.features.n_window, C=cfg.multiclass.identifier_C)
     per_fold: dict[int, MulticlassFeatures] = {split.fold: features for split in folds}
     if cfg.features.selection == FeatureSelection.sfs:

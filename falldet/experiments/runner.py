@@ -43,7 +43,7 @@ from falldet.learn.bounds import beats, oracle_lead_times, oracle_summary
 from falldet.learn.detectors import SVMDetector, ThresholdDetector, WardEffortDetector
 from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
 from falldet.learn.features import FEATURES_ALL, compute_features, feature_relevance
-from falldet.learn.splits import split_folds
+from falldet.learn.splits import FoldSplit, split_folds
 from falldet.model import Robot
 
 log = logging.getLogger(__name__)
@@ -248,6 +248,27 @@ def summary_lines(evaluations: dict[str, Evaluation], oracle: dict[str, Any]) ->
 
 
 # ----------------------------------------------------------------------------- the experiment
+def prepare_experiment(
+    cfg: RunConfig, config_yaml: str, timings: Timings
+) -> tuple[Path, pd.DataFrame, pd.DataFrame, list[FoldSplit], dict[str, Any]]:
+    """What every experiment starts from: ``(data set dir, trajectories, features, folds, oracle summary)``.
+
+    The data set (generated when missing), the per-sample features of its trajectories of
+    ``cfg.fault_types``, the stratified folds and the oracle on them; timed as the
+    ``dataset`` and ``features`` stages.
+    """
+    with timings.stage("dataset"):
+        directory, trajectories, samples = load_dataset(cfg, config_yaml)
+    counts = trajectories.groupby("fault_type")["fell"].agg(["size", "sum"])
+    log.info("data set %s: %s", directory, {k: f"{r['sum']}/{r['size']} fell" for k, r in counts.iterrows()})
+    with timings.stage("features"):
+        features_df = compute_features(samples, Robot.from_urdf(cfg.robot.urdf or None))
+    ecfg = cfg.eval
+    folds = split_folds(trajectories, ecfg.n_folds, val_fraction=ecfg.val_fraction, seed=ecfg.seed)
+    oracle = oracle_summary(oracle_lead_times(features_df, trajectories), folds)
+    return directory, trajectories, features_df, folds, oracle
+
+
 def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str, Any]:
     """Run one experiment (``cfg.job``) and write its results into ``run_dir``; returns the results dict."""
     start = time.perf_counter()
@@ -257,13 +278,7 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
     ecfg, features = cfg.eval, tuple(cfg.features.names)
     timings = Timings()
 
-    with timings.stage("dataset"):
-        directory, trajectories, samples = load_dataset(cfg, config_yaml)
-    counts = trajectories.groupby("fault_type")["fell"].agg(["size", "sum"])
-    log.info("data set %s: %s", directory, {k: f"{r['sum']}/{r['size']} fell" for k, r in counts.iterrows()})
-    with timings.stage("features"):
-        robot = Robot.from_urdf(cfg.robot.urdf or None)
-        features_df = compute_features(samples, robot)
+    directory, trajectories, features_df, folds, oracle = prepare_experiment(cfg, config_yaml, timings)
     with timings.stage("relevance"):
         relevance = relevance_table(features_df, trajectories, t_min=ecfg.t_transient, selected=features,
                                     seed=ecfg.seed)
@@ -273,8 +288,6 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
                                   n_window=cfg.features.n_window)
     log.info("%d windows of %d samples x %d features", len(windows), windows.n_window, windows.n_features)
 
-    folds = split_folds(trajectories, ecfg.n_folds, val_fraction=ecfg.val_fraction, seed=ecfg.seed)
-    oracle = oracle_summary(oracle_lead_times(features_df, trajectories), folds)
     evaluations: dict[str, Evaluation] = {}
     detector_timings: dict[str, Any] = {}
     for name in tqdm(list(cfg.detectors), desc="detectors", unit="detector"):

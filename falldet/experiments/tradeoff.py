@@ -24,12 +24,8 @@ from tqdm import tqdm
 
 from falldet.errors import ConfigError
 from falldet.experiments.config import RunConfig
-from falldet.experiments.runner import check_config, load_dataset, make_detector, write_json
-from falldet.learn.bounds import oracle_lead_times, oracle_summary
+from falldet.experiments.runner import Timings, check_config, make_detector, prepare_experiment, write_json
 from falldet.learn.evaluation import evaluate_detector, prepare_windows
-from falldet.learn.features import compute_features
-from falldet.learn.splits import split_folds
-from falldet.model import Robot
 
 log = logging.getLogger(__name__)
 
@@ -46,12 +42,9 @@ def run_tradeoff(cfg: RunConfig, run_dir: Path, config_yaml: str) -> pd.DataFram
     check_config(cfg)
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
-    directory, trajectories, samples = load_dataset(cfg, config_yaml)
-    features_df = compute_features(samples, Robot.from_urdf(cfg.robot.urdf or None))
+    directory, trajectories, features_df, folds, oracle = prepare_experiment(cfg, config_yaml, Timings())
     windows = prepare_windows(features_df, trajectories, cfg.eval, feature_names=tuple(cfg.features.names),
                               n_window=cfg.features.n_window)
-    folds = split_folds(trajectories, cfg.eval.n_folds, val_fraction=cfg.eval.val_fraction, seed=cfg.eval.seed)
-    oracle = oracle_summary(oracle_lead_times(features_df, trajectories), folds)
     rows: list[dict[str, Any]] = []
     for bound in tqdm(bounds, desc="FPR bounds", unit="bound"):
         ecfg = dataclasses.replace(cfg.eval, max_fpr=bound)

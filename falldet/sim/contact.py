@@ -496,6 +496,35 @@ class CompliantContact:
                 forces[2 * point], anchor_rate[point] = trial, 0.0
             forces[2 * point + 1] = fz
 
+    def rest_configuration(self, fd: FootDynamics, q: np.ndarray) -> np.ndarray:
+        """``q`` with the foot sunk into the springs so that they carry the robot's weight at rest (a new array).
+
+        The loads are the lever rule's: the heel and toe share the weight in inverse proportion to
+        their horizontal distances from the centre of mass, so both the vertical forces and their
+        moment balance gravity (the tangential springs start unstretched, the joints where ``q`` puts
+        them). Each point sinks by its load over the stiffness; base height and foot pitch follow by
+        Newton's method on the two heights (the CoM moves with the pitch, so the loads are updated too).
+        """
+        robot = fd.robot
+        weight = robot.mass * robot.gravity
+        q = np.array(q, dtype=float)
+        v = np.zeros(fd.nv)
+        for _ in range(20):
+            fd.update(q, v, inertia=False)
+            com_x = float(pin.centerOfMass(fd.model, fd.data, q)[0])
+            heel_x, toe_x = fd.pos[0], fd.pos[2]
+            toe_share = (com_x - heel_x) / (toe_x - heel_x)
+            if not 0.0 < toe_share < 1.0:
+                raise SimulationError(f"the centre of mass (x = {com_x:.4g} m) is not over the foot "
+                                      f"(heel {heel_x:.4g} m, toe {toe_x:.4g} m): no rest on the ground springs")
+            target = -weight * np.array([1.0 - toe_share, toe_share]) / self.stiffness  # the heights of heel, toe
+            residual = fd.pos[1::2] - target
+            if np.max(np.abs(residual)) < 1e-13:
+                return q
+            jac = fd.Jc[1::2][:, [1, FOOT_PITCH]]  # d(heel z, toe z)/d(base z, foot pitch)
+            q[[1, FOOT_PITCH]] -= np.linalg.solve(jac, residual)
+        raise SimulationError("the rest configuration on the ground springs did not converge")
+
     def spring_energy(self, fd: FootDynamics, anchors: np.ndarray) -> float:
         """Energy stored in the ground springs (J), for energy checks."""
         energy = 0.0

@@ -81,6 +81,12 @@ class Witness:
     those inputs. A handler still asking to run again after
     :data:`falldet.sim.simulator.MAX_HANDLER_CALLS` calls is an error
     (:class:`~falldet.errors.SimulationError`), not a silent stop.
+
+    ``publish_only``: the handler only records (and may request a stop); it changes no
+    state the dynamics read. The simulator then runs it at the located crossing on the
+    step's interpolant without cutting the step there, so an observer such as the fall
+    monitor does not change the integrator's steps; a stop it requests ends the run at
+    the crossing.
     """
 
     system: System
@@ -88,6 +94,7 @@ class Witness:
     function: Callable[[Context], np.ndarray]
     handler: Callable[[Context, str], bool | None]
     direction: int = -1
+    publish_only: bool = False
 
 
 @dataclass(eq=False)
@@ -176,9 +183,11 @@ class System:
         function: Callable[[Context], np.ndarray],
         handler: Callable[[Context, str], bool | None],
         direction: int = -1,
+        *,
+        publish_only: bool = False,
     ) -> None:
         """Declare a group of witness functions evaluated together (see :class:`Witness`)."""
-        self.witnesses.append(Witness(self, tuple(names), function, handler, direction))
+        self.witnesses.append(Witness(self, tuple(names), function, handler, direction, publish_only))
 
     def declare_periodic_event(
         self, period: float, callback: Callable[[Context], None], offset: float = 0.0, *, publish_only: bool = True

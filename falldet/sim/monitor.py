@@ -42,7 +42,7 @@ class FallMonitor(System):
         self.stop_on_fall = stop_on_fall
         self.state_port = self.declare_input_port("state", 2 * self.nq)
         names = tuple(f"{n}_ground" for n in LINK_POINTS) + ("foot_liftoff", "heel_lift", "toe_lift")
-        self.declare_witnesses(names, self._witness_values, self._on_event)
+        self.declare_witnesses(names, self._witness_values, self._on_event, publish_only=True)
 
     def initial_discrete_state(self) -> MonitorState:
         return MonitorState()

@@ -17,7 +17,7 @@ import pandas as pd
 from falldet.errors import ConfigError
 from falldet.model import Robot
 from falldet.schema import FaultType
-from falldet.sim.contact import CompliantContact, RigidContact
+from falldet.sim.contact import CompliantContact, FootDynamics, RigidContact
 from falldet.sim.controller import PDController
 from falldet.sim.detector import FallDetector
 from falldet.sim.disturbance import Disturbance, Pulse
@@ -229,11 +229,11 @@ def build(cfg: ScenarioConfig, robot: Robot | None = None, q0: np.ndarray | None
     c = cfg.controller
     q_ref = np.asarray(c.q_ref, dtype=float)
     q0 = standing_state(robot, q_ref) if q0 is None else np.asarray(q0, dtype=float)
-    if not isinstance(make_contact(cfg), RigidContact):
-        q0 = q0.copy()
-        q0[1] -= robot.mass * robot.gravity / (2 * cfg.plant.stiffness)  # start at the static penetration
+    contact = make_contact(cfg)
+    if isinstance(contact, CompliantContact):  # start at rest on the springs, as the rigid foot starts on the ground
+        q0 = contact.rest_configuration(FootDynamics(robot), q0)
     builder = DiagramBuilder()
-    plant = builder.add(BipedPlant(robot, make_contact(cfg), q0, v0))
+    plant = builder.add(BipedPlant(robot, contact, q0, v0))
     controller = builder.add(PDController(
         controller_robot or robot, q_ref, np.asarray(c.kp), np.asarray(c.kd), np.asarray(c.torque_limit),
         c.com_x_ref, c.k_com, c.d_com, c.k_foot, c.d_foot, c.gravity_compensation, c.enabled))

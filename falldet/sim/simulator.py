@@ -209,6 +209,7 @@ class Simulator:
         # one entry per scalar witness: (group index, index in group)
         self._witness_index = [(g, i) for g, (w, _) in enumerate(self._witnesses) for i in range(len(w.names))]
         self._directions = [self._witnesses[g][0].direction for g, _ in self._witness_index]
+        self._publish_only = [self._witnesses[g][0].publish_only for g, _ in self._witness_index]
         self._witness_plan = self._plan(diagram.upstream_outputs(witness_systems))
         self._all_plan = self._plan(diagram.output_order)
         self._periodic = [(e, self.contexts[e.system.name]) for s in diagram.systems for e in s.periodic_events]
@@ -419,18 +420,27 @@ class Simulator:
             # Rosenbrock: the end-point derivative was just evaluated at (t_new, x_new) unless the step ends on a
             # boundary (its last evaluation was then just before it); its outputs serve the witnesses as they are
             w_new = self._witness_values(t_new, x_new, outputs_current=self._witness_reuse and not at_stop)
-            crossed = self._first_crossing(w_prev, w_new, x, x_new, h)
-            self._publish_within(self.time, x, x_new, h, crossed[1] if crossed is not None else t_new)
-            if crossed is not None:
-                index, t_event, x_event = crossed
-                x = x_event
-                self.time = t_event
-                self.x[:] = x
-                group, member = self._witness_index[index]
-                witness, ctx = self._witnesses[group]
-                self._handle(witness, ctx, witness.names[member])
-                x = self.x.copy()  # the handler may apply an impact map
-                self.stats.events.append((t_event, f"{witness.system.name}.{witness.names[member]}"))
+            crossings = self._crossings(w_prev, w_new, x, x_new, h)
+            cut = next((c for c in crossings if not self._publish_only[c[1]]), None)  # the first that acts
+            t_start, stopped = self.time, False
+            for t_event, index, s in crossings:  # the observers' crossings before it: recorded, the step kept
+                if cut is not None and t_event >= cut[0]:
+                    break
+                if not self._publish_only[index]:
+                    continue
+                self._publish_within(t_start, x, x_new, h, t_event)
+                self._handle_crossing(index, t_event, self._hermite(x, x_new, h, s))
+                if self._stop_requested():  # the run ends here: its last state is a step to the crossing
+                    x, stopped = self._step_to(t_start, x, t_event), True
+                    break
+                self.time = t_start
+                self.x[:] = x_new
+            if stopped:
+                break
+            self._publish_within(t_start, x, x_new, h, cut[0] if cut is not None else t_new)
+            if cut is not None:
+                t_event, index, s = cut
+                x = self._handle_crossing(index, t_event, self._hermite(x, x_new, h, s))
                 w_prev = self._witness_values(self.time, x)
                 self._fsal_valid = False
                 # Rosenbrock: the Jacobian from before the event serves the first step after it, then a fresh one
@@ -461,6 +471,31 @@ class Simulator:
                 self._fsal_valid = self._jac_valid = False
         self.x[:] = x
         return self.time
+
+    def _step_to(self, t0: float, x0: np.ndarray, t1: float) -> np.ndarray:
+        """The state at t1 by one step of the method from (t0, x0), whose derivative is still in ``_f0``.
+
+        For the final state of a run stopped by an observer: the step's error is the method's,
+        smaller than the cubic interpolant's between the ends of a long step (the energy of an
+        uncontrolled robot falling through the air would otherwise drift by ~1e-6 of itself).
+        """
+        if t1 <= t0:
+            return x0.copy()
+        self._fsal_valid = True
+        x1, _ = self._try_step(t0, x0, t1 - t0, t1)
+        self.time = t1
+        self.x[:] = x1
+        return x1
+
+    def _handle_crossing(self, index: int, t_event: float, x_event: np.ndarray) -> np.ndarray:
+        """Move to a located crossing of scalar witness ``index``, run its handler, record it; the state after."""
+        self.time = t_event
+        self.x[:] = x_event
+        group, member = self._witness_index[index]
+        witness, ctx = self._witnesses[group]
+        self._handle(witness, ctx, witness.names[member])
+        self.stats.events.append((t_event, f"{witness.system.name}.{witness.names[member]}"))
+        return self.x.copy()  # the handler may apply an impact map
 
     def _handle(self, witness: Witness, ctx: Context, name: str) -> None:
         """Run a witness handler at the current time until it stops asking to run again.
@@ -537,28 +572,26 @@ class Simulator:
                 self._next_periodic[i] = event.offset + k * event.period
         return changed
 
-    def _first_crossing(
+    def _crossings(
         self, w0: np.ndarray, w1: np.ndarray, x0: np.ndarray, x1: np.ndarray, h: float
-    ) -> tuple[int, float, np.ndarray] | None:
-        """Earliest witness zero crossing in the step just taken, located on the Hermite interpolant."""
+    ) -> list[tuple[float, int, float]]:
+        """The witness zero crossings of the step just taken, earliest first: (time, scalar witness index,
+        fraction of the step), each located on the Hermite interpolant."""
         if not w0.size or (w0 * w1).min() > 0.0:
-            return None  # no witness changed sign: the common case, one vector operation
+            return []  # no witness changed sign: the common case, one vector operation
         ends = zip(w0.tolist(), w1.tolist(), self._directions, strict=True)
         candidates = [i for i, (a, b, direction) in enumerate(ends)
                       if (direction <= 0 and a > 0.0 and b <= 0.0) or (direction >= 0 and a < 0.0 and b >= 0.0)]
-        if not candidates:
-            return None
         t0 = self.time
 
         def state_at(s: float) -> np.ndarray:
             return self._hermite(x0, x1, h, s)
 
-        best: tuple[int, float, np.ndarray] | None = None
+        located = []
         for i in candidates:
-            hi = self._locate(i, w0[i], w1[i], t0, h, state_at)
-            if best is None or hi * h + t0 < best[1]:
-                best = (i, t0 + hi * h, state_at(hi))
-        return best
+            s = self._locate(i, w0[i], w1[i], t0, h, state_at)
+            located.append((t0 + s * h, i, s))
+        return sorted(located)
 
     def _locate(self, i: int, f_lo: float, f_hi: float, t0: float, h: float,
                 state_at: Callable[[float], np.ndarray]) -> float:

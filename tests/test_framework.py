@@ -219,3 +219,65 @@ def test_a_handler_that_never_settles_is_an_error() -> None:
     sim = Simulator(b.build(), rtol=1e-9, atol=1e-12)
     with pytest.raises(SimulationError, match=r"osc: the handler of witness 'x_zero' .* 5 calls at t = 1\.5707963"):
         sim.advance_to(3.0)
+
+
+class Observer(System):
+    """Watches an input cross ``level`` downwards with a publish-only witness; records the times and
+    requests a stop at the ``stop_after``-th crossing (never if None)."""
+
+    def __init__(self, level: float, stop_after: int | None = None) -> None:
+        super().__init__("observer")
+        self.level, self.stop_after = level, stop_after
+        self.declare_input_port("x", 1)
+        self.declare_witnesses(("level",), lambda ctx: ctx.inputs[0] - self.level, self._on_level, publish_only=True)
+
+    def initial_discrete_state(self) -> list[float]:
+        return []
+
+    def _on_level(self, ctx: Context, name: str) -> None:
+        ctx.discrete.append(ctx.time)
+        if len(ctx.discrete) == self.stop_after:
+            ctx.stop_requested = True
+
+
+def _observed_oscillator(observer: Observer | None, method: str, w: float) -> Simulator:
+    """x'' = -w^2 x from x = 1 (no witness of its own), watched by ``observer``."""
+    b = DiagramBuilder()
+    osc, g = b.add(Oscillator(w)), b.add(Gain(0.0))
+    osc.witnesses.clear()
+    b.connect(osc.output_port("x"), g.input_port("u"))
+    b.connect(g.output_port("y"), osc.input_port("u"))
+    if observer is not None:
+        b.add(observer)
+        b.connect(osc.output_port("x"), observer.input_port("x"))
+    return Simulator(b.build(), rtol=1e-8, atol=1e-10, max_step=0.5, method=method)
+
+
+@pytest.mark.parametrize("method", ["dopri5", "ros34pw2"])
+def test_a_publish_only_witness_leaves_the_steps_alone(method: str) -> None:
+    """An observer's crossings are located (cos(w t) = level: t = (acos(level) + 2 pi k) / w) without
+    cutting a step: the integration is the same, step for step and bit for bit, as without it."""
+    w, level = 2.0, 0.3
+    alone, watched = _observed_oscillator(None, method, w), _observed_oscillator(Observer(level), method, w)
+    for sim in (alone, watched):
+        sim.initialize()
+        sim.advance_to(10.0)
+    np.testing.assert_array_equal(watched.x, alone.x)
+    assert (watched.stats.steps, watched.stats.rejected) == (alone.stats.steps, alone.stats.rejected)
+    expected = [(math.acos(level) + 2 * math.pi * k) / w for k in range(3)]  # the 4th is at 10.06 s
+    assert watched.contexts["observer"].discrete == pytest.approx(expected, abs=1e-7)
+    assert [name for _, name in watched.stats.events] == ["observer.level"] * 3
+
+
+@pytest.mark.parametrize("method", ["dopri5", "ros34pw2"])
+def test_a_stop_from_a_publish_only_witness_ends_the_run_on_its_crossing(method: str) -> None:
+    """The run ends at the second crossing, with the exact solution's state there (a step to it, not the
+    interpolant), and later advances stay there."""
+    w, level = 2.0, 0.3
+    sim = _observed_oscillator(Observer(level, stop_after=2), method, w)
+    sim.initialize()
+    t_stop = sim.advance_to(10.0)
+    t_cross = (math.acos(level) + 2 * math.pi) / w
+    assert t_stop == pytest.approx(t_cross, abs=1e-7)
+    np.testing.assert_allclose(sim.x, [math.cos(w * t_stop), -w * math.sin(w * t_stop)], atol=1e-6)
+    assert sim.advance_to(12.0) == t_stop

@@ -6,13 +6,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from falldet.errors import SimulationError
 from falldet.model import Robot
-from falldet.schema import ContactMode
+from falldet.schema import FIRST_ACTUATED, ContactMode
 from falldet.sim.contact import FootDynamics
 from falldet.sim.framework import DiagramBuilder
 from falldet.sim.logger import Logger
 from falldet.sim.plant import BipedPlant, JointLimits
-from falldet.sim.scenario import build, simulate
+from falldet.sim.scenario import build, simulate, standing_state
 from falldet.sim.simulator import Simulator
 
 G = 9.81
@@ -47,6 +48,40 @@ def test_unpushed_standing_is_static_equilibrium(robot, make_cfg, contact) -> No
     vertical = last["f_heel_z"] + last["f_toe_z"]
     assert vertical == pytest.approx(robot.mass * G, rel=5e-3)  # weight within 0.5 %
     assert abs(last["f_heel_x"] + last["f_toe_x"]) < 1e-3 * robot.mass * G
+
+
+def test_compliant_ground_starts_at_rest_on_its_springs(robot, make_cfg) -> None:
+    """At t = 0 the springs carry the weight and its moment: with the joints given their gravity torques
+    (Pinocchio's generalized gravity), nothing accelerates, and the heel and toe loads are the lever rule's
+    about the centre of mass (positions from Pinocchio's frames)."""
+    cfg = make_cfg(**{"plant.contact": "compliant", "fault.type": "none"})
+    plant = build(cfg, robot).diagram.system("plant")
+    ctx = plant.create_context()
+    data = robot.model.createData()
+    gravity = pin.computeGeneralizedGravity(robot.model, data, plant.q0)
+    ctx.fix_input("tau", gravity[FIRST_ACTUATED:])
+    ctx.fix_input("f_ext", np.zeros(2))
+    assert np.abs(plant.accelerations(ctx)).max() < 1e-6  # round-off of ~600 N on a 1 kg foot; falling: 9.81
+    f_heel_x, f_heel_z, f_toe_x, f_toe_z = ctx.eval_output("contact_forces")
+    weight = robot.mass * G
+    assert f_heel_z + f_toe_z == pytest.approx(weight, rel=1e-9)
+    assert f_heel_x == f_toe_x == 0.0  # the tangential springs start unstretched
+    com_x = pin.centerOfMass(robot.model, data, plant.q0)[0]
+    pin.framesForwardKinematics(robot.model, data, plant.q0)
+    heel, toe = (data.oMf[robot.frame_ids[name]].translation for name in ("heel", "toe"))
+    assert f_toe_z * (toe[0] - heel[0]) == pytest.approx(weight * (com_x - heel[0]), rel=1e-9)
+    # each point sinks by its load over the stiffness
+    assert (-heel[2], -toe[2]) == pytest.approx((f_heel_z / cfg.plant.stiffness, f_toe_z / cfg.plant.stiffness),
+                                                rel=1e-9)
+    assert f_heel_z > f_toe_z > 0.0  # this robot stands heel-heavy
+
+
+def test_no_rest_on_the_springs_with_the_com_past_the_toe(robot, make_cfg) -> None:
+    cfg = make_cfg(**{"plant.contact": "compliant", "fault.type": "none"})
+    q0 = standing_state(robot, np.asarray(cfg.controller.q_ref))
+    q0[FIRST_ACTUATED] += 0.6  # leaning forward at the ankle by 0.6 rad: the CoM is ~0.5 m ahead
+    with pytest.raises(SimulationError, match="is not over the foot"):
+        build(cfg, robot, q0=q0)
 
 
 @pytest.mark.parametrize("contact", ["rigid", "compliant"])

@@ -216,6 +216,10 @@ def build(cfg: ScenarioConfig, robot: Robot | None = None, q0: np.ndarray | None
           controller_robot: Robot | None = None) -> Simulator:
     """Wire disturbance -> plant <- controller, plant -> monitor and logger (and ``detector``); a ready simulator.
 
+    ``q0`` defaults to the standing posture with the sole flat on z = 0. On the compliant ground a
+    ``q0`` with heel and toe on z = 0 is sunk to rest on the springs
+    (:meth:`CompliantContact.rest_configuration`); any other ``q0`` starts as given.
+
     ``robot`` is the simulated robot; ``controller_robot`` the model the controller's gravity
     compensation and CoM feedback believe (default: the same). A data set with robot variation
     passes the nominal model here, as a real robot's controller knows only its URDF.
@@ -230,8 +234,11 @@ def build(cfg: ScenarioConfig, robot: Robot | None = None, q0: np.ndarray | None
     q_ref = np.asarray(c.q_ref, dtype=float)
     q0 = standing_state(robot, q_ref) if q0 is None else np.asarray(q0, dtype=float)
     contact = make_contact(cfg)
-    if isinstance(contact, CompliantContact):  # start at rest on the springs, as the rigid foot starts on the ground
-        q0 = contact.rest_configuration(FootDynamics(robot), q0)
+    if isinstance(contact, CompliantContact):  # a sole on z = 0 starts at rest on the springs (rigid: on the ground)
+        feet = FootDynamics(robot)
+        feet.update(q0, np.zeros_like(q0), inertia=False)
+        if np.all(np.abs(feet.pos[1::2]) < 1e-9):
+            q0 = contact.rest_configuration(feet, q0)
     builder = DiagramBuilder()
     plant = builder.add(BipedPlant(robot, contact, q0, v0))
     controller = builder.add(PDController(

@@ -154,6 +154,8 @@ def test_incipient_compliant_simulation_writes_plain_strings(compose_config, tmp
     ("sim.t_final=-2", ConfigError, "sim.t_final must be > 0"),
     ("sim.atol=0", ConfigError, "sim.atol must be > 0, got 0.0"),
     ("sim.rtol=-1e-3", ConfigError, "sim.rtol must be >= 0, got -0.001"),
+    ("plant.stiffness=-5", ConfigError, "plant.stiffness must be > 0, got -5.0"),
+    ("plant.tangential_damping=-1", ConfigError, "plant.tangential_damping must be >= 0, got -1.0"),
 ])
 def test_bad_config_is_a_clear_error(compose_config, tmp_path, override, error, message) -> None:
     with pytest.raises(error) as info:

@@ -163,12 +163,14 @@ def validate(cfg: ScenarioConfig) -> None:
     checks = {
         "fault.duration": fault_duration(cfg.fault), "fault.onset": cfg.fault.onset,
         "prepush.duration": cfg.prepush.duration, "prepush.onset": cfg.prepush.onset, "sim.rtol": cfg.sim.rtol,
+        "plant.damping": cfg.plant.damping, "plant.tangential_damping": cfg.plant.tangential_damping,
     }
     for key, value in checks.items():
         if value < 0:
             raise ConfigError(f"{key} must be >= 0, got {value}")
     positive = {"sim.t_final": cfg.sim.t_final, "sim.record_period": cfg.sim.record_period,
-                "sim.max_step": cfg.sim.max_step, "sim.atol": cfg.sim.atol, "plant.friction": cfg.plant.friction}
+                "sim.max_step": cfg.sim.max_step, "sim.atol": cfg.sim.atol, "plant.friction": cfg.plant.friction,
+                "plant.stiffness": cfg.plant.stiffness, "plant.tangential_stiffness": cfg.plant.tangential_stiffness}
     for key, value in positive.items():
         if not value > 0:
             raise ConfigError(f"{key} must be > 0, got {value}")

@@ -158,10 +158,11 @@ class Simulator:
 
     Discrete updates and breakpoints are step boundaries (hit exactly); publish events
     (the logger) run at their exact times on the step's cubic Hermite interpolant, so
-    they do not shorten the steps. Witness zero crossings are located by bisection on
-    the same interpolant, the state is moved to the crossing, and the witness's handler
-    runs there. A block may
-    request a stop (``context.stop_requested``), which ends :meth:`advance_to`.
+    they do not shorten the steps. Witness zero crossings are located on the same
+    interpolant (Illinois regula falsi), the state is moved to the crossing, and the
+    witness's handler runs there; a publish-only witness's handler runs at its crossing
+    without ending the step there. A block may request a stop
+    (``context.stop_requested``), which ends :meth:`advance_to`.
     """
 
     def __init__(

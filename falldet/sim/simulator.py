@@ -422,20 +422,16 @@ class Simulator:
             # boundary (its last evaluation was then just before it); its outputs serve the witnesses as they are
             w_new = self._witness_values(t_new, x_new, outputs_current=self._witness_reuse and not at_stop)
             crossings = self._crossings(w_prev, w_new, x, x_new, h)
-            cut = next((c for c in crossings if not self._publish_only[c[1]]), None)  # the first that acts
+            # the first crossing that acts cuts the step; the observers' crossings before it keep it
+            first_acting = next((i for i, c in enumerate(crossings) if not self._publish_only[c[1]]), len(crossings))
+            cut = crossings[first_acting] if first_acting < len(crossings) else None
             t_start, stopped = self.time, False
-            for t_event, index, s in crossings:  # the observers' crossings before it: recorded, the step kept
-                if cut is not None and t_event >= cut[0]:
-                    break
-                if not self._publish_only[index]:
-                    continue
+            for t_event, index, s in crossings[:first_acting]:
                 self._publish_within(t_start, x, x_new, h, t_event)
                 self._handle_crossing(index, t_event, self._hermite(x, x_new, h, s))
                 if self._stop_requested():  # the run ends here: its last state is a step to the crossing
                     x, stopped = self._step_to(t_start, x, t_event), True
                     break
-                self.time = t_start
-                self.x[:] = x_new
             if stopped:
                 break
             self._publish_within(t_start, x, x_new, h, cut[0] if cut is not None else t_new)

@@ -6,8 +6,11 @@ status 2; any other exception is a bug and keeps its traceback.
 
 from __future__ import annotations
 
+import math
 import sys
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
@@ -27,12 +30,30 @@ def fail(message: str) -> None:
     sys.exit(2)
 
 
+def non_finite_settings(node: Any, key: str = "") -> Iterator[tuple[str, float]]:
+    """Every float setting below ``node`` (a plain container of the composed config) that is NaN or infinite.
+
+    Range checks such as ``x >= 0`` are false for NaN but true for +inf, and a NaN magnitude or time would
+    otherwise simulate silently, so no float setting may be either; ``None`` (an unset optional) is fine.
+    """
+    if isinstance(node, dict):
+        for name, value in node.items():
+            yield from non_finite_settings(value, f"{key}.{name}" if key else str(name))
+    elif isinstance(node, list):
+        for index, value in enumerate(node):
+            yield from non_finite_settings(value, f"{key}[{index}]")
+    elif isinstance(node, float) and not math.isfinite(node):
+        yield key, node
+
+
 @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="config")
 def main(cfg: DictConfig) -> None:
     if cfg.job == "none":
         fail(f"choose an experiment: +experiment=NAME with NAME one of {sorted(JOBS)}")
     if cfg.job not in JOBS:
         fail(f"unknown job '{cfg.job}'; known: {sorted(JOBS)}")
+    for key, value in non_finite_settings(OmegaConf.to_container(cfg, resolve=True)):
+        fail(f"{key} must be a finite number, got {value}")
     try:
         run_config: RunConfig = OmegaConf.to_object(cfg)
         run_job(run_config, OmegaConf.to_yaml(cfg), Path(HydraConfig.get().runtime.output_dir))

@@ -90,3 +90,16 @@ def test_a_bug_keeps_its_traceback(monkeypatch, capsys, tmp_path) -> None:
         run_main(monkeypatch, capsys, tmp_path, "+experiment=simulate")
     assert info.traceback[-1].name == "broken_job"  # the traceback reaches the frame that raised
     assert "error:" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("override", "line"), [
+    ("fault.magnitude=nan", "error: fault.magnitude must be a finite number, got nan"),
+    ("fault.onset=inf", "error: fault.onset must be a finite number, got inf"),
+    ("sim.t_final=nan", "error: sim.t_final must be a finite number, got nan"),
+    ("dataset.abrupt.magnitude=[300,-inf]", "error: dataset.abrupt.magnitude[1] must be a finite number, got -inf"),
+])
+def test_nan_and_infinity_are_refused(monkeypatch, capsys, tmp_path, override, line) -> None:
+    """A NaN or infinite float setting is one line and exit status 2, before anything runs or is written."""
+    status, out, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=simulate", override)
+    assert (status, err.splitlines()) == (2, [line])
+    assert "fell=" not in out

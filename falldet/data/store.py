@@ -91,7 +91,7 @@ def read_table(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
 
 
 def write_dataset(directory: Path, trajectories: pd.DataFrame, samples: pd.DataFrame, config_yaml: str) -> Path:
-    """Write a dataset directory (schema of DESIGN.md section 5)."""
+    """Write a dataset directory (the schema in docs/ARCHITECTURE.md, "Contracts")."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     for name, frame, columns in (("trajectories", trajectories, TRAJECTORY_COLUMNS),

@@ -34,7 +34,7 @@ from falldet.experiments import jobs
 from falldet.schema import FaultType
 from falldet.sim.contact import CompliantContact, RigidContact
 from falldet.sim.scenario import ContactModel, IntegrationMethod, build, fault_duration, make_contact, pulses
-from falldet.sim.simulator import TABLEAUS
+from falldet.sim.steppers import TABLEAUS
 
 #: The enum-typed settings and their enums.
 CHOICES: dict[str, type[Enum]] = {
@@ -103,7 +103,7 @@ def test_the_choices_reach_the_simulation(run_config) -> None:
     assert {m.value for m in IntegrationMethod} == set(TABLEAUS)  # the enum offers exactly the simulator's methods
     cfg = run_config("sim.method=bosh3", "plant.contact=compliant", "fault.type=incipient")
     scenario = cfg.scenario()
-    assert build(scenario).tableau is TABLEAUS["bosh3"]
+    assert build(scenario).stepper.tableau is TABLEAUS["bosh3"]
     assert isinstance(make_contact(scenario), CompliantContact)
     assert isinstance(make_contact(run_config().scenario()), RigidContact)
     assert fault_duration(scenario.fault) == 1.0 and len(pulses(scenario)) == 2

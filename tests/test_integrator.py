@@ -22,7 +22,7 @@ from falldet.schema import ContactMode
 from falldet.sim import Context, DiagramBuilder, Simulator, System
 from falldet.sim.contact import FootDynamics, RigidContact, RigidMode
 from falldet.sim.scenario import build, standing_state
-from falldet.sim.simulator import DOPRI5, ROS34PW2, TABLEAUS
+from falldet.sim.steppers import DOPRI5, ROS34PW2, TABLEAUS
 
 
 class Linear(System):
@@ -109,9 +109,9 @@ def test_auto_method_follows_stiffness(make_cfg) -> None:
     for stiff, expected in ((True, ROS34PW2), (False, DOPRI5)):
         b = DiagramBuilder()
         b.add(Linear([[-1.0]], [1.0], stiff=stiff))
-        assert Simulator(b.build()).tableau is expected
-    assert build(make_cfg(**{"plant.contact": "compliant"})).tableau is ROS34PW2
-    assert build(make_cfg()).tableau is DOPRI5
+        assert Simulator(b.build()).stepper.tableau is expected
+    assert build(make_cfg(**{"plant.contact": "compliant"})).stepper.tableau is ROS34PW2
+    assert build(make_cfg()).stepper.tableau is DOPRI5
     assert TABLEAUS["auto"] is None
 
 
@@ -120,8 +120,8 @@ def test_finite_difference_jacobian_is_the_systems_matrix() -> None:
     b = DiagramBuilder()
     b.add(Linear(a, [1.0, -2.0, 0.5], stiff=True))
     sim = Simulator(b.build(), method="ros34pw2")
-    sim._derivatives(0.0, sim.x.copy(), sim._f0)
-    np.testing.assert_allclose(sim._jacobian(0.0, sim.x.copy()), a, rtol=1e-6, atol=1e-5)
+    sim._derivatives(0.0, sim.x.copy(), sim.stepper.f0)
+    np.testing.assert_allclose(sim.stepper.jacobian(0.0, sim.x.copy()), a, rtol=1e-6, atol=1e-5)
 
 
 def test_energy_of_an_undamped_oscillator_is_kept() -> None:

@@ -32,7 +32,8 @@ from falldet.data.generate import dataset_key
 from falldet.errors import ConfigError, URDFError
 from falldet.experiments import jobs
 from falldet.schema import FaultType
-from falldet.sim.contact import CompliantContact, RigidContact
+from falldet.sim.compliant_contact import CompliantContact
+from falldet.sim.rigid_contact import RigidContact
 from falldet.sim.scenario import ContactModel, IntegrationMethod, build, fault_duration, make_contact, pulses
 from falldet.sim.steppers import TABLEAUS
 

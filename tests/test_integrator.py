@@ -20,7 +20,8 @@ import pytest
 from falldet.model import LWA
 from falldet.schema import ContactMode
 from falldet.sim import Context, DiagramBuilder, Simulator, System
-from falldet.sim.contact import FootDynamics, RigidContact, RigidMode
+from falldet.sim.foot import FootDynamics
+from falldet.sim.rigid_contact import RigidContact, RigidMode
 from falldet.sim.scenario import build, standing_state
 from falldet.sim.steppers import DOPRI5, ROS34PW2, TABLEAUS
 

@@ -9,7 +9,7 @@ import pytest
 from falldet.errors import SimulationError
 from falldet.model import Robot
 from falldet.schema import FIRST_ACTUATED, ContactMode
-from falldet.sim.contact import FootDynamics
+from falldet.sim.foot import FootDynamics
 from falldet.sim.framework import DiagramBuilder
 from falldet.sim.logger import Logger
 from falldet.sim.plant import BipedPlant, JointLimits

@@ -5,7 +5,7 @@ and the scenario that wires them. Depends on :mod:`falldet.model` and :mod:`fall
 
 from falldet.errors import DiagramError
 from falldet.schema import ContactMode
-from falldet.sim.contact import CompliantContact, RigidContact
+from falldet.sim.compliant_contact import CompliantContact
 from falldet.sim.controller import PDController
 from falldet.sim.detector import DetectorRecord, FallDetector, StreamingDetector
 from falldet.sim.disturbance import Disturbance, Pulse
@@ -13,6 +13,7 @@ from falldet.sim.framework import Context, Diagram, DiagramBuilder, System
 from falldet.sim.logger import Logger
 from falldet.sim.monitor import FallMonitor, MonitorState
 from falldet.sim.plant import BipedPlant
+from falldet.sim.rigid_contact import RigidContact
 from falldet.sim.simulator import Simulator
 
 __all__ = [

@@ -18,8 +18,10 @@ import pinocchio as pin
 
 from falldet.model import Robot
 from falldet.schema import CONTACT_FORCE_COLUMNS, EXTERNAL_FORCE_COLUMNS, FIRST_ACTUATED, JOINT_NAMES, ContactMode
-from falldet.sim.contact import RIGID_WITNESSES, TOUCHDOWN, CompliantContact, FootDynamics, RigidContact, RigidMode
+from falldet.sim.compliant_contact import CompliantContact
+from falldet.sim.foot import FootDynamics
 from falldet.sim.framework import Context, System
+from falldet.sim.rigid_contact import RIGID_WITNESSES, TOUCHDOWN, RigidContact, RigidMode
 
 
 @dataclass(frozen=True)

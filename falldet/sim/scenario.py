@@ -17,14 +17,16 @@ import pandas as pd
 from falldet.errors import ConfigError
 from falldet.model import Robot
 from falldet.schema import FaultType
-from falldet.sim.contact import CompliantContact, FootDynamics, RigidContact
+from falldet.sim.compliant_contact import CompliantContact
 from falldet.sim.controller import PDController
 from falldet.sim.detector import FallDetector
 from falldet.sim.disturbance import Disturbance, Pulse
+from falldet.sim.foot import FootDynamics
 from falldet.sim.framework import DiagramBuilder
 from falldet.sim.logger import Logger
 from falldet.sim.monitor import FallMonitor
 from falldet.sim.plant import BipedPlant
+from falldet.sim.rigid_contact import RigidContact
 from falldet.sim.sensors import Sensors, SensorsConfig, validate_sensors
 from falldet.sim.simulator import Simulator
 

@@ -1,29 +1,26 @@
-"""Foot-ground contact: the rigid hybrid model and the compliant spring-damper model.
+"""Rigid hybrid contact: constrained dynamics per contact mode, unilateral forces, Coulomb friction, impacts.
 
-Both share :class:`FootDynamics`, which evaluates the terms of eq. (1)-(2): the
-joint-space inertia D (Pinocchio's CRBA; its inverse by the ABA-based ``computeMinverse``
-for impacts), the bias C qd + G (``nonLinearEffects``), the push point's Jacobian (a
-Pinocchio frame query), and the heel and toe positions, velocities, Jacobian rows and drift
-Jdot qd in closed form on the foot (checked against Pinocchio's frames at construction). The
-rigid solve of a sticking mode is Pinocchio's ``forwardDynamics``, the compliant one its ABA.
-The ground is the plane z = 0.
+:class:`RigidMode` is the discrete state (held points, slip direction, anchors); :class:`RigidContact`
+solves a mode's accelerations and ground reactions (a sticking mode by Pinocchio's ``forwardDynamics``,
+a sliding one by an LU solve of its KKT system), gives the witnesses of its switches, and picks the
+consistent mode and the plastic impact at an event. The foot's terms come from
+:class:`~falldet.sim.foot.FootDynamics`.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from falldet.errors import SimulationError, URDFError
-from falldet.model import LWA, Robot
-from falldet.schema import CONTACT_FORCE_COLUMNS, FIRST_ACTUATED, ContactMode
+from falldet.errors import SimulationError
+from falldet.schema import CONTACT_FORCE_COLUMNS, ContactMode
+from falldet.sim.foot import HEEL, TOE, FootDynamics
 
-HEEL, TOE = 0, 1  # indices of the two contact points
-FOOT_PITCH = FIRST_ACTUATED - 1  # q index of the foot's pitch, the planar base's rotation
+__all__ = ["FRICTION_LIMIT", "RIGID_WITNESSES", "SLIP_STOP", "TOUCHDOWN", "UNLOAD", "RigidContact", "RigidMode"]
+
 #: Witnesses of a contact point's events, indexed by HEEL, TOE.
 UNLOAD = ("heel_unload", "toe_unload")  # a held point's normal force falls to zero
 TOUCHDOWN = ("heel_touchdown", "toe_touchdown")  # a lifted point reaches the ground
@@ -32,130 +29,6 @@ SLIP_STOP = "slip_stop"  # a sliding point stops
 #: The rigid contact's witnesses, in the order of :meth:`RigidContact.witness_values`.
 RIGID_WITNESSES = (*UNLOAD, *TOUCHDOWN, FRICTION_LIMIT, SLIP_STOP)
 
-
-class FootDynamics:
-    """Pinocchio terms for one (q, v), recomputed in place by :meth:`update`.
-
-    It owns a Pinocchio ``Data`` and the work arrays of the rigid solve, so it is
-    per-context scratch (a plant context's), never shared. Contact quantities are
-    stacked by row: heel x, heel z, toe x, toe z.
-
-    Why the heel and toe terms are not Pinocchio frame queries: both points are fixed on
-    the foot, the body of the planar floating base (x, z, pitch), so their positions,
-    velocities, Jacobian rows and drift ``Jdot v`` are a rotation of two constant offsets,
-    a few float operations; the six frame queries and their array copies cost more than
-    the rest of the evaluation's Pinocchio calls (benchmarks/, docs/performance.md).
-    The constructor checks the closed form against Pinocchio's frames at a test state
-    (:class:`~falldet.errors.URDFError` if the points are not on the foot). The push
-    point's Jacobian, on the torso, is a Pinocchio query, made only while a push acts.
-    """
-
-    def __init__(self, robot: Robot) -> None:
-        self.robot = robot
-        self.model, self.data = robot.model, robot.model.createData()
-        self.point_ids = (robot.frame_ids["heel"], robot.frame_ids["toe"])
-        self.push_id = robot.frame_ids["push"]
-        nv = self.model.nv
-        rows = len(CONTACT_FORCE_COLUMNS)
-        self.nv = nv
-        self.q = np.zeros(nv)
-        self.M = np.zeros((nv, nv))
-        self.nle = np.zeros(nv)
-        # d(heel x, heel z, toe x, toe z)/dq: only the pitch column (FOOT_PITCH) depends on q
-        self.Jc = np.zeros((rows, nv))
-        self.Jc[0::2, 0] = 1.0
-        self.Jc[1::2, 1] = 1.0
-        self.drift = np.zeros(rows)  # Jdot v of the same rows
-        self.pos = np.zeros(rows)
-        self.vel = np.zeros(rows)
-        self.J_push = np.zeros((2, nv))
-        self._push_q: bytes = b""  # the q at which J_push was computed
-        self._force = np.zeros(nv)  # B u + J_push^T f_ext
-        self._offsets = self._foot_offsets()
-        # the rigid solve's KKT system [[M, -W^T], [G, 0]] and right-hand side, one per number of rows
-        self.kkt = [np.zeros((nv + k, nv + k)) for k in range(rows + 1)]
-        self.kkt_rhs = [np.zeros(nv + k) for k in range(rows + 1)]
-
-    def _foot_offsets(self) -> tuple[float, float, float, float]:
-        """Heel and toe (x, z) relative to the foot's origin at zero pitch, checked against Pinocchio's frames."""
-        model, data = self.model, self.data
-        zero = np.zeros(model.nq)
-        pin.framesForwardKinematics(model, data, zero)
-        origin = data.oMi[FOOT_PITCH + 1].translation
-        offsets = []
-        for fid in self.point_ids:
-            p = data.oMf[fid].translation - origin
-            offsets += [float(p[0]), float(p[2])]
-        self._offsets = tuple(offsets)
-        rng = np.random.default_rng(0)  # a fixed test state, not a random draw of the simulation
-        q, v = rng.uniform(-0.5, 0.5, model.nq), rng.uniform(-1.0, 1.0, model.nv)
-        self.update(q, v)
-        pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
-        pin.computeJointJacobians(model, data, q)
-        for point, fid in enumerate(self.point_ids):
-            rows = slice(2 * point, 2 * point + 2)
-            expected = (pin.updateFramePlacement(model, data, fid).translation[0:3:2],
-                        pin.getFrameJacobian(model, data, fid, LWA)[0:3:2],
-                        pin.getFrameClassicalAcceleration(model, data, fid, LWA).linear[0:3:2])
-            if not all(np.allclose(a, b, atol=1e-12) for a, b in zip(
-                    expected, (self.pos[rows], self.Jc[rows], self.drift[rows]), strict=True)):
-                raise URDFError(f"contact frame '{model.frames[fid].name}' is not fixed on the foot "
-                                f"(joint '{model.names[FOOT_PITCH + 1]}'): the contact kinematics assume it is")
-        return self._offsets
-
-    def update(self, q: np.ndarray, v: np.ndarray, inertia: bool = True) -> None:
-        """The heel and toe kinematics at (q, v), and D (CRBA) and C qd + G (RNEA) unless ``inertia`` is False
-        (the compliant solve needs neither: it calls :meth:`forward_dynamics`)."""
-        if inertia:
-            self.M = pin.crba(self.model, self.data, q)
-            self.nle = pin.nonLinearEffects(self.model, self.data, q, v)
-        self.q[:] = q
-        x, z, pitch = q[0], q[1], q[FOOT_PITCH]
-        vx, vz, rate = v[0], v[1], v[FOOT_PITCH]
-        c, s = math.cos(pitch), math.sin(pitch)
-        hx, hz, tx, tz = self._offsets
-        # rotation about +y: (x, z) -> (c x + s z, -s x + c z); d/dpitch of it is (z', -x')
-        hx, hz = c * hx + s * hz, c * hz - s * hx
-        tx, tz = c * tx + s * tz, c * tz - s * tx
-        Jc = self.Jc
-        Jc[0, FOOT_PITCH], Jc[1, FOOT_PITCH], Jc[2, FOOT_PITCH], Jc[3, FOOT_PITCH] = hz, -hx, tz, -tx
-        self.pos[:] = (x + hx, z + hz, x + tx, z + tz)
-        self.vel[:] = (vx + hz * rate, vz - hx * rate, vx + tz * rate, vz - tx * rate)
-        r2 = -rate * rate
-        self.drift[:] = (r2 * hx, r2 * hz, r2 * tx, r2 * tz)
-
-    def minv(self) -> np.ndarray:
-        """D(q)^-1 (Pinocchio's ABA-based computeMinverse), for impacts."""
-        return pin.computeMinverse(self.model, self.data, self.q)
-
-    def applied_force(self, tau: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
-        """Generalized force of the torques and the push, B u + J_push^T f_ext (a work array)."""
-        b = self._force
-        fx, fz = f_ext.tolist()
-        if fx or fz:
-            key = self.q.tobytes()
-            if key != self._push_q:
-                J = pin.computeFrameJacobian(self.model, self.data, self.q, self.push_id, LWA)
-                self.J_push[0] = J[0]
-                self.J_push[1] = J[2]
-                self._push_q = key
-            np.dot(f_ext, self.J_push, out=b)
-        else:
-            b[:] = 0.0
-        b[FIRST_ACTUATED:] += tau  # the actuated joints are the last coordinates
-        return b
-
-    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, force: np.ndarray) -> np.ndarray:
-        """qdd for the generalized force ``force`` (besides C qd + G): Pinocchio's ABA, O(n), no D formed."""
-        return pin.aba(self.model, self.data, q, v, force)
-
-    def free_force(self, tau: np.ndarray, f_ext: np.ndarray) -> np.ndarray:
-        """Generalized force without contact: B u + J_push^T f_ext - (C qd + G) (a new array)."""
-        b = self.applied_force(tau, f_ext) - self.nle
-        return b
-
-
-# =========================================================================== rigid
 
 class RigidMode:
     """Discrete state of the rigid contact: held points, slip direction, anchors.
@@ -458,83 +331,3 @@ def _subsets(touching: tuple[bool, bool]) -> list[tuple[bool, bool]]:
     subsets = [(h, t) for h in (True, False) for t in (True, False)
                if (touching[HEEL] or not h) and (touching[TOE] or not t)]
     return sorted(subsets, key=lambda c: -(c[0] + c[1]))
-
-
-# =========================================================================== compliant
-@dataclass
-class CompliantContact:
-    """Spring-damper ground at heel and toe, as the paper's MATLAB model.
-
-    Normal: f_z = max(0, k d - c dz/dt) for a penetration d = -z > 0. Tangential: a
-    spring-damper to an anchor point (two extra states) capped at mu f_z; while the
-    cap is active the anchor slides along, so the tangential force is Coulomb-like
-    (regularised friction). The anchor resets to the point at touchdown.
-    """
-
-    stiffness: float = 2.0e5  # N/m, per point
-    damping: float = 5.0e2  # N s/m
-    tangential_stiffness: float = 2.0e5
-    tangential_damping: float = 5.0e2
-    friction: float = 0.8
-
-    num_states = 2  # tangential anchor x of heel and toe
-
-    def forces(self, fd: FootDynamics, anchors: np.ndarray, forces: np.ndarray, anchor_rate: np.ndarray) -> None:
-        """Ground reactions (f_heel_x, f_heel_z, f_toe_x, f_toe_z) and the anchors' rates."""
-        pos, vel = fd.pos.tolist(), fd.vel.tolist()
-        for point in (HEEL, TOE):
-            depth = -pos[2 * point + 1]
-            dx = vel[2 * point]
-            fz = max(0.0, self.stiffness * depth - self.damping * vel[2 * point + 1]) if depth > 0.0 else 0.0
-            trial = -self.tangential_stiffness * (pos[2 * point] - anchors[point]) - self.tangential_damping * dx
-            limit = self.friction * fz
-            if trial > limit:
-                forces[2 * point], anchor_rate[point] = limit, dx
-            elif trial < -limit:
-                forces[2 * point], anchor_rate[point] = -limit, dx
-            else:
-                forces[2 * point], anchor_rate[point] = trial, 0.0
-            forces[2 * point + 1] = fz
-
-    def rest_configuration(self, fd: FootDynamics, q: np.ndarray) -> np.ndarray:
-        """``q`` with the foot sunk into the springs so that they carry the robot's weight at rest (a new array).
-
-        The loads are the lever rule's: the heel and toe share the weight in inverse proportion to
-        their horizontal distances from the centre of mass, so both the vertical forces and their
-        moment balance gravity (the tangential springs start unstretched, the joints where ``q`` puts
-        them). Each point sinks by its load over the stiffness; base height and foot pitch follow by
-        Newton's method on the two heights (the CoM moves with the pitch, so the loads are updated too).
-        """
-        robot = fd.robot
-        weight = robot.mass * robot.gravity
-        q = np.array(q, dtype=float)
-        v = np.zeros(fd.nv)
-        for _ in range(20):
-            fd.update(q, v, inertia=False)
-            com_x = float(pin.centerOfMass(fd.model, fd.data, q)[0])
-            heel_x, toe_x = fd.pos[0], fd.pos[2]
-            toe_share = (com_x - heel_x) / (toe_x - heel_x)
-            if not 0.0 < toe_share < 1.0:
-                raise SimulationError(f"the centre of mass (x = {com_x:.4g} m) is not over the foot "
-                                      f"(heel {heel_x:.4g} m, toe {toe_x:.4g} m): no rest on the ground springs")
-            target = -weight * np.array([1.0 - toe_share, toe_share]) / self.stiffness  # the heights of heel, toe
-            residual = fd.pos[1::2] - target
-            if np.max(np.abs(residual)) < 1e-13:
-                return q
-            jac = fd.Jc[1::2][:, [1, FOOT_PITCH]]  # d(heel z, toe z)/d(base z, foot pitch)
-            q[[1, FOOT_PITCH]] -= np.linalg.solve(jac, residual)
-        raise SimulationError("the rest configuration on the ground springs did not converge")
-
-    def spring_energy(self, fd: FootDynamics, anchors: np.ndarray) -> float:
-        """Energy stored in the ground springs (J), for energy checks."""
-        energy = 0.0
-        for point in (HEEL, TOE):
-            depth = -fd.pos[2 * point + 1]
-            if depth > 0:
-                energy += 0.5 * self.stiffness * depth**2
-                energy += 0.5 * self.tangential_stiffness * (fd.pos[2 * point] - anchors[point]) ** 2
-        return energy
-
-    @staticmethod
-    def mode_of(forces: np.ndarray) -> ContactMode:
-        return ContactMode.of_contacts(bool(forces[1] > 0.0), bool(forces[3] > 0.0))

@@ -215,14 +215,29 @@ def make_contact(cfg: ScenarioConfig) -> RigidContact | CompliantContact:
                             tangential_damping=p.tangential_damping, friction=p.friction)
 
 
+def initial_configuration(cfg: ScenarioConfig, robot: Robot, contact: RigidContact | CompliantContact,
+                          q0: np.ndarray | None = None) -> np.ndarray:
+    """``q0``, by default the standing posture with the sole flat on z = 0; on the compliant ground a ``q0``
+    with heel and toe on z = 0 is sunk to rest on the springs (rigid: it stands on the ground as it is)."""
+    if q0 is None:
+        q0 = standing_state(robot, np.asarray(cfg.controller.q_ref, dtype=float))
+    q0 = np.asarray(q0, dtype=float)
+    if isinstance(contact, CompliantContact):
+        feet = FootDynamics(robot)
+        feet.update(q0, np.zeros_like(q0), inertia=False)
+        if np.all(np.abs(feet.pos[1::2]) < 1e-9):
+            q0 = contact.rest_configuration(feet, q0)
+    return q0
+
+
 def build(cfg: ScenarioConfig, robot: Robot | None = None, q0: np.ndarray | None = None,
           v0: np.ndarray | None = None, detector: FallDetector | None = None,
           controller_robot: Robot | None = None) -> Simulator:
     """Wire disturbance -> plant <- controller, plant -> monitor and logger (and ``detector``); a ready simulator.
 
     ``q0`` defaults to the standing posture with the sole flat on z = 0. On the compliant ground a
-    ``q0`` with heel and toe on z = 0 is sunk to rest on the springs
-    (:meth:`CompliantContact.rest_configuration`); any other ``q0`` starts as given.
+    ``q0`` with heel and toe on z = 0 is sunk to rest on the springs (:func:`initial_configuration`);
+    any other ``q0`` starts as given.
 
     ``robot`` is the simulated robot; ``controller_robot`` the model the controller's gravity
     compensation and CoM feedback believe (default: the same). A data set with robot variation
@@ -235,30 +250,18 @@ def build(cfg: ScenarioConfig, robot: Robot | None = None, q0: np.ndarray | None
     validate(cfg)
     robot = robot or Robot.from_urdf(cfg.robot.urdf or None)
     c = cfg.controller
-    q_ref = np.asarray(c.q_ref, dtype=float)
-    q0 = standing_state(robot, q_ref) if q0 is None else np.asarray(q0, dtype=float)
     contact = make_contact(cfg)
-    if isinstance(contact, CompliantContact):  # a sole on z = 0 starts at rest on the springs (rigid: on the ground)
-        feet = FootDynamics(robot)
-        feet.update(q0, np.zeros_like(q0), inertia=False)
-        if np.all(np.abs(feet.pos[1::2]) < 1e-9):
-            q0 = contact.rest_configuration(feet, q0)
+    q0 = initial_configuration(cfg, robot, contact, q0)
     builder = DiagramBuilder()
     plant = builder.add(BipedPlant(robot, contact, q0, v0))
     controller = builder.add(PDController(
-        controller_robot or robot, q_ref, np.asarray(c.kp), np.asarray(c.kd), np.asarray(c.torque_limit),
-        c.com_x_ref, c.k_com, c.d_com, c.k_foot, c.d_foot, c.gravity_compensation, c.enabled))
+        controller_robot or robot, np.asarray(c.q_ref, dtype=float), np.asarray(c.kp), np.asarray(c.kd),
+        np.asarray(c.torque_limit), c.com_x_ref, c.k_com, c.d_com, c.k_foot, c.d_foot, c.gravity_compensation,
+        c.enabled))
     disturbance = builder.add(Disturbance(pulses(cfg)))
     monitor = builder.add(FallMonitor(robot, cfg.monitor.lift_height, cfg.monitor.liftoff_height,
                                       cfg.monitor.stop_on_fall))
-    realistic = cfg.sensors.kind == "realistic"
-    if realistic:
-        sensors = builder.add(Sensors(cfg.sensors))
-        builder.connect(plant.output_port("state"), sensors.input_port("state"))
-        builder.connect(plant.output_port("contact_forces"), sensors.input_port("contact_forces"))
-    logger = builder.add(Logger(cfg.sim.record_period, measured=realistic))
-    if realistic:
-        builder.connect(sensors.output_port("measurements"), logger.input_port("measurements"))
+    sensors, logger = _add_recording(builder, cfg, plant)
     builder.connect(controller.output_port("tau"), plant.input_port("tau"))
     builder.connect(disturbance.output_port("f_ext"), plant.input_port("f_ext"))
     builder.connect(plant.output_port("state"), controller.input_port("state"))
@@ -268,17 +271,36 @@ def build(cfg: ScenarioConfig, robot: Robot | None = None, q0: np.ndarray | None
     builder.connect(controller.output_port("tau"), logger.input_port("tau"))
     builder.connect(disturbance.output_port("f_ext"), logger.input_port("f_ext"))
     if detector is not None:
-        builder.add(detector)
-        if detector.measured:
-            if not realistic:
-                raise ConfigError("the online detector reads measured signals, but sensors.kind is ideal: "
-                                  "use sensors=realistic")
-            builder.connect(sensors.output_port("measurements"), detector.input_port("measurements"))
-        else:
-            for name in ("state", "contact_forces", "contact_mode"):
-                builder.connect(plant.output_port(name), detector.input_port(name))
+        _add_detector(builder, detector, plant, sensors)
     diagram = builder.build()
     return Simulator(diagram, rtol=cfg.sim.rtol, atol=cfg.sim.atol, max_step=cfg.sim.max_step, method=cfg.sim.method)
+
+
+def _add_recording(builder: DiagramBuilder, cfg: ScenarioConfig, plant: BipedPlant) -> tuple[Sensors | None, Logger]:
+    """The sensors (with ``sensors.kind == realistic``, reading the plant) and the logger, in that block order."""
+    sensors = None
+    if cfg.sensors.kind == "realistic":
+        sensors = builder.add(Sensors(cfg.sensors))
+        builder.connect(plant.output_port("state"), sensors.input_port("state"))
+        builder.connect(plant.output_port("contact_forces"), sensors.input_port("contact_forces"))
+    logger = builder.add(Logger(cfg.sim.record_period, measured=sensors is not None))
+    if sensors is not None:
+        builder.connect(sensors.output_port("measurements"), logger.input_port("measurements"))
+    return sensors, logger
+
+
+def _add_detector(builder: DiagramBuilder, detector: FallDetector, plant: BipedPlant,
+                  sensors: Sensors | None) -> None:
+    """The online detector, reading the sensors' measurements or the plant's true signals."""
+    builder.add(detector)
+    if detector.measured:
+        if sensors is None:
+            raise ConfigError("the online detector reads measured signals, but sensors.kind is ideal: "
+                              "use sensors=realistic")
+        builder.connect(sensors.output_port("measurements"), detector.input_port("measurements"))
+    else:
+        for name in ("state", "contact_forces", "contact_mode"):
+            builder.connect(plant.output_port(name), detector.input_port(name))
 
 
 def simulate(cfg: ScenarioConfig, robot: Robot | None = None, detector: FallDetector | None = None,

@@ -35,7 +35,7 @@ class SimulatorStats:
 
 
 class Simulator:
-    """Integrates a diagram's continuous state with an adaptive embedded Runge-Kutta pair.
+    """Integrates a diagram's continuous state with an adaptive embedded pair (explicit Runge-Kutta or Rosenbrock-W).
 
     ``method`` is ``"dopri5"`` (Dormand-Prince 5(4)), ``"bosh3"`` (Bogacki-Shampine 3(2):
     cheaper steps, for loose tolerances), ``"ros34pw2"`` (a linearly implicit Rosenbrock-W

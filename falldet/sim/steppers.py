@@ -153,13 +153,13 @@ class Stepper:
 
     ``f0`` and ``f1`` are the derivatives at the ends of the last trial step (the slopes of its
     Hermite interpolant, :meth:`interpolate`); after :meth:`step_accepted` ``f0`` is the derivative
-    at the new state. All arrays are allocated here, once: a step allocates only its new state.
+    at the new state. The work arrays are allocated once, at construction.
     """
 
     #: After a rejection the next accepted step may grow h by at most this factor.
     max_growth_after_rejection = math.inf
-    #: An accepted trial's last evaluation is the derivative at its end (t_hi, x_new), so the witnesses may
-    #: read the outputs it left when the step does not end on a boundary.
+    #: The witnesses may read the outputs an accepted trial's last evaluation left, the derivative at its end
+    #: (t_hi, x_new), when the step does not end on a boundary (ros34pw2; the explicit pairs evaluate them again).
     end_outputs_current = False
 
     def __init__(self, tableau: Tableau | RosenbrockTableau, n: int, derivatives: Derivatives, *, rtol: float,

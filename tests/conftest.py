@@ -1,16 +1,24 @@
-"""Shared fixtures: the real Pinocchio robot, a quick scenario config, and the app config composed in-process."""
+"""Shared fixtures: the real Pinocchio robot, a quick scenario config, the app config composed in-process, and
+the session's one small experiment run (its working directory and data set shared by every test that needs them).
+
+Helpers that are not fixtures (synthetic data, settings, the CLI runner) live in ``tests/helpers``.
+"""
 
 from __future__ import annotations
 
 import copy
+import json
+import re
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from helpers.cli import SMALL, run_app, strict_json
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig, OmegaConf
 
 from falldet import CONF_DIR
+from falldet.data.generate import dataset_lock
 from falldet.experiments.config import RunConfig, register_configs
 from falldet.model import Robot
 from falldet.sim.scenario import ScenarioConfig
@@ -64,3 +72,39 @@ def run_config(compose_config, tmp_path: Path) -> Callable[..., RunConfig]:
         return OmegaConf.to_object(cfg)
 
     return run_config_
+
+
+@pytest.fixture(scope="session")
+def workdir(tmp_path_factory, request) -> Path:
+    """One working directory for the session, shared by pytest-xdist workers (their base temp dirs are siblings)."""
+    base = tmp_path_factory.getbasetemp()
+    root = base.parent if hasattr(request.config, "workerinput") else base
+    path = root / "experiment"
+    path.mkdir(exist_ok=True)
+    return path
+
+
+@pytest.fixture(scope="session")
+def shared_datasets(workdir) -> Path:
+    """The session's data set cache: the small run's 40 + 40 trajectories, simulated once for every test."""
+    return workdir / "datasets"
+
+
+@pytest.fixture(scope="session")
+def small_run(workdir, shared_datasets) -> dict:
+    """Run ``+experiment=abrupt`` in the small configuration once (per session, across xdist workers).
+
+    Returns ``{"dir", "stdout", "results"}``. The data set is cached under ``shared_datasets``;
+    a file lock makes the other workers wait for the first one's run and reuse it.
+    """
+    with dataset_lock(workdir, "small_run"):
+        marker = workdir / "small_run.json"
+        if not marker.exists():
+            result = run_app(workdir, "+experiment=abrupt", *SMALL, f"dataset.root={shared_datasets}")
+            assert result.returncode == 0, result.stderr[-3000:]
+            match = re.search(r"^run dir: (.+)$", result.stdout, re.MULTILINE)
+            assert match, result.stdout
+            marker.write_text(json.dumps({"dir": match.group(1), "stdout": result.stdout}))
+        info = json.loads(marker.read_text())
+    run_dir = Path(info["dir"])
+    return {"dir": run_dir, "stdout": info["stdout"], "results": strict_json(run_dir / "results.json")}

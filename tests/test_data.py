@@ -68,13 +68,20 @@ def test_same_seed_same_data_whatever_the_number_of_workers(reference, tmp_path)
     assert samples.groupby("trajectory_id")["t"].min().eq(0).all()
 
 
+def file_stamps(directory: Path) -> dict[str, tuple[int, int, int]]:
+    """Every file under ``directory`` with its inode, size and mtime: an atomic rewrite changes the inode."""
+    return {str(p.relative_to(directory)): (p.stat().st_ino, p.stat().st_size, p.stat().st_mtime_ns)
+            for p in sorted(directory.rglob("*")) if p.is_file()}
+
+
 def test_second_run_reuses_the_cache(reference) -> None:
+    """A cache hit simulates nothing and writes nothing: no chunk or table is created, rewritten or touched."""
     _, _, directory = reference
-    stamp = (directory / "samples.parquet").stat().st_mtime_ns
-    start = time.perf_counter()
+    before = file_stamps(directory)
+    assert "samples.parquet" in before and "chunks/chunk_00000.samples.parquet" in before
     again = generate_dataset(ScenarioConfig(), small(directory.parent), progress=False)
-    assert again == directory and time.perf_counter() - start < 2.0
-    assert (directory / "samples.parquet").stat().st_mtime_ns == stamp
+    assert again == directory
+    assert file_stamps(directory) == before
 
 
 def test_cache_key_follows_what_determines_the_data(reference, tmp_path) -> None:

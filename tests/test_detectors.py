@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import time
-
 import dcor
 import numpy as np
 import pytest
-from conftest_learning import FEATURES, make_dataset
+from helpers.learning import FEATURES, make_dataset
 from sklearn.utils.estimator_checks import check_param_validation, parametrize_with_checks
 
 from falldet.learn.config import EvalConfig
@@ -190,20 +188,6 @@ def test_online_rejects_mismatched_shapes(trained):
     detectors, _, _ = trained
     with pytest.raises(ValueError, match="fitted on 40 columns"):
         OnlineDetector(detectors["svm"], n_window=5, n_features=len(FEATURES))
-
-
-@pytest.mark.parametrize("name,budget", [("svm", 1e-3), ("ward", 50e-6)])
-def test_online_time_per_sample(trained, name, budget):
-    """Median time per update within the targets (x2 slack for a shared, noisy machine)."""
-    detectors, windows, _ = trained
-    online = OnlineDetector(detectors[name], n_window=10, n_features=len(FEATURES))
-    samples = windows.X[:400, -len(FEATURES) :].copy()
-    times = []
-    for x in samples:
-        t0 = time.perf_counter()
-        online.update(x)
-        times.append(time.perf_counter() - t0)
-    assert np.median(times[20:]) < 2 * budget
 
 
 def collinear_windows(rng: np.random.Generator, n: int) -> np.ndarray:

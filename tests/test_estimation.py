@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pinocchio as pin
 import pytest
+from helpers.sensors import QUIET
 
 import falldet.experiments.runner as runner
 from falldet.errors import ConfigError, DatasetError
@@ -23,9 +24,6 @@ from falldet.sim.sensors import SensorsConfig, to_foot_frame
 #: Pushes whose safe and falling trajectories lift the heel (forward) or the toe (backward).
 PUSHES = (("abrupt", 550.0), ("abrupt", 700.0), ("abrupt", -400.0), ("abrupt", -600.0),
           ("incipient", 60.0), ("incipient", 75.0), ("incipient", -60.0))
-QUIET = {"encoder_noise": 0.0, "encoder_bits": 0, "imu_pitch_noise": 0.0, "imu_pitch_bias": 0.0,
-         "imu_pitch_bias_walk": 0.0, "imu_rate_noise": 0.0, "imu_rate_bias": 0.0, "imu_rate_bias_walk": 0.0,
-         "force_noise": 0.0, "force_offset": 0.0}
 
 
 def pushed(make_cfg, fault_type: str, magnitude: float, sensors: SensorsConfig, **sim):

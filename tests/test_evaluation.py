@@ -11,7 +11,7 @@ from functools import partial
 import numpy as np
 import pandas as pd
 import pytest
-from conftest_learning import FEATURES, make_dataset
+from helpers.learning import FEATURES, make_dataset
 from hydra.errors import ConfigCompositionException
 from omegaconf import OmegaConf
 

@@ -9,14 +9,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import hydra_plugins.hydra_submitit_launcher  # noqa: F401  (the test extra: a missing one fails, never skips)
 import pandas as pd
-import pytest
 from hydra import compose, initialize_config_dir
 
 from falldet import CONF_DIR
 from falldet.experiments.config import register_configs
-
-pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
 
 TINY_EXPERIMENT = ("+experiment=abrupt", "dataset.n_per_fault=12", "dataset.chunk_size=6", "dataset.t_final=6.0",
                    "dataset.fault_types=[abrupt]", "fault_types=[abrupt]", "eval.n_folds=2", "parallel.n_jobs=1",

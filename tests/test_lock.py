@@ -33,7 +33,7 @@ GENERATE = textwrap.dedent("""
 HOLD = textwrap.dedent("""
     import sys, time
     from falldet.data.lock import SharedFileLock
-    with SharedFileLock(sys.argv[1], heartbeat_s=0.2, stale_s=1.0, poll_s=0.05):
+    with SharedFileLock(sys.argv[1], heartbeat_s=0.1, stale_s=1.5, poll_s=0.05):
         print("HELD", time.time(), flush=True)
         time.sleep(float(sys.argv[2]))
         print("RELEASED", time.time(), flush=True)
@@ -60,13 +60,14 @@ def test_a_live_holder_keeps_the_lock_past_stale_s_thanks_to_its_heartbeat(tmp_p
     holder = subprocess.Popen([sys.executable, "-c", HOLD, str(lock), "3.0"], stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline().startswith("HELD")
-        with SharedFileLock(lock, heartbeat_s=0.2, stale_s=1.0, poll_s=0.05, timeout_s=60):
+        # the holder beats every 0.1 s: 15 beats per stale_s, a margin no loaded machine eats
+        with SharedFileLock(lock, heartbeat_s=0.1, stale_s=1.5, poll_s=0.05, timeout_s=60):
             acquired = time.time()
         out, _ = holder.communicate(timeout=60)
     finally:
         holder.kill()
     released = float(out.split()[1])
-    assert acquired >= released  # waited the full 3 s although stale_s is 1 s
+    assert acquired >= released  # waited the full 3 s although stale_s is 1.5 s
     assert holder.returncode == 0
 
 
@@ -77,10 +78,9 @@ def test_a_dead_holders_lock_is_taken_over_at_once(tmp_path) -> None:
     holder.kill()  # SIGKILL: no release, the lock file stays with a dead pid
     holder.wait(timeout=10)
     assert json.loads(lock.read_text())["pid"] == holder.pid
-    start = time.monotonic()
-    with SharedFileLock(lock, stale_s=30.0, heartbeat_s=1.0, poll_s=0.05, timeout_s=20):
+    # timeout_s far below stale_s: acquiring at all proves the dead pid was seen, not a frozen heartbeat
+    with SharedFileLock(lock, stale_s=600.0, heartbeat_s=1.0, poll_s=0.05, timeout_s=60):
         assert json.loads(lock.read_text())["pid"] == os.getpid()
-    assert time.monotonic() - start < 5  # not the 30 s of a frozen heartbeat
     assert not lock.exists()
 
 
@@ -95,7 +95,7 @@ def test_a_frozen_heartbeat_from_another_host_is_taken_over_after_stale_s(tmp_pa
     with SharedFileLock(lock, stale_s=1.5, heartbeat_s=0.5, poll_s=0.05, timeout_s=20):
         waited = time.monotonic() - start
         assert json.loads(lock.read_text())["host"] == socket.gethostname()
-    assert 1.5 <= waited < 10
+    assert 1.5 <= waited < 10  # not before stale_s; the upper bound is a hang guard (6x)
 
 
 def test_bad_lock_settings_are_refused(tmp_path) -> None:
@@ -110,4 +110,4 @@ def test_an_empty_lock_file_is_not_broken_before_stale_s(tmp_path) -> None:
     start = time.monotonic()
     with SharedFileLock(lock, stale_s=1.0, heartbeat_s=0.5, poll_s=0.05, timeout_s=20):
         waited = time.monotonic() - start
-    assert 1.0 <= waited < 10
+    assert 1.0 <= waited < 10  # not before stale_s; the upper bound is a hang guard (10x)

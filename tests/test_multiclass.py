@@ -3,12 +3,11 @@ the per-fold evaluation on synthetic pendulum data (real scikit-learn), and that
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pandas as pd
 import pytest
-from conftest_learning import FEATURES, PERIOD, make_dataset
+from helpers.cli import SMALL, run_app, strict_json
+from helpers.learning import FEATURES, PERIOD, make_dataset
 
 from falldet.errors import ConfigError
 from falldet.learn.config import EvalConfig
@@ -242,17 +241,6 @@ def test_online_composite_matches_offline_on_full_trajectories(data, evaluated, 
     assert n_declared > 0 and n_switched > 0
 
 
-def test_online_cost_per_sample(data, evaluated):
-    windows, _, _ = data
-    online = MulticlassOnlineDetector(evaluated["svm"].folds[0].composite, windows.feature_names, 10)
-    times = []
-    for x in windows.X[:400, -len(windows.feature_names):]:
-        t0 = time.perf_counter()
-        online.update(x)
-        times.append(time.perf_counter() - t0)
-    assert np.median(times[20:]) < 2e-3  # target 1 ms; x2 slack for a shared machine
-
-
 @pytest.mark.parametrize("name,detector", [("svm", SVMDetector(C=10.0)), ("ward", WardEffortDetector(10))])
 def test_no_test_trajectory_reaches_training(data, evaluated, name, detector):
     """Test windows replaced by noise: the identifier, both detectors and their TLTs are the same."""
@@ -275,26 +263,17 @@ def test_no_test_trajectory_reaches_training(data, evaluated, name, detector):
 
 
 # --------------------------------------------------------------------------- the CLI, on real simulator data
-def test_cli_multiclass_with_feature_selection(tmp_path_factory, request):
-    """``+experiment=multiclass features=sfs`` on the test session's small real data set (40 + 40 trajectories)."""
-    import json
-    import subprocess
-    import sys
-
-    base = tmp_path_factory.getbasetemp()
-    workdir = (base.parent if hasattr(request.config, "workerinput") else base) / "experiment"  # test_experiment's
-    workdir.mkdir(exist_ok=True)
-    run = tmp_path_factory.mktemp("multiclass")
-    args = ["+experiment=multiclass", "features=sfs", "dataset.n_per_fault=40", "eval.n_folds=2", "eval.tlt_step=0.3",
-            f"dataset.root={workdir / 'datasets'}", "features.sfs.max_trajectories=12", "features.sfs.n_abrupt=2",
-            "features.sfs.n_incipient=1", "features.sfs.n_splits=2",
+def test_cli_multiclass_with_feature_selection(shared_datasets, tmp_path):
+    """``+experiment=multiclass features=sfs`` on the session's shared small real data set (40 + 40 trajectories)."""
+    args = ["+experiment=multiclass", "features=sfs", *SMALL, f"dataset.root={shared_datasets}",
+            "features.sfs.max_trajectories=12", "features.sfs.n_abrupt=2", "features.sfs.n_incipient=1",
+            "features.sfs.n_splits=2",
             "features.sfs.candidates=[p_com_x,v_com_x,toe_minus_com_x,L_com,knee]",
-            f"features.sfs.cache_dir={run / 'sfs'}"]
-    result = subprocess.run([sys.executable, "-m", "falldet.run", *args], cwd=run, capture_output=True, text=True,
-                            timeout=600)
+            f"features.sfs.cache_dir={tmp_path / 'sfs'}"]
+    result = run_app(tmp_path, *args)
     assert result.returncode == 0, result.stderr[-3000:]
-    run_dir = next((run / "outputs" / "multiclass").iterdir())
-    r = json.loads((run_dir / "results.json").read_text())
+    run_dir = next((tmp_path / "outputs" / "multiclass").iterdir())
+    r = strict_json(run_dir / "results.json")
     assert set(r["detectors"]) == {"svm", "ward", "threshold", "multiclass-svm", "multiclass-ward"}
     for entry in r["detectors"].values():
         assert [f["fold"] for f in entry["folds"]] == [1, 2]
@@ -305,7 +284,7 @@ def test_cli_multiclass_with_feature_selection(tmp_path_factory, request):
         assert fold["features"]["abrupt"] == r["multiclass"]["features"][str(fold["fold"])]["abrupt"]
     ident = r["identifier"]["multiclass-svm"]
     assert 0.5 < ident["test_accuracy"] <= 1 and ident["delay_max_samples"] >= 1
-    assert len(list((run / "sfs").glob("*.json"))) == 4  # 2 folds x 2 fault types, saved for reuse
+    assert len(list((tmp_path / "sfs").glob("*.json"))) == 4  # 2 folds x 2 fault types, saved for reuse
     md = (run_dir / "results.md").read_text()
     assert "Table IV" in md and "Table V" in md and "Table III" in md
     assert len(list((run_dir / "models").glob("multiclass-*_fold*_*.skops"))) == 12

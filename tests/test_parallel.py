@@ -15,6 +15,8 @@ import threading
 import time
 from pathlib import Path
 
+import dask
+import distributed  # noqa: F401  (the test extra: a missing one fails, never skips)
 import pandas as pd
 import pytest
 
@@ -25,9 +27,6 @@ from falldet.errors import ConfigError, DatasetError
 from falldet.experiments import jobs
 from falldet.parallel import Backend, ParallelConfig, parallel_backend, validate_parallel_config
 from falldet.sim.scenario import ScenarioConfig
-
-distributed = pytest.importorskip("distributed")
-dask = pytest.importorskip("dask")
 
 #: 2 fault types x 4 trajectories, 4 chunks of 2.
 SMALL = {"n_per_fault": 4, "chunk_size": 2, "t_final": 4.5}
@@ -146,10 +145,11 @@ def test_bad_parallel_settings_are_clear_errors(monkeypatch) -> None:
         validate_parallel_config(ParallelConfig(backend=Backend.dask, address="127.0.0.1:8786"))
     monkeypatch.setattr("falldet.parallel.CONNECT_TIMEOUT_S", 2.0)
     start = time.perf_counter()
-    with pytest.raises(ConfigError, match=r"parallel.address='tcp://127.0.0.1:9': no Dask scheduler answered"):
+    with pytest.raises(ConfigError, match=r"parallel.address='tcp://127.0.0.1:9': no Dask scheduler answered "
+                                          r"within 2 s"):
         with parallel_backend(ParallelConfig(backend=Backend.dask, address="tcp://127.0.0.1:9")):
             pass
-    assert time.perf_counter() - start < 30
+    assert time.perf_counter() - start < 30  # a hang guard (15x the 2 s timeout), not a budget
 
 
 def test_outside_a_back_end_fan_outs_run_in_process() -> None:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
-from conftest_learning import FEATURES, PERIOD, make_dataset
+from helpers.learning import FEATURES, PERIOD, make_dataset
 
 import falldet.learn.selection as selection
 from falldet.errors import ConfigError

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers.sensors import QUIET
 from omegaconf import OmegaConf
 
 from falldet.data.faults import DatasetConfig, FaultDraw
@@ -18,9 +19,6 @@ from falldet.sim.sensors import Sensors, SensorsConfig, to_foot_frame, to_world_
 
 STATE = np.array([0.01, 0.002, 0.03, 0.05, -0.10, 0.05, 0.1, 0.0, 0.2, -0.3, 0.4, 0.5])
 FORCES = np.array([-20.0, 500.0, -10.0, 250.0])
-QUIET = {"encoder_noise": 0.0, "encoder_bits": 0, "imu_pitch_noise": 0.0, "imu_pitch_bias": 0.0,
-         "imu_pitch_bias_walk": 0.0, "imu_rate_noise": 0.0, "imu_rate_bias": 0.0, "imu_rate_bias_walk": 0.0,
-         "force_noise": 0.0, "force_offset": 0.0}
 
 
 def column(name: str) -> int:

@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.cli import run_app
 from omegaconf import OmegaConf
 from PIL import Image
-from test_experiment import run_app, small_run, workdir  # noqa: F401  (the shared small experiment run)
 
 from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.animate import run_animate
@@ -82,7 +82,7 @@ def clip_times(declared: float, fell: float) -> dict[str, float]:
     return {"before": declared - 0.3, "declared": 0.5 * (declared + fell), "fallen": fell + 0.5}
 
 
-def test_saved_animation_plays_offline_in_chromium(small_run, tmp_path) -> None:  # noqa: F811
+def test_saved_animation_plays_offline_in_chromium(small_run, tmp_path) -> None:
     result = run_app(tmp_path, "+experiment=animate", *PUSH, f"animate.model={small_run['dir']}",
                      "animate.detector=svm", timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
@@ -102,7 +102,7 @@ def test_saved_animation_plays_offline_in_chromium(small_run, tmp_path) -> None:
     assert Image.open(strip).size == (3 * 600, 420)
 
 
-def test_live_view_in_chromium_until_enter(small_run, tmp_path) -> None:  # noqa: F811
+def test_live_view_in_chromium_until_enter(small_run, tmp_path) -> None:
     process = subprocess.Popen(
         [sys.executable, "-m", "falldet.run", "+experiment=animate", *PUSH, f"animate.model={small_run['dir']}",
          "viz.live=true", "viz.html=false", "viz.hold_s=120"],
@@ -146,7 +146,7 @@ def test_missing_model_path_is_a_clear_error(run_config, tmp_path) -> None:
         run_animate(animate_config(run_config, f"animate.model={tmp_path}"), tmp_path / "run", "")
 
 
-def test_missing_fold_is_a_clear_error(run_config, small_run, tmp_path) -> None:  # noqa: F811
+def test_missing_fold_is_a_clear_error(run_config, small_run, tmp_path) -> None:
     with pytest.raises(ConfigError, match=r"no model svm_fold7.skops .*saved: \['svm_fold1'"):
         run_animate(animate_config(run_config, f"animate.model={small_run['dir']}", "animate.fold=7"),
                     tmp_path / "run", "")
@@ -158,7 +158,7 @@ def test_trajectory_not_in_the_data_set_is_a_clear_error(run_config, tmp_path) -
         run_animate(cfg, tmp_path / "run", "")
 
 
-def test_model_trained_on_other_features_is_a_clear_error(run_config, small_run, tmp_path) -> None:  # noqa: F811
+def test_model_trained_on_other_features_is_a_clear_error(run_config, small_run, tmp_path) -> None:
     cfg = animate_config(run_config, f"animate.model={small_run['dir']}", "features.names=[p_com_x,v_com_x]")
     with pytest.raises(ConfigError, match=r"trained on features \['L_cop_minus_L_com'.*not features.names=\['p_com_x'"):
         run_animate(cfg, tmp_path / "run", "")

@@ -1,4 +1,4 @@
-"""Synthetic but physically plausible feature data for the learning-side tests (imported, not a conftest).
+"""Synthetic but physically plausible feature data for the learning-side tests.
 
 A linear inverted pendulum stands on a foot (heel at -0.05 m, toe at 0.216 m from the
 ankle) with an ankle-strategy controller whose centre of pressure saturates at the heel

@@ -69,7 +69,7 @@ def main() -> None:
         assert (np.isnan(t_declare) and np.isnan(expected)) or np.isclose(t_declare, expected), tid
     t = np.array(times) * 1e3
     print(f"{name} fold {args.fold}: {len(ids)} trajectories, {t.size} updates, declarations equal the run's; "
-          f"per update median {np.median(t):.3f} ms, p99 {np.percentile(t, 99):.3f} ms")
+          f"per update median {np.median(t):.3f} ms (target 1 ms), p99 {np.percentile(t, 99):.3f} ms")
 
 
 if __name__ == "__main__":

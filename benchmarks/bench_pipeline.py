@@ -3,8 +3,11 @@
 Runs ``python -m falldet.run +experiment=both`` (or another experiment, with extra
 overrides) from the current working directory, so the data set cache under
 ``outputs/datasets`` is reused when present; or, with ``--run-dir``, reads a finished
-run. Prints
+run; or, with ``--small``, runs the test suite's shared small configuration (``+experiment=abrupt``
+on 40 + 40 trajectories, 2 folds, TLT step 0.3 s) from scratch ``--repeats`` times, each in a
+fresh temporary directory (the data set simulated too). Prints
 
+- the wall time of each command and their median (``--small``: the worst against its 120 s budget);
 - the stage table from the run's ``timings.json`` (data set, features, relevance,
   windows; per detector and fold: TLT search wall time, number of fits, time in fits,
   time scoring train + validation, test evaluation);
@@ -18,6 +21,7 @@ Usage::
     python benchmarks/bench_pipeline.py                       # +experiment=both at full scale
     python benchmarks/bench_pipeline.py --run-dir outputs/both/<time>
     python benchmarks/bench_pipeline.py --experiment abrupt dataset.n_per_fault=40 eval.n_folds=2
+    python benchmarks/bench_pipeline.py --small --repeats 3   # the tests' small run, from scratch
 """
 
 from __future__ import annotations
@@ -25,8 +29,10 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -40,20 +46,35 @@ from falldet.learn.features import compute_features
 from falldet.learn.windows import select_samples
 
 TARGET_US = {"svm": 1000.0, "ward": 50.0}
+#: The small configuration of the test suite's shared run (tests/helpers/cli.py) and its wall-time budget.
+SMALL = ("dataset.n_per_fault=40", "eval.n_folds=2", "eval.tlt_step=0.3")
+SMALL_BUDGET_S = 120.0
 
 
-def run(experiment: str, overrides: list[str]) -> tuple[Path, float]:
-    """Run the experiment through the CLI; returns (run dir, wall time)."""
+def run(experiment: str, overrides: list[str], cwd: Path | None = None) -> tuple[Path, float]:
+    """Run the experiment through the CLI (in ``cwd``, default the current directory); returns (run dir, wall time)."""
     start = time.perf_counter()
     result = subprocess.run([sys.executable, "-m", "falldet.run", f"+experiment={experiment}", *overrides],
-                            capture_output=True, text=True)
+                            capture_output=True, text=True, cwd=cwd)
     wall = time.perf_counter() - start
     if result.returncode != 0:
         sys.exit(f"the experiment failed:\n{result.stderr[-3000:]}")
     match = re.search(r"^run dir: (.+)$", result.stdout, re.MULTILINE)
     if not match:
         sys.exit(f"no 'run dir:' line in the output:\n{result.stdout[-2000:]}")
-    return Path(match.group(1)), wall
+    return Path(cwd or ".", match.group(1)), wall
+
+
+def small_runs(repeats: int, scratch: Path, overrides: list[str]) -> tuple[Path, list[float]]:
+    """The small configuration from scratch ``repeats`` times, each in its own directory under ``scratch``;
+    returns the last run's directory and every wall time."""
+    walls = []
+    for k in range(repeats):
+        cwd = scratch / f"repeat_{k}"
+        cwd.mkdir()
+        run_dir, wall = run("abrupt", [*SMALL, *overrides, f"dataset.root={cwd / 'datasets'}"], cwd=cwd)
+        walls.append(wall)
+    return run_dir, walls
 
 
 def stage_table(timings: dict) -> str:
@@ -112,24 +133,38 @@ def online_times(run_dir: Path, fold: int = 1) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--run-dir", type=Path, help="read this finished run instead of running one")
-    parser.add_argument("--experiment", default="both")
-    parser.add_argument("overrides", nargs="*", help="Hydra overrides passed to the experiment")
-    args = parser.parse_args()
-    if args.run_dir is not None:
-        run_dir, wall = args.run_dir, None
-    else:
-        run_dir, wall = run(args.experiment, args.overrides)
+def report(run_dir: Path, walls: list[float], budget: float | None) -> None:
+    """The wall times, the stage table and the online detection times of one run."""
     timings = json.loads((run_dir / "timings.json").read_text())
     print(f"run: {run_dir}")
-    if wall is not None:
-        print(f"wall time of the whole command (start-up, data set, experiment): {wall:.1f} s")
+    if walls:
+        print(f"{'command':<9}{'wall (s)':>10}   (start-up, data set, experiment)")
+        print("\n".join(f"{k + 1:<9}{wall:>10.1f}" for k, wall in enumerate(walls)))
+        verdict = "" if budget is None else f"   budget {budget:.0f} s: {'ok' if max(walls) <= budget else 'OVER'}"
+        print(f"{'median':<9}{statistics.median(walls):>10.1f}{verdict}")
     print(f"{timings['n_trajectories']} trajectories, {timings['n_windows']} windows\n")
     print(stage_table(timings))
     print("\nonline detection, per sample (fold 1 model, every sample of its test trajectories):")
     print(online_times(run_dir).to_string(index=False, float_format=lambda v: f"{v:.1f}"))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--run-dir", type=Path, help="read this finished run instead of running one")
+    parser.add_argument("--experiment", default="both")
+    parser.add_argument("--small", action="store_true", help="the test suite's small configuration, from scratch")
+    parser.add_argument("--repeats", type=int, default=1, help="with --small: how many fresh runs")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides passed to the experiment (after --small's)")
+    args = parser.parse_args()
+    if args.run_dir is not None:
+        report(args.run_dir, [], None)
+    elif args.small:
+        with tempfile.TemporaryDirectory() as scratch:
+            run_dir, walls = small_runs(args.repeats, Path(scratch), args.overrides)
+            report(run_dir, walls, SMALL_BUDGET_S)
+    else:
+        run_dir, wall = run(args.experiment, args.overrides)
+        report(run_dir, [wall], None)
 
 
 if __name__ == "__main__":

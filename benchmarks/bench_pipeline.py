@@ -140,7 +140,9 @@ def report(run_dir: Path, walls: list[float], budget: float | None) -> None:
     if walls:
         print(f"{'command':<9}{'wall (s)':>10}   (start-up, data set, experiment)")
         print("\n".join(f"{k + 1:<9}{wall:>10.1f}" for k, wall in enumerate(walls)))
-        verdict = "" if budget is None else f"   budget {budget:.0f} s: {'ok' if max(walls) <= budget else 'OVER'}"
+        worst, verdict = max(walls), ""
+        if budget is not None:
+            verdict = f"   worst {worst:.1f} s, budget {budget:.0f} s: {'ok' if worst <= budget else 'OVER'}"
         print(f"{'median':<9}{statistics.median(walls):>10.1f}{verdict}")
     print(f"{timings['n_trajectories']} trajectories, {timings['n_windows']} windows\n")
     print(stage_table(timings))

@@ -10,9 +10,9 @@ import pandas as pd
 import pinocchio as pin
 import pytest
 
-import falldet.experiments.runner as runner
+import falldet.experiments.pipeline as pipeline
 from falldet.errors import ConfigError, DatasetError
-from falldet.experiments.runner import Timings, prepare_experiment, run_experiment
+from falldet.experiments.pipeline import run_experiment, start_run
 from falldet.learn.estimation import StreamingEstimator, contact_hysteresis, estimate_states
 from falldet.learn.features import FEATURES_MAIN, SampleFeatures, compute_features
 from falldet.schema import MEASURED_COLUMNS, Q_NAMES, ContactMode
@@ -152,27 +152,27 @@ def test_realistic_experiment_runs_end_to_end_on_estimated_features(run_config, 
                      "dataset.t_final=6.0",
                      "eval.tlt_step=0.5", "detectors=[threshold,ward]", "sensors=realistic")
     seen: list[pd.DataFrame] = []
-    compute = runner.compute_features
+    compute = pipeline.compute_features
 
     def spy(samples, robot=None, **kwargs):
         seen.append(samples)
         return compute(samples, robot, **kwargs)
 
-    monkeypatch.setattr(runner, "compute_features", spy)
+    monkeypatch.setattr(pipeline, "compute_features", spy)
     results = run_experiment(cfg, tmp_path / "run", "")
     assert set(results["detectors"]) == {"threshold", "ward"}
     assert results["n_trajectories"] == 10
     (features_input,) = seen
     assert not any(c.startswith("meas_") for c in features_input.columns)  # the estimate, not the raw table
-    directory, trajectories, samples = runner.load_dataset(cfg, "")
+    directory, trajectories, samples = pipeline.load_dataset(cfg, "")
     assert set(MEASURED_COLUMNS) <= set(samples.columns)
     pd.testing.assert_frame_equal(features_input, estimate_states(samples))
     assert not np.allclose(features_input["foot_angle"], samples["foot_angle"])  # measured, so not the truth
     # A data set without measured columns (as ideal sensors make) asked for realistic features: a clear error.
     ideal_tables = (directory, trajectories, samples.drop(columns=list(MEASURED_COLUMNS)))
-    monkeypatch.setattr(runner, "load_dataset", lambda *_: ideal_tables)
+    monkeypatch.setattr(pipeline, "load_dataset", lambda *_: ideal_tables)
     with pytest.raises(DatasetError, match="no measured columns"):
-        prepare_experiment(cfg, "", Timings())
+        start_run(cfg, tmp_path / "ideal", "")
     assert math.isfinite(results["oracle"]["mean_lead_time"])
 
 

@@ -50,7 +50,7 @@ class SavedDetector:
 
 def load_saved_detector(cfg: RunConfig) -> SavedDetector:
     """The model ``animate.model`` / ``animate.detector`` / ``animate.fold`` names, checked against the config."""
-    from falldet.experiments.runner import load_model
+    from falldet.experiments.artifacts import load_model
 
     a = cfg.animate
     run_dir = Path(a.model)
@@ -198,3 +198,15 @@ def run_animate(cfg: RunConfig, run_dir: Path, config_yaml: str) -> Recording:
                       flush=True)
                 wait_for_enter(cfg.viz.hold_s)
     return rec
+
+
+__all__ = [
+    "SavedDetector",
+    "load_saved_detector",
+    "recording",
+    "robot_to_show",
+    "run_animate",
+    "scenario_to_show",
+    "summary",
+    "wait_for_enter",
+]

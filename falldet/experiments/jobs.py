@@ -61,7 +61,7 @@ def job_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
 
 def job_experiment(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     """A detection experiment (abrupt, incipient, both, intermittent, all): data set, features, detectors, reports."""
-    from falldet.experiments.runner import run_experiment
+    from falldet.experiments.pipeline import run_experiment
 
     run_experiment(cfg, run_dir, config_yaml)
 

@@ -4,7 +4,7 @@ On abrupt + incipient trajectories, for each family in ``detectors`` (svm, ward)
 binary detector trained on both fault types (``svm``, ``ward``, as ``+experiment=both``)
 and, for svm and ward, the composite (``multiclass-svm``, ``multiclass-ward``: identifier + abrupt and
 incipient detectors, :mod:`falldet.learn.multiclass`). The run directory holds what
-:func:`~falldet.experiments.runner.run_experiment` writes (results.json with the same
+:func:`~falldet.experiments.pipeline.run_experiment` writes (results.json with the same
 per-fold entries, so the sweep summary and ``benchmarks/results_tables.py`` read it), plus:
 
 - in results.json, ``identifier``: per fold the window accuracy on the validation
@@ -16,7 +16,6 @@ per-fold entries, so the sweep summary and ``benchmarks/results_tables.py`` read
 from __future__ import annotations
 
 import logging
-import time
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -24,19 +23,11 @@ from typing import Any
 import pandas as pd
 
 from falldet.errors import ConfigError
+from falldet.experiments.artifacts import save_model, to_jsonable, write_json
 from falldet.experiments.config import FeatureSelection, RunConfig
+from falldet.experiments.pipeline import Run, finish_run, start_run, write_outputs
+from falldet.experiments.registry import make_detector
 from falldet.experiments.report import multiclass_markdown
-from falldet.experiments.runner import (
-    Timings,
-    check_config,
-    make_detector,
-    prepare_experiment,
-    save_model,
-    summary_lines,
-    to_jsonable,
-    write_json,
-    write_outputs,
-)
 from falldet.learn.detectors import WardEffortDetector
 from falldet.learn.detectors.multiclass import select_features
 from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
@@ -45,6 +36,7 @@ from falldet.learn.identifier import FaultTypeIdentifier
 from falldet.learn.multiclass import FAULT_TYPES, MulticlassFeatures, MulticlassFoldResult, evaluate_multiclass
 from falldet.learn.selection import SelectionConfig, select_for_folds
 from falldet.learn.splits import FoldSplit
+from falldet.learn.windows import Windows
 
 log = logging.getLogger(__name__)
 
@@ -115,67 +107,88 @@ def identifier_summary(evaluations: dict[str, Evaluation]) -> dict[str, Any]:
     return out
 
 
-def run_multiclass(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str, Any]:
-    """Binary and multi-class detectors on the same folds; writes the run directory, returns results.json's dict."""
-    start = time.perf_counter()
-    run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    check_config(cfg)
-    ecfg, binary_features = cfg.eval, tuple(cfg.features.names)
-    features = multiclass_features(cfg)
-    timings = Timings()
-    directory, trajectories, features_df, folds, oracle = prepare_experiment(cfg, config_yaml, timings)
-    identifier = FaultTypeIdentifier(cfg.features.n_window, C=cfg.multiclass.identifier_C)
-    per_fold: dict[int, MulticlassFeatures] = {split.fold: features for split in folds}
-    if cfg.features.selection == FeatureSelection.sfs:
-        with timings.stage("feature_selection"):
-            per_fold = selected_features(cfg, features_df, trajectories, folds, features, directory)
-        features = MulticlassFeatures(features.identifier, *(
-            tuple(dict.fromkeys(n for f in per_fold.values() for n in getattr(f, kind))) for kind in FAULT_TYPES))
+def fold_features(cfg: RunConfig, run: Run, features: MulticlassFeatures
+                  ) -> tuple[MulticlassFeatures, dict[int, MulticlassFeatures]]:
+    """The features of every model (their union over folds) and each fold's: ``features`` itself, or with
+    ``features=sfs`` each fold's selection (timed as the ``feature_selection`` stage)."""
+    if cfg.features.selection != FeatureSelection.sfs:
+        return features, {split.fold: features for split in run.folds}
+    with run.timings.stage("feature_selection"):
+        per_fold = selected_features(cfg, run.features, run.trajectories, run.folds, features, run.dataset_dir)
+    union = MulticlassFeatures(features.identifier, *(
+        tuple(dict.fromkeys(n for f in per_fold.values() for n in getattr(f, kind))) for kind in FAULT_TYPES))
+    return union, per_fold
 
-    pool = tuple(dict.fromkeys(binary_features + features.identifier + features.abrupt + features.incipient))
-    with timings.stage("windows"):
-        windows = prepare_windows(features_df, trajectories, ecfg, feature_names=pool, n_window=cfg.features.n_window)
+
+def evaluate_families(cfg: RunConfig, run: Run, windows: Windows, binary_features: tuple[str, ...],
+                      per_fold: dict[int, MulticlassFeatures]) -> dict[str, Evaluation]:
+    """For each family of ``detectors``: the binary detector and, for svm and ward, its multi-class composite."""
+    identifier = FaultTypeIdentifier(cfg.features.n_window, C=cfg.multiclass.identifier_C)
     evaluations: dict[str, Evaluation] = {}
     for family in cfg.detectors:
-        with timings.stage(f"evaluate_{family}"):
+        with run.timings.stage(f"evaluate_{family}"):
             evaluations[family] = evaluate_detector(family, make_detector(family, cfg),
-                                                    select_features(windows, binary_features), trajectories, ecfg,
-                                                    folds=folds)
+                                                    select_features(windows, binary_features), run.trajectories,
+                                                    cfg.eval, folds=run.folds)
         if family not in COMPOSITE_FAMILIES:
             continue  # the one-feature baseline runs as a binary detector only
         name = f"multiclass-{family}"
-        with timings.stage(f"evaluate_{name}"):
+        with run.timings.stage(f"evaluate_{name}"):
             evaluations[name] = evaluate_multiclass(name, make_detector(family, cfg), identifier, windows,
-                                                    trajectories, ecfg, folds, per_fold,
+                                                    run.trajectories, cfg.eval, run.folds, per_fold,
                                                     period=cfg.sim.record_period)
-    with timings.stage("write"):
-        results = write_outputs(cfg, run_dir, directory, trajectories, evaluations, oracle)
-        results["identifier"] = identifier_summary(evaluations)
-        results["multiclass"] = {"identifier_C": cfg.multiclass.identifier_C,
-                                 "selection": str(cfg.features.selection),
-                                 "features": {fold: asdict(f) for fold, f in per_fold.items()}}
-        write_json(results, run_dir / "results.json")
-        with (run_dir / "results.md").open("a", encoding="utf-8") as md:
-            md.write("\n" + multiclass_markdown(to_jsonable(results)))
-        for name, ev in evaluations.items():
-            for f in ev.folds:
-                if isinstance(f, MulticlassFoldResult) and f.composite is not None:
-                    for part in ("identifier", "abrupt", "incipient"):
-                        save_model(getattr(f.composite, part), run_dir / "models" / f"{name}_fold{f.fold}_{part}.skops")
-    timings.stages["total"] = time.perf_counter() - start
-    write_json({"stages": timings.stages, "n_windows": len(windows), "n_trajectories": len(trajectories),
-                "detectors": {n: {"total_s": timings.stages[f"evaluate_{n}"],
-                                  "folds": [t.to_dict() for t in ev.timings]} for n, ev in evaluations.items()}},
-               run_dir / "timings.json")
-    for line in summary_lines(evaluations, oracle):
-        print(line)
-    for name, s in results["identifier"].items():
-        print(f"{name} identifier: test accuracy {s['test_accuracy']:.4f}, delay on abrupt faults "
-              f"mean {s['delay_mean_s']:.3f} s ({s['delay_mean_samples']:.2f} samples), "
-              f"max {s['delay_max_s']:.3f} s ({s['delay_max_samples']} samples)")
-    print(f"run dir: {run_dir.resolve()}")
+    return evaluations
+
+
+def write_multiclass_outputs(run: Run, evaluations: dict[str, Evaluation],
+                             per_fold: dict[int, MulticlassFeatures]) -> dict[str, Any]:
+    """What :func:`~falldet.experiments.pipeline.write_outputs` writes, with the identifier's figures and each
+    model's features added to results.json and results.md, and the composites' three models saved."""
+    cfg, run_dir = run.cfg, run.run_dir
+    results = write_outputs(run, evaluations)
+    results["identifier"] = identifier_summary(evaluations)
+    results["multiclass"] = {"identifier_C": cfg.multiclass.identifier_C,
+                             "selection": str(cfg.features.selection),
+                             "features": {fold: asdict(f) for fold, f in per_fold.items()}}
+    write_json(results, run_dir / "results.json")
+    with (run_dir / "results.md").open("a", encoding="utf-8") as md:
+        md.write("\n" + multiclass_markdown(to_jsonable(results)))
+    for name, ev in evaluations.items():
+        for f in ev.folds:
+            if isinstance(f, MulticlassFoldResult) and f.composite is not None:
+                for part in ("identifier", "abrupt", "incipient"):
+                    save_model(getattr(f.composite, part), run_dir / "models" / f"{name}_fold{f.fold}_{part}.skops")
     return results
 
 
-__all__ = ["identifier_summary", "multiclass_features", "run_multiclass"]
+def run_multiclass(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str, Any]:
+    """Binary and multi-class detectors on the same folds; writes the run directory, returns results.json's dict."""
+    binary_features = tuple(cfg.features.names)
+    features = multiclass_features(cfg)
+    run = start_run(cfg, run_dir, config_yaml)
+    features, per_fold = fold_features(cfg, run, features)
+    pool = tuple(dict.fromkeys(binary_features + features.identifier + features.abrupt + features.incipient))
+    with run.timings.stage("windows"):
+        windows = prepare_windows(run.features, run.trajectories, cfg.eval, feature_names=pool,
+                                  n_window=cfg.features.n_window)
+    evaluations = evaluate_families(cfg, run, windows, binary_features, per_fold)
+    with run.timings.stage("write"):
+        results = write_multiclass_outputs(run, evaluations, per_fold)
+    identifier_lines = [
+        f"{name} identifier: test accuracy {s['test_accuracy']:.4f}, delay on abrupt faults "
+        f"mean {s['delay_mean_s']:.3f} s ({s['delay_mean_samples']:.2f} samples), "
+        f"max {s['delay_max_s']:.3f} s ({s['delay_max_samples']} samples)" for name, s in results["identifier"].items()]
+    finish_run(run, evaluations, len(windows), identifier_lines)
+    return results
+
+
+__all__ = [
+    "COMPOSITE_FAMILIES",
+    "evaluate_families",
+    "fold_features",
+    "identifier_summary",
+    "multiclass_features",
+    "run_multiclass",
+    "selected_features",
+    "write_multiclass_outputs",
+]

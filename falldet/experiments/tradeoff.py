@@ -23,8 +23,10 @@ from matplotlib.figure import Figure
 from tqdm import tqdm
 
 from falldet.errors import ConfigError
+from falldet.experiments.artifacts import write_json
 from falldet.experiments.config import RunConfig
-from falldet.experiments.runner import Timings, check_config, make_detector, prepare_experiment, write_json
+from falldet.experiments.pipeline import start_run
+from falldet.experiments.registry import make_detector
 from falldet.learn.evaluation import evaluate_detector, prepare_windows
 
 log = logging.getLogger(__name__)
@@ -39,11 +41,9 @@ def run_tradeoff(cfg: RunConfig, run_dir: Path, config_yaml: str) -> pd.DataFram
     bounds = [float(b) for b in cfg.tradeoff.max_fpr]
     if not bounds or any(not 0.0 <= b <= 1.0 for b in bounds):
         raise ConfigError(f"tradeoff.max_fpr must be a non-empty list of rates in [0, 1], got {bounds}")
-    check_config(cfg)
-    run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    directory, trajectories, features_df, folds, oracle = prepare_experiment(cfg, config_yaml, Timings())
-    windows = prepare_windows(features_df, trajectories, cfg.eval, feature_names=tuple(cfg.features.names),
+    run = start_run(cfg, run_dir, config_yaml)
+    trajectories, folds, oracle = run.trajectories, run.folds, run.oracle
+    windows = prepare_windows(run.features, trajectories, cfg.eval, feature_names=tuple(cfg.features.names),
                               n_window=cfg.features.n_window)
     rows: list[dict[str, Any]] = []
     for bound in tqdm(bounds, desc="FPR bounds", unit="bound"):
@@ -56,12 +56,12 @@ def run_tradeoff(cfg: RunConfig, run_dir: Path, config_yaml: str) -> pd.DataFram
                          "oracle_lead_time": oracle["mean_lead_time"]})
             log.info("%s at max_fpr %.3f: fpr %.3f, lead %.3f s", name, bound, summary.fpr, summary.mean_lead_time)
     table = pd.DataFrame(rows, columns=list(TRADEOFF_COLUMNS))
-    table.to_csv(run_dir / "tradeoff.csv", index=False)
-    plot_tradeoff(table, run_dir / "tradeoff.png")
-    write_json({"experiment": cfg.job, "dataset": str(directory.resolve()), "fault_types": list(cfg.fault_types),
-                "oracle": oracle, "tradeoff": rows}, run_dir / "results.json")
+    table.to_csv(run.run_dir / "tradeoff.csv", index=False)
+    plot_tradeoff(table, run.run_dir / "tradeoff.png")
+    write_json({"experiment": cfg.job, "dataset": str(run.dataset_dir.resolve()), "fault_types": list(cfg.fault_types),
+                "oracle": oracle, "tradeoff": rows}, run.run_dir / "results.json")
     print(table.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
-    print(f"run dir: {run_dir.resolve()}")
+    print(f"run dir: {run.run_dir.resolve()}")
     return table
 
 
@@ -84,3 +84,6 @@ def plot_tradeoff(table: pd.DataFrame, path: Path) -> Path:
     ax.legend(fontsize=8)
     fig.savefig(path, dpi=120)
     return path
+
+
+__all__ = ["TRADEOFF_COLUMNS", "plot_tradeoff", "run_tradeoff"]

@@ -39,20 +39,18 @@ from numbers import Integral, Real
 
 import numpy as np
 import pandas as pd
-from sklearn.base import BaseEstimator, ClassifierMixin, _fit_context
+from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.linear_model import LogisticRegression
 from sklearn.preprocessing import StandardScaler
-from sklearn.utils._param_validation import Interval
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from falldet.errors import DatasetError
 from falldet.learn.metrics import declaration_times
+from falldet.learn.sklearn_compat import Interval, fit_context
 from falldet.learn.windows import Windows, check_trajectories, unflatten
 from falldet.schema import PUSH_FAULT_TYPES
 
 ABRUPT, INCIPIENT, UNLABELLED = 1, 0, -1
-#: The identifier's default features: rates that an abrupt push changes within a few samples.
-IDENTIFIER_FEATURES: tuple[str, ...] = ("v_com_x", "L_com", "v_torso_angle")
 
 
 def identifier_labels(windows: Windows, trajectories: pd.DataFrame) -> np.ndarray:
@@ -98,7 +96,7 @@ class FaultTypeIdentifier(ClassifierMixin, BaseEstimator):
         self.n_window = n_window
         self.C = C
 
-    @_fit_context(prefer_skip_nested_validation=True)
+    @fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y) -> FaultTypeIdentifier:
         """Fit on flattened windows and ABRUPT / INCIPIENT labels (UNLABELLED rows must be dropped first)."""
         X, y = validate_data(self, X, y, dtype=np.float64)
@@ -194,7 +192,6 @@ def identifier_report(
 
 __all__ = [
     "ABRUPT",
-    "IDENTIFIER_FEATURES",
     "INCIPIENT",
     "UNLABELLED",
     "FaultTypeIdentifier",

@@ -11,12 +11,13 @@ from collections.abc import Callable
 from numbers import Integral, Real
 
 import numpy as np
-from sklearn.base import BaseEstimator, ClassifierMixin, _fit_context
+from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import MinMaxScaler
 from sklearn.svm import SVC
-from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
+
+from falldet.learn.sklearn_compat import Interval, StrOptions, fit_context, svc_gamma
 
 
 class SVMDetector(ClassifierMixin, BaseEstimator):
@@ -54,7 +55,7 @@ class SVMDetector(ClassifierMixin, BaseEstimator):
         self.cache_size = cache_size
         self.max_iter = max_iter
 
-    @_fit_context(prefer_skip_nested_validation=True)
+    @fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y) -> SVMDetector:
         """Fit the scaler and the SVC on training windows (parameters validated first)."""
         X, y = validate_data(self, X, y, dtype=np.float64)
@@ -87,7 +88,7 @@ class SVMDetector(ClassifierMixin, BaseEstimator):
         svc: SVC = self.pipeline_.named_steps["svc"]
         sv = svc.support_vectors_
         sv_sq = np.einsum("ij,ij->i", sv, sv)
-        coef, intercept, gamma = svc.dual_coef_[0], float(svc.intercept_[0]), float(svc._gamma)
+        coef, intercept, gamma = svc.dual_coef_[0], float(svc.intercept_[0]), svc_gamma(svc)
         out = np.empty(X.shape[0])
         block = max(1, min(4096, (1 << 24) // max(1, sv.shape[0])))  # <= 128 MB of kernel values per block
         for start in range(0, X.shape[0], block):
@@ -119,7 +120,7 @@ class SVMDetector(ClassifierMixin, BaseEstimator):
         sv_sq = np.einsum("ij,ij->i", sv, sv)
         coef = np.ascontiguousarray(svc.dual_coef_[0])
         intercept = float(svc.intercept_[0])
-        gamma = float(svc._gamma)
+        gamma = svc_gamma(svc)
         mul, add = scaler.scale_.copy(), scaler.min_.copy()
 
         def score(window: np.ndarray) -> float:

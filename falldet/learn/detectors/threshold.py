@@ -22,11 +22,11 @@ from collections.abc import Callable
 from numbers import Integral
 
 import numpy as np
-from sklearn.base import BaseEstimator, ClassifierMixin, _fit_context
-from sklearn.utils._param_validation import Interval
+from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from falldet.learn.detectors.windowed import safe_faulty_target, window_shape
+from falldet.learn.sklearn_compat import Interval, fit_context
 
 
 class ThresholdDetector(ClassifierMixin, BaseEstimator):
@@ -61,7 +61,7 @@ class ThresholdDetector(ClassifierMixin, BaseEstimator):
         w = X.reshape(X.shape[0], self.n_window_, self.n_features_per_sample_)
         return w[:, -1, :] - w[:, -1 - self.span_, :]
 
-    @_fit_context(prefer_skip_nested_validation=True)
+    @fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y) -> ThresholdDetector:
         """Choose the feature, direction and threshold (see the module doc)."""
         X, y = validate_data(self, X, y, dtype=np.float64)

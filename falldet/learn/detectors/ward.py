@@ -20,11 +20,11 @@ from collections.abc import Callable
 from numbers import Integral, Real
 
 import numpy as np
-from sklearn.base import BaseEstimator, ClassifierMixin, _fit_context
-from sklearn.utils._param_validation import Interval, StrOptions
+from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.validation import check_is_fitted, check_random_state, validate_data
 
 from falldet.learn.detectors.windowed import safe_faulty_target, window_shape
+from falldet.learn.sklearn_compat import Interval, StrOptions, fit_context
 
 
 def distance_correlation_matrix(samples: np.ndarray) -> np.ndarray:
@@ -133,7 +133,7 @@ class WardEffortDetector(ClassifierMixin, BaseEstimator):
         return (n_a / (n_a + 1.0)) * np.einsum("ni,ij,nj->n", diff, self.precision_, diff)
 
     # --------------------------------------------------------------------- API
-    @_fit_context(prefer_skip_nested_validation=True)
+    @fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y) -> WardEffortDetector:
         """Learn scaling, R (on safe windows' last samples) and the threshold (max safe effort)."""
         X, y = validate_data(self, X, y, dtype=np.float64)

@@ -1,5 +1,5 @@
 # falldet app config. Pick a job with +experiment=NAME (simulate, ...); every key is
-# typed by the dataclasses in falldet/experiments/config.py (choices are enums), so a mistyped override
+# typed by the dataclasses that falldet/experiments/config.py assembles (choices are enums), so a mistyped override
 # or an unknown choice is an error naming the allowed values.
 defaults:
   - falldet_schema

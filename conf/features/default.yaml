@@ -1,2 +1,2 @@
-# The paper's seven features (eq. 4) for every detector; windows of 10 samples (falldet/experiments/config.py).
+# The paper's seven features (eq. 4) for every detector; windows of 10 samples (falldet/learn/config.py).
 selection: none

@@ -1,4 +1,9 @@
-"""Structured configs (dataclasses) for every block, registered with Hydra's ConfigStore.
+"""The app's structured config (:class:`RunConfig`), registered with Hydra's ConfigStore.
+
+It assembles each layer's own dataclasses (the scenario's from :mod:`falldet.sim`, the data
+set's from :mod:`falldet.data`, the learning settings from :mod:`falldet.learn.config`, the
+view's from :mod:`falldet.viz`) and adds the experiment-only ones (which job, ``animate``,
+``tradeoff``).
 
 The YAML files under conf/ pick values; these dataclasses fix the keys and types, so
 a mistyped override is an error rather than a silently ignored setting. Choices are
@@ -11,59 +16,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Any
 
 from falldet.data.faults import DatasetConfig
 from falldet.data.variability import VariabilityConfig
-from falldet.learn.config import EvalConfig
-from falldet.learn.features import FEATURES_MAIN
+from falldet.learn.config import EvalConfig, FeaturesConfig, MulticlassConfig, SVMConfig, ThresholdConfig, WardConfig
 from falldet.parallel import ParallelConfig
 from falldet.sim.scenario import ScenarioConfig
 from falldet.viz.config import VizConfig
-
-
-class FeatureSelection(StrEnum):
-    """``features.selection`` (group ``features=default|sfs``): the multi-class detectors' features."""
-
-    none = "none"  # features.names (or multiclass.*_features)
-    sfs = "sfs"  # sequential forward selection per fold and detector (falldet/learn/selection.py)
-
-
-@dataclass
-class SFSConfig:
-    """``features=sfs``: forward selection with a Ward surrogate at a fixed TLT, on a subsample (docs/results.md)."""
-
-    n_abrupt: int = 6  # the paper's Table III: 6 abrupt-fault features
-    n_incipient: int = 4  # and 4 incipient-fault features
-    candidates: list[str] | None = None  # None: every feature compute_features produces
-    training_lead_time: float = 1.5  # s, the surrogate's labels (near the TLTs the binary search picks)
-    n_splits: int = 3  # GroupKFold folds (by trajectory)
-    max_trajectories: int | None = 120  # per fold and fault type (seeded, stratified); None: all
-    cache_dir: str = "outputs/feature_selection"  # chosen sets saved here and reused
-
-
-@dataclass
-class FeaturesConfig:
-    n_window: int = 10
-    names: list[str] = field(default_factory=lambda: list(FEATURES_MAIN))
-    selection: FeatureSelection = FeatureSelection.none
-    sfs: SFSConfig = field(default_factory=SFSConfig)
-
-
-@dataclass
-class SVMConfig:
-    C: float = 10.0
-    #: "scale", "auto" or a positive number (Any: OmegaConf's float | str would refuse an int such as 1);
-    #: SVMDetector's parameter constraints check it.
-    gamma: Any = "scale"
-
-
-@dataclass
-class WardConfig:
-    ridge: float = 1e-6
-    #: absolute | relative: R's eigenvalue floor is ridge, or ridge times its largest eigenvalue (docs/results.md)
-    floor: str = "absolute"
-    max_dcor_samples: int = 3000
 
 
 class DetectorName(StrEnum):
@@ -84,27 +43,10 @@ class AnimateConfig:
 
 
 @dataclass
-class ThresholdConfig:
-    """The one-feature baseline (``falldet.learn.detectors.ThresholdDetector``)."""
-
-    span: int = 3  # samples over which the feature's change is taken (0.09 s at the 0.03 s period)
-
-
-@dataclass
 class TradeoffConfig:
     """``+experiment=tradeoff``: the FPR bounds (``eval.max_fpr`` values) to evaluate the detectors at."""
 
     max_fpr: list[float] = field(default_factory=lambda: [0.0, 0.01, 0.02, 0.05, 0.1])
-
-
-@dataclass
-class MulticlassConfig:
-    """``+experiment=multiclass``: the fault-type identifier and the features of each model (Section IV)."""
-
-    identifier_features: list[str] = field(default_factory=lambda: ["v_com_x", "L_com", "v_torso_angle"])
-    identifier_C: float = 1.0
-    abrupt_features: list[str] | None = None  # None: features.names
-    incipient_features: list[str] | None = None  # None: features.names
 
 
 @dataclass
@@ -137,3 +79,6 @@ def register_configs() -> None:
     from hydra.core.config_store import ConfigStore
 
     ConfigStore.instance().store(name="falldet_schema", node=RunConfig)
+
+
+__all__ = ["AnimateConfig", "DetectorName", "RunConfig", "TradeoffConfig", "register_configs"]

@@ -24,10 +24,11 @@ import pandas as pd
 
 from falldet.errors import ConfigError
 from falldet.experiments.artifacts import save_model, to_jsonable, write_json
-from falldet.experiments.config import FeatureSelection, RunConfig
+from falldet.experiments.config import RunConfig
 from falldet.experiments.pipeline import Run, finish_run, start_run, write_outputs
 from falldet.experiments.registry import make_detector
 from falldet.experiments.report import multiclass_markdown
+from falldet.learn.config import FeatureSelection
 from falldet.learn.detectors import WardEffortDetector
 from falldet.learn.detectors.multiclass import select_features
 from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows

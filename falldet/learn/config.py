@@ -1,20 +1,25 @@
-"""The evaluation settings: one dataclass, both the ``eval`` node of the app's config and the evaluation's argument.
+"""The learning layer's settings: the evaluation, the features and each detector's, as the app's config nodes.
+
+:class:`EvalConfig` (``eval``), :class:`FeaturesConfig` (``features``, with the forward selection
+of ``features=sfs``), :class:`SVMConfig`, :class:`WardConfig`, :class:`ThresholdConfig` (the
+detectors' groups) and :class:`MulticlassConfig` (``multiclass``) are the Hydra structured
+configs of :class:`falldet.experiments.config.RunConfig`, defined here with what they configure.
 
 :class:`EvalConfig` is used directly as ``RunConfig.eval`` (the Hydra structured config),
 so its defaults are the app's: the coarse-to-fine search, fitting on every second
 training window and two folds in parallel (the settings of docs/results.md). Python
 callers get the same defaults.
 
-The feature list and the window length are not in it: they are the Hydra ``features``
-group, which the relevance table and the Ward detector's ``n_window`` also read, and
-they describe the windows rather than the evaluation. So
+The feature list and the window length are not in it: they are :class:`FeaturesConfig`,
+which the relevance table and the Ward detector's ``n_window`` also read, and they
+describe the windows rather than the evaluation. So
 :func:`~falldet.learn.evaluation.prepare_windows` takes them as arguments and
 :func:`~falldet.learn.evaluation.evaluate_detector` evaluates the windows it is given,
-recording their feature names and window length in its results: the two cannot
-disagree.
+recording their feature names and window length in its results: the two cannot disagree.
 
 Kept light (standard library only): the CLI imports it at start-up with the structured
-config, long before anything needs scikit-learn. Written for OmegaConf 2.3: a choice is
+config, long before anything needs scikit-learn (the default feature list is read from
+:mod:`falldet.learn.features` only when a :class:`FeaturesConfig` is built). Written for OmegaConf 2.3: a choice is
 a str Enum (OmegaConf rejects any other value when the config is composed, listing the
 allowed ones; it has no ``Literal``), ``float | None`` is an optional float. The range
 checks are in ``__post_init__``, which runs when ``OmegaConf.to_object`` instantiates
@@ -23,7 +28,7 @@ the config and whenever Python code builds one.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from enum import Enum, StrEnum
 from typing import Any
 
@@ -90,4 +95,91 @@ class EvalConfig:
         return {k: v.value if isinstance(v, Enum) else v for k, v in asdict(self).items()}
 
 
-__all__ = ["EvalConfig", "SearchStrategy"]
+class FeatureSelection(StrEnum):
+    """``features.selection`` (group ``features=default|sfs``): the multi-class detectors' features."""
+
+    none = "none"  # features.names (or multiclass.*_features)
+    sfs = "sfs"  # sequential forward selection per fold and detector (falldet/learn/selection.py)
+
+
+@dataclass
+class SFSConfig:
+    """``features=sfs``: forward selection with a Ward surrogate at a fixed TLT, on a subsample (docs/results.md)."""
+
+    n_abrupt: int = 6  # the paper's Table III: 6 abrupt-fault features
+    n_incipient: int = 4  # and 4 incipient-fault features
+    candidates: list[str] | None = None  # None: every feature compute_features produces
+    training_lead_time: float = 1.5  # s, the surrogate's labels (near the TLTs the binary search picks)
+    n_splits: int = 3  # GroupKFold folds (by trajectory)
+    max_trajectories: int | None = 120  # per fold and fault type (seeded, stratified); None: all
+    cache_dir: str = "outputs/feature_selection"  # chosen sets saved here and reused
+
+
+def paper_features() -> list[str]:
+    """The seven features of eq. (4) (:data:`falldet.learn.features.FEATURES_MAIN`), the default ``features.names``."""
+    from falldet.learn.features import FEATURES_MAIN  # when a config is built: features.py imports Pinocchio
+
+    return list(FEATURES_MAIN)
+
+
+@dataclass
+class FeaturesConfig:
+    """The ``features`` group: the window length, the features of every detector, and how the multi-class
+    detectors' features are chosen."""
+
+    n_window: int = 10
+    names: list[str] = field(default_factory=paper_features)
+    selection: FeatureSelection = FeatureSelection.none
+    sfs: SFSConfig = field(default_factory=SFSConfig)
+
+
+@dataclass
+class SVMConfig:
+    """The ``svm`` group: :class:`~falldet.learn.detectors.SVMDetector`'s soft margin and RBF width."""
+
+    C: float = 10.0
+    #: "scale", "auto" or a positive number (Any: OmegaConf's float | str would refuse an int such as 1);
+    #: SVMDetector's parameter constraints check it.
+    gamma: Any = "scale"
+
+
+@dataclass
+class WardConfig:
+    """The ``ward`` group: :class:`~falldet.learn.detectors.WardEffortDetector`'s R regularisation and subsample."""
+
+    ridge: float = 1e-6
+    #: absolute | relative: R's eigenvalue floor is ridge, or ridge times its largest eigenvalue (docs/results.md)
+    floor: str = "absolute"
+    max_dcor_samples: int = 3000
+
+
+@dataclass
+class ThresholdConfig:
+    """The one-feature baseline (``falldet.learn.detectors.ThresholdDetector``)."""
+
+    span: int = 3  # samples over which the feature's change is taken (0.09 s at the 0.03 s period)
+
+
+@dataclass
+class MulticlassConfig:
+    """``+experiment=multiclass``: the fault-type identifier and the features of each model (Section IV)."""
+
+    #: rates that an abrupt push changes within a few samples
+    identifier_features: list[str] = field(default_factory=lambda: ["v_com_x", "L_com", "v_torso_angle"])
+    identifier_C: float = 1.0
+    abrupt_features: list[str] | None = None  # None: features.names
+    incipient_features: list[str] | None = None  # None: features.names
+
+
+__all__ = [
+    "EvalConfig",
+    "FeatureSelection",
+    "FeaturesConfig",
+    "MulticlassConfig",
+    "SFSConfig",
+    "SVMConfig",
+    "SearchStrategy",
+    "ThresholdConfig",
+    "WardConfig",
+    "paper_features",
+]

@@ -16,10 +16,7 @@ import pinocchio as pin
 
 from falldet import DEFAULT_URDF
 from falldet.errors import URDFError
-from falldet.schema import FIRST_ACTUATED, LINK_NAMES, Q_NAMES, REQUIRED_FRAMES
-
-#: Indices of the actuated joints in q and v.
-ACTUATED = np.arange(FIRST_ACTUATED, len(Q_NAMES))
+from falldet.schema import LINK_NAMES, Q_NAMES, REQUIRED_FRAMES
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -160,3 +157,36 @@ def center_of_pressure(
     total = fh + ft
     moment = np.asarray(heel_x) * fh + np.asarray(toe_x) * ft
     return np.divide(moment, total, out=np.full(np.shape(total), np.nan), where=total > min_load)
+
+
+# ------------------------------------------------------------- the foot's frame
+# The foot's frame is the world's turned by the foot angle about +y. With c, s the cosine and sine
+# of that angle (math.cos / math.sin on the per-sample paths, np.cos / np.sin on arrays), a vector
+# (x, z) of the foot's frame has world components (c x + s z, -s x + c z); d/dangle of those is
+# (z_world, -x_world). The same two expressions for every vector of the foot: its heel and toe
+# offsets, the force sensors' readings (falldet.sim.sensors, falldet.learn.estimation).
+def foot_to_world(x: np.ndarray | float, z: np.ndarray | float, c: np.ndarray | float, s: np.ndarray | float
+                  ) -> tuple[np.ndarray | float, np.ndarray | float]:
+    """World components of a foot-frame vector (x, z), the foot turned by an angle of cosine c and sine s."""
+    return c * x + s * z, -s * x + c * z
+
+
+def world_to_foot(x: np.ndarray | float, z: np.ndarray | float, c: np.ndarray | float, s: np.ndarray | float
+                  ) -> tuple[np.ndarray | float, np.ndarray | float]:
+    """Foot-frame components of a world vector (x, z): the inverse of :func:`foot_to_world`."""
+    return c * x - s * z, s * x + c * z
+
+
+def to_foot_frame(x: np.ndarray | float, z: np.ndarray | float, foot_angle: np.ndarray | float
+                  ) -> tuple[np.ndarray | float, np.ndarray | float]:
+    """A world-frame (x, z) vector in the foot's frame (rotation ``foot_angle`` about +y); vectorised."""
+    return world_to_foot(x, z, np.cos(foot_angle), np.sin(foot_angle))
+
+
+def to_world_frame(x: np.ndarray | float, z: np.ndarray | float, foot_angle: np.ndarray | float
+                   ) -> tuple[np.ndarray | float, np.ndarray | float]:
+    """The inverse of :func:`to_foot_frame`; vectorised."""
+    return foot_to_world(x, z, np.cos(foot_angle), np.sin(foot_angle))
+
+
+__all__ = ["LWA", "Robot", "center_of_pressure", "foot_to_world", "to_foot_frame", "to_world_frame", "world_to_foot"]

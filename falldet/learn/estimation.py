@@ -44,7 +44,7 @@ import numpy as np
 import pandas as pd
 
 from falldet.errors import DatasetError
-from falldet.model import Robot
+from falldet.model import Robot, foot_to_world
 from falldet.schema import CONTACT_FORCE_COLUMNS, MEASURED_COLUMNS, Q_NAMES, V_NAMES, ContactMode
 
 #: Default contact thresholds (N) on the vertical ground force of a point.
@@ -111,12 +111,12 @@ class StreamingEstimator:
         angle = pitch - (ankle + knee + hip)
         rate = pitch_rate - (v_ankle + v_knee + v_hip)
         c, s = math.cos(angle), math.sin(angle)
-        forces = (c * hx + s * hz, -s * hx + c * hz, c * tx + s * tz, -s * tx + c * tz)  # foot -> world frame
+        forces = (*foot_to_world(hx, hz, c, s), *foot_to_world(tx, tz, c, s))
         self.touching = [_touches(self.touching[0], forces[1], self.on, self.off),
                          _touches(self.touching[1], forces[3], self.on, self.off)]
-        # Each point's offset from the foot origin in the world frame, R(angle) r, and d/dangle of it.
-        arms = [(c * rx + s * rz, -s * rx + c * rz) for rx, rz in self.points]
-        darms = [(-s * rx + c * rz, -c * rx - s * rz) for rx, rz in self.points]
+        # Each point's offset from the foot origin in the world frame, R(angle) r, and d/dangle of it, (z, -x).
+        arms = [foot_to_world(rx, rz, c, s) for rx, rz in self.points]
+        darms = [(z, -x) for x, z in arms]
         touching = [j for j in (0, 1) if self.touching[j]]
         anchors = self.anchors
         for j in (0, 1):

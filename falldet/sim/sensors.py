@@ -10,7 +10,7 @@ The block samples the plant every ``sensors.period`` s and publishes, one sample
 - a torso IMU: pitch (the torso's absolute angle, ``foot_angle + ankle + knee + hip``) and
   pitch rate, each with white noise and a bias that starts from a per-trajectory draw and
   drifts as a random walk;
-- heel and toe force sensors: the ground reaction on the foot in the *foot* frame
+- heel and toe force sensors: the ground reaction on the foot in the *foot* frame (:func:`falldet.model.world_to_foot`)
   (``x`` tangential along the sole, ``z`` normal to it), plus white noise and a constant
   offset drawn per trajectory.
 
@@ -34,6 +34,7 @@ from enum import StrEnum
 import numpy as np
 
 from falldet.errors import ConfigError, SimulationError
+from falldet.model import world_to_foot
 from falldet.schema import CONTACT_FORCE_COLUMNS, FIRST_ACTUATED, MEASURED_COLUMNS, Q_NAMES
 from falldet.sim.framework import Context, System
 
@@ -95,20 +96,6 @@ def validate_sensors(cfg: SensorsConfig) -> None:
             raise ConfigError(f"sensors.{key} must be >= 0, got {value}")
     if len(cfg.seed) == 0 or any(int(s) < 0 for s in cfg.seed):
         raise ConfigError(f"sensors.seed must be a non-empty list of non-negative integers, got {list(cfg.seed)}")
-
-
-def to_foot_frame(f_x: np.ndarray | float, f_z: np.ndarray | float, foot_angle: np.ndarray | float
-                  ) -> tuple[np.ndarray, np.ndarray]:
-    """A world-frame (x, z) vector in the foot's frame (rotation ``foot_angle`` about +y)."""
-    c, s = np.cos(foot_angle), np.sin(foot_angle)
-    return c * f_x - s * f_z, s * f_x + c * f_z
-
-
-def to_world_frame(f_x: np.ndarray | float, f_z: np.ndarray | float, foot_angle: np.ndarray | float
-                   ) -> tuple[np.ndarray, np.ndarray]:
-    """The inverse of :func:`to_foot_frame`."""
-    c, s = np.cos(foot_angle), np.sin(foot_angle)
-    return c * f_x + s * f_z, -s * f_x + c * f_z
 
 
 @dataclass
@@ -195,16 +182,18 @@ class Sensors(System):
         st.previous_encoders = encoders
         bias = st.imu_bias
         angle = x[_FOOT_ANGLE]
-        c, s = math.cos(angle), math.sin(angle)  # to the foot frame, as to_foot_frame
+        c, s = math.cos(angle), math.sin(angle)
+        heel_x, heel_z = world_to_foot(f_heel_x, f_heel_z, c, s)
+        toe_x, toe_z = world_to_foot(f_toe_x, f_toe_z, c, s)
         off = st.force_offset
         n = _NJ
         row = [*encoders, *rates,
                sum(x[_FOOT_ANGLE:_NQ]) + bias[0] + noise[n],
                sum(x[_NQ + _FOOT_ANGLE:]) + bias[1] + noise[n + 1],
-               c * f_heel_x - s * f_heel_z + off[0] + noise[n + 2],
-               s * f_heel_x + c * f_heel_z + off[1] + noise[n + 3],
-               c * f_toe_x - s * f_toe_z + off[2] + noise[n + 4],
-               s * f_toe_x + c * f_toe_z + off[3] + noise[n + 5]]
+               heel_x + off[0] + noise[n + 2],
+               heel_z + off[1] + noise[n + 3],
+               toe_x + off[2] + noise[n + 4],
+               toe_z + off[3] + noise[n + 5]]
         st.imu_bias = [bias[0] + noise[n + 6], bias[1] + noise[n + 7]]  # the bias walks after this sample
         slot = k % RING_SIZE
         st.ring[slot] = row

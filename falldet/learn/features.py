@@ -135,6 +135,28 @@ def compute_features(samples: pd.DataFrame, robot: Robot | None = None, *, min_l
     return pd.DataFrame(out, index=samples.index)
 
 
+def contact_points(
+    heel_x: np.ndarray, heel_z: np.ndarray, toe_x: np.ndarray, toe_z: np.ndarray, f_heel_z: np.ndarray,
+    f_toe_z: np.ndarray, mode: np.ndarray, *, min_load: float = 1e-6,
+) -> dict[str, np.ndarray]:
+    """Mid-foot (``p_fmid_x, p_fmid_z``), the centre of pressure (``cop_x``, mid-foot when unloaded) and the
+    contact point (``p_contact_x, p_contact_z``): the rotation point while the foot rotates, mid-foot in
+    flight, otherwise the centre of pressure (mid-foot when unloaded)."""
+    fmid_x, fmid_z = 0.5 * (heel_x + toe_x), 0.5 * (heel_z + toe_z)
+    cop_x = center_of_pressure(heel_x, toe_x, f_heel_z, f_toe_z, min_load=min_load)
+    # CoP height: the same force-weighted blend of the contact points' heights (ground level when flat).
+    cop_z = center_of_pressure(heel_z, toe_z, f_heel_z, f_toe_z, min_load=min_load)
+    loaded = np.isfinite(cop_x)
+    contact_x = np.where(loaded, cop_x, fmid_x)
+    contact_z = np.where(loaded, cop_z, fmid_z)
+    # Rotation point while the foot rotates, mid-foot in flight (np.where, not np.select: 10x less per call online).
+    heel, toe, flight = mode == _HEEL, mode == _TOE, mode == _FLIGHT
+    contact_x = np.where(heel, heel_x, np.where(toe, toe_x, np.where(flight, fmid_x, contact_x)))
+    contact_z = np.where(heel, heel_z, np.where(toe, toe_z, np.where(flight, fmid_z, contact_z)))
+    return {"p_fmid_x": fmid_x, "p_fmid_z": fmid_z, "p_contact_x": contact_x, "p_contact_z": contact_z,
+            "cop_x": np.where(loaded, cop_x, fmid_x)}
+
+
 def feature_columns(
     q: np.ndarray,
     v: np.ndarray,
@@ -152,18 +174,9 @@ def feature_columns(
     """
     k = kinematics(q, v, robot)
     heel_x, heel_z, toe_x, toe_z = k["p_heel_x"], k["p_heel_z"], k["p_toe_x"], k["p_toe_z"]
-    fmid_x, fmid_z = 0.5 * (heel_x + toe_x), 0.5 * (heel_z + toe_z)
-    cop_x = center_of_pressure(heel_x, toe_x, f_heel_z, f_toe_z, min_load=min_load)
-    # CoP height: the same force-weighted blend of the contact points' heights (ground level when flat).
-    cop_z = center_of_pressure(heel_z, toe_z, f_heel_z, f_toe_z, min_load=min_load)
-    loaded = np.isfinite(cop_x)
-    contact_x = np.where(loaded, cop_x, fmid_x)
-    contact_z = np.where(loaded, cop_z, fmid_z)
-    # Rotation point while the foot rotates, mid-foot in flight (np.where, not np.select: 10x less per call online).
-    heel, toe, flight = mode == _HEEL, mode == _TOE, mode == _FLIGHT
-    contact_x = np.where(heel, heel_x, np.where(toe, toe_x, np.where(flight, fmid_x, contact_x)))
-    contact_z = np.where(heel, heel_z, np.where(toe, toe_z, np.where(flight, fmid_z, contact_z)))
-
+    points = contact_points(heel_x, heel_z, toe_x, toe_z, f_heel_z, f_toe_z, mode, min_load=min_load)
+    fmid_x = points["p_fmid_x"]
+    contact_x, contact_z = points["p_contact_x"], points["p_contact_z"]
     com_x, com_z, vcom_x, vcom_z, l_com = k["p_com_x"], k["p_com_z"], k["v_com_x"], k["v_com_z"], k["L_com"]
     # Angular momentum about a fixed point p: L_p = L_com + ((c - p) x m v_c)_y.
     l_cop = l_com + robot.mass * _cross_y(com_x - contact_x, com_z - contact_z, vcom_x, vcom_z)
@@ -187,11 +200,7 @@ def feature_columns(
         "p_heel_z": heel_z,
         "p_toe_x": toe_x,
         "p_toe_z": toe_z,
-        "p_fmid_x": fmid_x,
-        "p_fmid_z": fmid_z,
-        "p_contact_x": contact_x,
-        "p_contact_z": contact_z,
-        "cop_x": np.where(loaded, cop_x, fmid_x),
+        **points,
         "com_minus_heel_x": com_x - heel_x,
         "com_minus_fmid_x": com_x - fmid_x,
         "com_minus_contact_x": com_x - contact_x,
@@ -270,3 +279,18 @@ def feature_relevance(
         rows.append((name, value))
     out = pd.DataFrame(rows, columns=["feature", "dcor"])
     return out.sort_values("dcor", ascending=False, kind="stable").reset_index(drop=True)
+
+
+__all__ = [
+    "FEATURES_ALL",
+    "FEATURES_EXTRA",
+    "FEATURES_MAIN",
+    "REQUIRED_COLUMNS",
+    "SampleFeatures",
+    "compute_features",
+    "contact_points",
+    "feature_columns",
+    "feature_relevance",
+    "kinematics",
+    "lead_time_samples",
+]

@@ -122,6 +122,29 @@ def evaluate_multiclass(
                       config=cfg, feature_names=windows.feature_names, n_window=windows.n_window)
 
 
+def _component_searches(make_detector: Any, windows: Windows, train: dict[str, Windows], trajectories: pd.DataFrame,
+                        eval_ids: np.ndarray, features: MulticlassFeatures, cfg: EvalConfig) -> dict[str, TLTSearch]:
+    """The TLT search of the abrupt and of the incipient detector: each fitted on its routed training windows
+    (thinned) with its own features, and checked on the train + validation trajectories of its fault type."""
+    searches: dict[str, TLTSearch] = {}
+    for kind in FAULT_TYPES:
+        own = fault_type_ids(trajectories, eval_ids, kind)
+        names = getattr(features, kind)
+        searches[kind] = search_training_lead_time(
+            make_detector, select_features(thin_windows(train[kind], cfg.train_stride), names),
+            select_features(windows.for_trajectories(own), names), trajectories, own, cfg)
+    return searches
+
+
+def _fold_timing(fold: int, tables: list[pd.DataFrame], *, search_s: float, n_train_windows: int, test_s: float,
+                 total_s: float) -> FoldTiming:
+    """The fold's timing, the fits and their cost summed over the components' search tables."""
+    return FoldTiming(fold=fold, search_s=search_s, n_fits=sum(int((t["fit_s"] > 0).sum()) for t in tables),
+                      fit_s=float(sum(t["fit_s"].sum() for t in tables)),
+                      score_s=float(sum(t["score_s"].sum() for t in tables)), n_train_windows=n_train_windows,
+                      test_s=test_s, total_s=total_s)
+
+
 def _evaluate_fold(
     name: str,
     make_detector: Any,
@@ -144,14 +167,8 @@ def _evaluate_fold(
 
     _, train_switched = identify(train_all)
     train = routed(train_all, train_switched, trajectories)
-    eval_ids = np.concatenate([split.train, split.val])
-    searches: dict[str, TLTSearch] = {}
-    for kind in FAULT_TYPES:
-        own = fault_type_ids(trajectories, eval_ids, kind)
-        names = getattr(features, kind)
-        searches[kind] = search_training_lead_time(
-            make_detector, select_features(thin_windows(train[kind], cfg.train_stride), names),
-            select_features(windows.for_trajectories(own), names), trajectories, own, cfg)
+    searches = _component_searches(make_detector, windows, train, trajectories,
+                                   np.concatenate([split.train, split.val]), features, cfg)
     composite = MulticlassDetector(identifier, searches["abrupt"].model, searches["incipient"].model,
                                    features.identifier, features.abrupt, features.incipient)
     search_s = time.perf_counter() - start
@@ -164,10 +181,8 @@ def _evaluate_fold(
     test_s = time.perf_counter() - tested
     val = windows.for_trajectories(split.val)
     tables = [s.table.assign(fold=split.fold, component=k) for k, s in searches.items()]
-    timing = FoldTiming(
-        fold=split.fold, search_s=search_s, n_fits=sum(int((t["fit_s"] > 0).sum()) for t in tables),
-        fit_s=float(sum(t["fit_s"].sum() for t in tables)), score_s=float(sum(t["score_s"].sum() for t in tables)),
-        n_train_windows=len(train_all), test_s=test_s, total_s=time.perf_counter() - start)
+    timing = _fold_timing(split.fold, tables, search_s=search_s, n_train_windows=len(train_all), test_s=test_s,
+                          total_s=time.perf_counter() - start)
     return MulticlassFoldResult(
         fold=split.fold,
         training_lead_time=searches["incipient"].tlt,

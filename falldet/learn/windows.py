@@ -124,6 +124,28 @@ class Windows:
         return self.subset(self.mask(trajectory_ids))
 
 
+def _check_window_arguments(samples: pd.DataFrame, feature_names: tuple[str, ...], n_window: int,
+                            on_short: str) -> None:
+    """Clear errors for a bad window length, feature list or ``on_short``, and for missing columns."""
+    if not isinstance(n_window, int | np.integer) or n_window < 1:
+        raise ConfigError(f"n_window must be a positive integer, got {n_window!r}")
+    if not feature_names:
+        raise ConfigError("need at least one feature")
+    if on_short not in ("raise", "drop"):
+        raise ConfigError(f"on_short must be 'raise' or 'drop', got {on_short!r}")
+    missing = [c for c in ("trajectory_id", "t", *feature_names) if c not in samples.columns]
+    if missing:
+        raise DatasetError(f"samples lack columns {missing}")
+
+
+def _check_times(trajectory_id: int, t: np.ndarray, max_gap: float | None) -> None:
+    """A trajectory's sample times strictly increase, with no step longer than ``max_gap`` (if given)."""
+    if np.any(np.diff(t) <= 0):
+        raise DatasetError(f"trajectory {trajectory_id} has repeated or unsorted sample times")
+    if max_gap is not None and np.any(np.diff(t) > max_gap):
+        raise DatasetError(f"trajectory {trajectory_id} has a gap longer than max_gap={max_gap} s between samples")
+
+
 def make_windows(
     samples: pd.DataFrame,
     feature_names: Sequence[str],
@@ -142,15 +164,7 @@ def make_windows(
     silently span a hole in the log.
     """
     feature_names = tuple(feature_names)
-    if not isinstance(n_window, int | np.integer) or n_window < 1:
-        raise ConfigError(f"n_window must be a positive integer, got {n_window!r}")
-    if not feature_names:
-        raise ConfigError("need at least one feature")
-    if on_short not in ("raise", "drop"):
-        raise ConfigError(f"on_short must be 'raise' or 'drop', got {on_short!r}")
-    missing = [c for c in ("trajectory_id", "t", *feature_names) if c not in samples.columns]
-    if missing:
-        raise DatasetError(f"samples lack columns {missing}")
+    _check_window_arguments(samples, feature_names, n_window, on_short)
     ordered = samples.sort_values(["trajectory_id", "t"], kind="stable")
     values = ordered[list(feature_names)].to_numpy(dtype=float)
     if not np.isfinite(values).all():
@@ -168,10 +182,7 @@ def make_windows(
             short.append((tid[a], b - a))
             continue
         tb = t[a:b]
-        if np.any(np.diff(tb) <= 0):
-            raise DatasetError(f"trajectory {tid[a]} has repeated or unsorted sample times")
-        if max_gap is not None and np.any(np.diff(tb) > max_gap):
-            raise DatasetError(f"trajectory {tid[a]} has a gap longer than max_gap={max_gap} s between samples")
+        _check_times(tid[a], tb, max_gap)
         view = sliding_window_view(values[a:b], (n_window, d))[:, 0]  # (n - m + 1, m, d)
         blocks_x.append(view.reshape(view.shape[0], n_window * d))
         blocks_id.append(np.full(view.shape[0], tid[a]))
@@ -185,14 +196,9 @@ def make_windows(
         )
     if not blocks_x:
         raise DatasetError(f"no trajectory has n_window={n_window} samples; no windows")
-    return Windows(
-        X=np.concatenate(blocks_x),
-        trajectory_id=np.concatenate(blocks_id),
-        t_start=np.concatenate(blocks_t0),
-        t_end=np.concatenate(blocks_t1),
-        feature_names=feature_names,
-        n_window=n_window,
-    )
+    return Windows(X=np.concatenate(blocks_x), trajectory_id=np.concatenate(blocks_id),
+                   t_start=np.concatenate(blocks_t0), t_end=np.concatenate(blocks_t1),
+                   feature_names=feature_names, n_window=n_window)
 
 
 def thin_windows(windows: Windows, stride: int) -> Windows:
@@ -212,6 +218,7 @@ def thin_windows(windows: Windows, stride: int) -> Windows:
     end_index = np.flatnonzero(last)
     owner_end = end_index[np.searchsorted(end_index, np.arange(len(tid)))]
     return windows.subset((owner_end - np.arange(len(tid))) % stride == 0)
+
 
 def unflatten(X: np.ndarray, n_window: int) -> np.ndarray:
     """(n, n_window * d) flattened windows -> (n, n_window, d), oldest sample first."""

@@ -185,3 +185,13 @@ def estimate_states(samples: pd.DataFrame, robot: Robot | None = None, *, on: fl
     out.insert(0, "trajectory_id", samples["trajectory_id"].to_numpy())
     out["contact_mode"] = values[:, -1].astype(np.int8)
     return out
+
+
+__all__ = [
+    "CONTACT_OFF",
+    "CONTACT_ON",
+    "ESTIMATE_COLUMNS",
+    "StreamingEstimator",
+    "contact_hysteresis",
+    "estimate_states",
+]

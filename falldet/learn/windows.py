@@ -226,3 +226,6 @@ def unflatten(X: np.ndarray, n_window: int) -> np.ndarray:
     if X.ndim != 2 or X.shape[1] % n_window:
         raise DatasetError(f"a flattened window of {X.shape[-1]} values is not {n_window} samples")
     return X.reshape(X.shape[0], n_window, X.shape[1] // n_window)
+
+
+__all__ = ["Windows", "check_trajectories", "make_windows", "select_samples", "thin_windows", "unflatten"]

@@ -211,3 +211,14 @@ class Sensors(System):
             raise SimulationError(f"{self.name}: measurement {wanted} (t = {ctx.time:.6g} s) is no longer buffered; "
                                   f"the block ran more than {RING_SIZE} samples ahead of its reader")
         out[:] = st.ring[slot]
+
+
+__all__ = [
+    "NOISE_BLOCK",
+    "RING_SIZE",
+    "SensorKind",
+    "SensorState",
+    "Sensors",
+    "SensorsConfig",
+    "validate_sensors",
+]

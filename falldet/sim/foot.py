@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from falldet.errors import URDFError
-from falldet.model import LWA, Robot
+from falldet.model import LWA, Robot, foot_to_world
 from falldet.schema import CONTACT_FORCE_COLUMNS, FIRST_ACTUATED
 
 __all__ = ["FOOT_PITCH", "HEEL", "TOE", "FootDynamics"]
@@ -106,9 +106,9 @@ class FootDynamics:
         vx, vz, rate = v[0], v[1], v[FOOT_PITCH]
         c, s = math.cos(pitch), math.sin(pitch)
         hx, hz, tx, tz = self._offsets
-        # rotation about +y: (x, z) -> (c x + s z, -s x + c z); d/dpitch of it is (z', -x')
-        hx, hz = c * hx + s * hz, c * hz - s * hx
-        tx, tz = c * tx + s * tz, c * tz - s * tx
+        # the offsets in the world; d/dpitch of a rotated offset (x', z') is (z', -x')
+        hx, hz = foot_to_world(hx, hz, c, s)
+        tx, tz = foot_to_world(tx, tz, c, s)
         Jc = self.Jc
         Jc[0, FOOT_PITCH], Jc[1, FOOT_PITCH], Jc[2, FOOT_PITCH], Jc[3, FOOT_PITCH] = hz, -hx, tz, -tx
         self.pos[:] = (x + hx, z + hz, x + tx, z + tz)

@@ -16,7 +16,8 @@ import pinocchio as pin
 
 from falldet import DEFAULT_URDF
 from falldet.errors import URDFError
-from falldet.schema import LINK_NAMES, Q_NAMES, REQUIRED_FRAMES
+from falldet.schema import LINK_NAMES
+from falldet.urdf_contract import check_contract
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -32,7 +33,8 @@ class Robot:
 
     @classmethod
     def from_urdf(cls, path: str | Path | None = None) -> Robot:
-        """Load and validate the URDF (default: the packaged ``biped4.urdf``)."""
+        """Load the URDF (default: the packaged ``biped4.urdf``) and check it against the contract of
+        :mod:`falldet.urdf_contract` (docs/robots.md)."""
         urdf_path = Path(path) if path is not None else DEFAULT_URDF
         if not urdf_path.is_file():
             raise URDFError(f"URDF file not found: {urdf_path}")
@@ -41,18 +43,8 @@ class Robot:
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on parse errors
             first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise URDFError(f"cannot parse URDF {urdf_path}: {first_line}") from exc
-        names = tuple(model.names)[1:]
-        if names != Q_NAMES:
-            raise URDFError(f"URDF {urdf_path} must have joints {list(Q_NAMES)} in that order, got {list(names)}")
-        frame_ids = {}
-        for name in REQUIRED_FRAMES:
-            if not model.existFrame(name):
-                raise URDFError(f"URDF {urdf_path} has no frame named '{name}'")
-            frame_ids[name] = model.getFrameId(name)
-        robot = cls(model=model, data=model.createData(), frame_ids=frame_ids, urdf_path=urdf_path)
-        if robot.mass <= 0:
-            raise URDFError(f"URDF {urdf_path} has no mass")
-        return robot
+        frame_ids = check_contract(model, urdf_path)  # one URDFError line per missing or wrong piece
+        return cls(model=model, data=model.createData(), frame_ids=frame_ids, urdf_path=urdf_path)
 
     def link_joint(self, link: str) -> int:
         """Index of the joint whose body is the URDF link ``link`` (its inertia is ``model.inertias[index]``)."""

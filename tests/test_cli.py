@@ -9,11 +9,10 @@ import sys
 from pathlib import Path
 
 import pytest
-from hydra.core.global_hydra import GlobalHydra
+from helpers.cli import run_main
 
 from falldet.data.store import read_dataset
 from falldet.experiments.jobs import JOBS
-from falldet.run import main
 from falldet.schema import SAMPLES_COLUMNS, TRAJECTORY_COLUMNS
 
 
@@ -43,27 +42,6 @@ def test_cli_smoke(tmp_path) -> None:
     bad = run_app(tmp_path, "+experiment=simulate", "fault.duration=-1")
     assert bad.returncode == 2
     assert bad.stderr.splitlines() == ["error: fault.duration must be >= 0, got -1.0"]
-
-
-def run_main(monkeypatch, capsys, tmp_path: Path, *overrides: str) -> tuple[int, str, str]:
-    """``python -m falldet.run OVERRIDES`` in-process in ``tmp_path``: (exit status, stdout, stderr).
-
-    ``HYDRA_FULL_ERROR=1`` lets an exception that ``main`` does not handle escape as it is
-    (Hydra would otherwise print its traceback and exit 1, or re-raise it under a tracer
-    such as coverage); Hydra's logging is left alone so the test session's stays intact.
-    """
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.setenv("HYDRA_FULL_ERROR", "1")
-    monkeypatch.setattr(sys, "argv", ["falldet.run", *overrides, "hydra/job_logging=none", "hydra/hydra_logging=none"])
-    try:
-        main()
-        status = 0
-    except SystemExit as exc:
-        status = exc.code
-    finally:
-        GlobalHydra.instance().clear()
-    out, err = capsys.readouterr()
-    return status, out, err
 
 
 def test_no_experiment_says_what_to_do(monkeypatch, capsys, tmp_path) -> None:

@@ -30,6 +30,7 @@ BASE: frozenset[str] = frozenset({
     "falldet.errors",
     "falldet.schema",
     "falldet.model",
+    "falldet.urdf_contract",
     "falldet.parallel",
 })
 #: Layer -> the layers it may import directly (besides BASE and itself); what those may import, it may too.

@@ -90,5 +90,6 @@ def similar_gains(robot: Robot, q_stand: np.ndarray, reference: Robot, q_referen
     velocity_scale = mass * math.sqrt(g * height) / (ref_mass * math.sqrt(reference.gravity * ref_height))
     torque_scale = mass * g * foot / (ref_mass * reference.gravity * ref_foot)
     time_scale = math.sqrt(height / g) / math.sqrt(ref_height / reference.gravity)
-    return Gains(kp=(kp[0], kp[1], kp[2]), kd=(kd[0], kd[1], kd[2]), d_com=reference_gains.d_com * velocity_scale,
-                 k_foot=reference_gains.k_foot * torque_scale, d_foot=reference_gains.d_foot * torque_scale * time_scale)
+    return Gains(kp=(kp[0], kp[1], kp[2]), kd=(kd[0], kd[1], kd[2]),
+                 d_com=reference_gains.d_com * velocity_scale, k_foot=reference_gains.k_foot * torque_scale,
+                 d_foot=reference_gains.d_foot * torque_scale * time_scale)

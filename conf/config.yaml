@@ -3,6 +3,7 @@
 # or an unknown choice is an error naming the allowed values.
 defaults:
   - falldet_schema
+  - robot: biped4
   - dataset: calibrated
   - variability: none
   - features: default

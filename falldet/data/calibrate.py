@@ -61,7 +61,7 @@ def bisect(predicate, low: float, high: float, tol: float) -> float:
 
 def thresholds_at(scenario: ScenarioConfig, kind: str, onset: float, prepush: float, duration: float,
                   upper: float, tol: float) -> Thresholds:
-    robot = Robot.from_urdf(scenario.robot.urdf or None)
+    robot = scenario.robot.load()
     fall = bisect(lambda f: _outcome(scenario, kind, f, onset, prepush, duration, robot)[0], 0.0, upper, tol)
     lift = bisect(lambda f: _outcome(scenario, kind, f, onset, prepush, duration, robot)[1], 0.0, fall, tol)
     return Thresholds(kind, onset, prepush, lift, fall)

@@ -74,7 +74,7 @@ def code_version(urdf: Path) -> str:
 
 
 def dataset_key(scenario: ScenarioConfig, dataset: DatasetConfig, variability: VariabilityConfig | None = None) -> str:
-    robot = Robot.from_urdf(scenario.robot.urdf or None)
+    robot = scenario.robot.load()
     scenario_identity = {k: asdict(v) for k, v in vars(scenario).items() if k not in ("fault", "prepush")}
     # ideal sensors: no block, so their settings do not matter; the seed is set per trajectory (draw_scenario)
     sensors = scenario_identity.get("sensors", {})
@@ -140,7 +140,7 @@ def simulate_draw(scenario: ScenarioConfig, dataset: DatasetConfig, draw: FaultD
 def _simulate_chunk(scenario: ScenarioConfig, dataset: DatasetConfig, draws: list[FaultDraw],
                     directory: Path, index: int, variability: VariabilityConfig | None = None) -> int:
     """Simulate one chunk and write it atomically (samples first; the trajectories file marks completion)."""
-    robot = Robot.from_urdf(scenario.robot.urdf or None)
+    robot = scenario.robot.load()
     rows, samples = [], []
     for draw in draws:
         row, traj = simulate_draw(scenario, dataset, draw, robot, variability)

@@ -172,7 +172,7 @@ def run_animate(cfg: RunConfig, run_dir: Path, config_yaml: str) -> Recording:
         raise ConfigError(f"animate.fold must be >= 1 (folds are numbered from 1), got {cfg.animate.fold}")
     saved = load_saved_detector(cfg) if cfg.animate.model else None
     scenario, title = scenario_to_show(cfg, config_yaml)
-    robot = Robot.from_urdf(scenario.robot.urdf or None)
+    robot = scenario.robot.load()
     block = None
     if saved is not None:
         block = detector_block(saved.model, saved.feature_names, saved.n_window, robot=robot,

@@ -46,7 +46,6 @@ from falldet.learn.estimation import estimate_states
 from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
 from falldet.learn.features import FEATURES_ALL, compute_features, feature_relevance
 from falldet.learn.splits import FoldSplit, split_folds
-from falldet.model import Robot
 from falldet.schema import MEASURED_COLUMNS
 
 log = logging.getLogger(__name__)
@@ -96,7 +95,7 @@ def sample_features(cfg: RunConfig, samples: pd.DataFrame, directory: Path) -> p
 
     Labels and outcomes still come from the true trajectories table.
     """
-    robot = Robot.from_urdf(cfg.robot.urdf or None)
+    robot = cfg.robot.load()
     if cfg.sensors.kind == "realistic":
         missing = [c for c in MEASURED_COLUMNS if c not in samples.columns]
         if missing:

@@ -10,10 +10,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import StrEnum
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from falldet import DEFAULT_ROBOT, packaged_urdf
 from falldet.errors import ConfigError
 from falldet.model import Robot
 from falldet.schema import FaultType
@@ -53,7 +55,23 @@ class IntegrationMethod(StrEnum):
 
 @dataclass
 class RobotConfig:
-    urdf: str = ""  # empty: the packaged urdf/biped4.urdf
+    """``robot``: which robot (group ``robot=NAME`` sets the name and the robot's own controller gains)."""
+
+    name: str = DEFAULT_ROBOT  # a packaged robot: biped4 or a reduced humanoid in urdf/reduced/
+    urdf: str = ""  # a user's planar URDF (docs/robots.md); overrides name when set
+
+    def urdf_path(self) -> Path:
+        """The URDF to load: ``urdf`` when set, else the packaged robot ``name``'s (ConfigError if unknown)."""
+        if self.urdf:
+            return Path(self.urdf)
+        try:
+            return packaged_urdf(self.name)
+        except ValueError as exc:
+            raise ConfigError(f"robot.name: {exc}") from None
+
+    def load(self) -> Robot:
+        """The robot's model, loaded and checked."""
+        return Robot.from_urdf(self.urdf_path())
 
 
 @dataclass
@@ -248,7 +266,7 @@ def build(cfg: ScenarioConfig, robot: Robot | None = None, q0: np.ndarray | None
     both sample, the sensors sample first (the simulator runs a shared instant's events in block order).
     """
     validate(cfg)
-    robot = robot or Robot.from_urdf(cfg.robot.urdf or None)
+    robot = robot or cfg.robot.load()
     c = cfg.controller
     contact = make_contact(cfg)
     q0 = initial_configuration(cfg, robot, contact, q0)

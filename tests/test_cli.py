@@ -103,3 +103,13 @@ def test_nan_and_infinity_are_refused(monkeypatch, capsys, tmp_path, override, l
     status, out, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=simulate", override)
     assert (status, err.splitlines()) == (2, [line])
     assert "fell=" not in out
+
+
+def test_an_unknown_robot_is_one_line_naming_the_packaged_ones(monkeypatch, capsys, tmp_path) -> None:
+    from falldet import packaged_robots
+
+    status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=simulate", "robot.name=atlas")
+    assert status == 2
+    assert err.splitlines() == [f"error: robot.name: unknown robot 'atlas'; packaged: {packaged_robots()} "
+                                "(or robot.urdf=PATH)"]
+    assert "biped4" in packaged_robots()

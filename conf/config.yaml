@@ -3,11 +3,12 @@
 # or an unknown choice is an error naming the allowed values.
 defaults:
   - falldet_schema
-  - robot: biped4
   - dataset: calibrated
   - variability: none
   - features: default
   - sensors: ideal
+  # after dataset: a robot's file may set its own push ranges (dataset.*), found by +experiment=calibrate
+  - robot: biped4
   - _self_
 
 hydra:

@@ -7,6 +7,8 @@ defaults:
   - variability: none
   - features: default
   - sensors: ideal
+  # after dataset: a robot's file may set its own push ranges (dataset.*), found by +experiment=calibrate
+  - robot: biped4
   - _self_
 
 hydra:

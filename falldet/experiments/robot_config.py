@@ -1,0 +1,66 @@
+"""A reduced robot's config file, ``conf/robot/<name>.yaml``: its own controller settings, by stated rules.
+
+- ``q_ref`` = [0, 0, 0]: a reduced URDF's q = 0 is its standing posture (falldet/reduction.py);
+- ``kp``, ``kd``, ``d_com``, ``k_foot``, ``d_foot``: dynamic similarity with the tuned biped4
+  (:func:`falldet.sim.gains.similar_gains`: the dimensionless gains are kept, the numbers are the
+  robot's own, from its masses, lengths and inertias at the standing posture);
+- ``torque_limit``: the URDF's effort limits of ankle, knee and hip (the reduction sums the two legs');
+- ``com_x_ref``: the standing CoM's x ahead of the ankle, so the standing posture is the CoM target.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from falldet import DEFAULT_URDF
+from falldet.model import Robot
+from falldet.schema import FIRST_ACTUATED
+from falldet.sim.gains import Gains, similar_gains
+from falldet.sim.scenario import ControllerConfig, standing_state
+
+__all__ = ["controller_settings", "robot_config_yaml"]
+
+
+def _round(value: float) -> float:
+    """Six significant digits: the file stays readable and its text reproducible."""
+    return float(f"{value:.6g}")
+
+
+def controller_settings(robot: Robot) -> dict[str, list[float] | float]:
+    """The ``controller.*`` values of a reduced robot (rules in the module docstring)."""
+    defaults, reference = ControllerConfig(), Robot.from_urdf(DEFAULT_URDF)
+    q_stand = standing_state(robot, np.zeros(3))
+    gains = similar_gains(robot, q_stand, reference, standing_state(reference, np.asarray(defaults.q_ref)),
+                          Gains(tuple(defaults.kp), tuple(defaults.kd), defaults.d_com, defaults.k_foot,
+                                defaults.d_foot))
+    effort = robot.model.effortLimit[FIRST_ACTUATED:].tolist()
+    com_x = robot.com(q_stand)[0][0] - robot.frame_xz(q_stand, "ankle")[0]
+    return {
+        "q_ref": [0.0, 0.0, 0.0], "kp": [_round(k) for k in gains.kp], "kd": [_round(k) for k in gains.kd],
+        "torque_limit": [_round(t) for t in effort], "com_x_ref": _round(com_x), "d_com": _round(gains.d_com),
+        "k_foot": _round(gains.k_foot), "d_foot": _round(gains.d_foot),
+    }
+
+
+def _yaml_value(value: list[float] | float) -> str:
+    return f"[{', '.join(repr(v) for v in value)}]" if isinstance(value, list) else repr(value)
+
+
+def robot_config_yaml(name: str, robot: Robot, command: str) -> str:
+    """The text of ``conf/robot/<name>.yaml`` for the reduced robot ``robot`` (``command``: what wrote it)."""
+    settings = controller_settings(robot)
+    lines = [
+        "# @package _global_",
+        f"# robot={name}: urdf/reduced/{name}.urdf ({robot.mass:.2f} kg). Written by `{command}`",
+        "# (falldet/experiments/robot_config.py); do not edit by hand: rerun it.",
+        "# q_ref 0: the URDF's q = 0 is its standing posture. kp, kd, d_com, k_foot, d_foot: biped4's tuned",
+        "# gains carried over by dynamic similarity (falldet/sim/gains.py: stiffness over m g l of what each",
+        "# joint carries, the damping ratio kept, the CoM and foot gains over M sqrt(g h) and M g L).",
+        "# torque_limit: the URDF's effort limits (both legs' pitch joints summed). com_x_ref: the standing CoM",
+        "# ahead of the ankle.",
+        "robot:",
+        f"  name: {name}",
+        "controller:",
+        *(f"  {key}: {_yaml_value(value)}" for key, value in settings.items()),
+    ]
+    return "\n".join(lines) + "\n"

@@ -30,6 +30,9 @@ BASE: frozenset[str] = frozenset({
     "falldet.errors",
     "falldet.schema",
     "falldet.model",
+    "falldet.humanoids",
+    "falldet.reduction",
+    "falldet.reduction_urdf",
     "falldet.parallel",
 })
 #: Layer -> the layers it may import directly (besides BASE and itself); what those may import, it may too.

@@ -3,7 +3,7 @@
 It assembles each layer's own dataclasses (the scenario's from :mod:`falldet.sim`, the data
 set's from :mod:`falldet.data`, the learning settings from :mod:`falldet.learn.config`, the
 view's from :mod:`falldet.viz`) and adds the experiment-only ones (which job, ``animate``,
-``tradeoff``).
+``tradeoff``, ``reduce``).
 
 The YAML files under conf/ pick values; these dataclasses fix the keys and types, so
 a mistyped override is an error rather than a silently ignored setting. Choices are
@@ -50,6 +50,14 @@ class TradeoffConfig:
 
 
 @dataclass
+class ReduceConfig:
+    """``+experiment=reduce``: which 3D humanoid of example-robot-data to reduce, and where to write it."""
+
+    source: str = ""  # a name of falldet.humanoids.HUMANOIDS: talos, g1, icub, romeo
+    output: str = ""  # directory for <source>.urdf; "": the checked-in urdf/reduced/
+
+
+@dataclass
 class RunConfig(ScenarioConfig):
     """The whole app config: the scenario, data set, learning settings, and which job to run."""
 
@@ -63,6 +71,7 @@ class RunConfig(ScenarioConfig):
     threshold: ThresholdConfig = field(default_factory=ThresholdConfig)
     tradeoff: TradeoffConfig = field(default_factory=TradeoffConfig)
     multiclass: MulticlassConfig = field(default_factory=MulticlassConfig)
+    reduce: ReduceConfig = field(default_factory=ReduceConfig)
     detectors: list[str] = field(default_factory=lambda: ["svm", "ward", "threshold"])
     fault_types: list[str] = field(default_factory=lambda: ["abrupt", "incipient"])  # trajectories an experiment uses
     animate: AnimateConfig = field(default_factory=AnimateConfig)
@@ -81,4 +90,4 @@ def register_configs() -> None:
     ConfigStore.instance().store(name="falldet_schema", node=RunConfig)
 
 
-__all__ = ["AnimateConfig", "DetectorName", "RunConfig", "TradeoffConfig", "register_configs"]
+__all__ = ["AnimateConfig", "DetectorName", "ReduceConfig", "RunConfig", "TradeoffConfig", "register_configs"]

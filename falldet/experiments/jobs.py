@@ -8,6 +8,7 @@ from pathlib import Path
 
 from falldet import CONF_DIR
 from falldet.data.faults import DatasetConfig, validate_dataset_config
+from falldet.errors import ConfigError
 from falldet.experiments.config import RunConfig
 from falldet.sim.scenario import validate
 
@@ -87,6 +88,19 @@ def job_multiclass(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     run_multiclass(cfg, run_dir, config_yaml)
 
 
+def job_reduce(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """Reduce a 3D humanoid of example-robot-data to the planar biped; write its URDF, print a one-line summary."""
+    from falldet.humanoids import HUMANOIDS, humanoid_spec
+    from falldet.reduction_urdf import write_reduced
+
+    if not cfg.reduce.source:
+        raise ConfigError(f"choose a robot: reduce.source=NAME with NAME one of {sorted(HUMANOIDS)}")
+    humanoid_spec(cfg.reduce.source)
+    target, reduction = write_reduced(cfg.reduce.source, Path(cfg.reduce.output) if cfg.reduce.output else None)
+    print(reduction.summary())
+    print(f"written to {target.resolve()}")
+
+
 def run_job(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     """Run ``cfg.job`` inside the ``parallel.*`` back end, entered once for every fan-out of the job."""
     from falldet.parallel import parallel_backend
@@ -107,4 +121,5 @@ JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
     "tradeoff": job_tradeoff,
     "animate": job_animate,
     "multiclass": job_multiclass,
+    "reduce": job_reduce,
 }

@@ -52,12 +52,12 @@ def test_com_at_q0_equals_the_3d_sagittal_com(pair: tuple[Standing, Robot]) -> N
 
 
 def test_ankle_gravity_torque_equals_the_3d_models_over_both_ankles(pair: tuple[Standing, Robot]) -> None:
-    """Planar: dV/d(ankle) = -g sum m (x - x_ankle) over the bodies above it. 3D: everything but the two feet
-    (Pinocchio's subtree masses and CoMs of the ankle pitch joints), its weight times its CoM's x from the ankle axis."""
+    """Planar: dV/d(ankle) = -g sum m (x - x_ankle) over the bodies above it. 3D: everything but the two
+    feet (Pinocchio's subtree masses and CoMs of the ankle pitch joints), weight times CoM x from the ankle axis."""
     st, robot = pair
     q, data = reduced_at_zero(robot)
-    torque = pin.computeGeneralizedGravity(robot.model, data, q)[robot.model.joints[robot.model.getJointId("ankle")]
-                                                                  .idx_v]
+    ankle_v = robot.model.joints[robot.model.getJointId("ankle")].idx_v
+    torque = pin.computeGeneralizedGravity(robot.model, data, q)[ankle_v]
     d3 = st.model.createData()
     pin.centerOfMass(st.model, d3, st.q, True)  # subtree masses and CoMs in d3.mass, d3.com
     pin.forwardKinematics(st.model, d3, st.q)

@@ -105,7 +105,9 @@ def robots_dir() -> Path:
         candidates.append(Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots"))))
     except importlib.metadata.PackageNotFoundError:
         pass
-    candidates.append(Path(pin.__file__).resolve().parents[4] / "share" / "example-robot-data" / "robots")
+    pinocchio_prefix = Path(pin.__file__).resolve().parents  # <prefix>/lib/pythonX.Y/site-packages/pinocchio/
+    if len(pinocchio_prefix) > 4:
+        candidates.append(pinocchio_prefix[4] / "share" / "example-robot-data" / "robots")
     candidates.append(Path(sys.prefix) / "share" / "example-robot-data" / "robots")
     for path in candidates:
         if path.is_dir():

@@ -97,8 +97,7 @@ def job_reduce(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
         raise ConfigError(f"choose a robot: reduce.source=NAME with NAME one of {sorted(HUMANOIDS)}")
     humanoid_spec(cfg.reduce.source)
     target, reduction = write_reduced(cfg.reduce.source, Path(cfg.reduce.output) if cfg.reduce.output else None)
-    print(reduction.summary())
-    print(f"written to {target.resolve()}")
+    print(f"{reduction.summary()}; written to {target.resolve()}")
 
 
 def run_job(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:

@@ -65,6 +65,7 @@ class PlanarJoint:
     velocity: float
     sources: tuple[str, str]  # the 3D joints (left, right)
     asymmetry: float  # distance between the left and right 3D joints' (x, z) (m)
+    detail: str  # the 3D joints' standing angles, limits, efforts and velocity limits, as the URDF gives them
 
 
 @dataclass(frozen=True)
@@ -119,10 +120,13 @@ def lump(st: Standing, joints: set[int]) -> Segment:
 
 def planar_joint(st: Standing, kind: str, sign: int) -> PlanarJoint:
     """The planar joint of a pitch joint pair: mean position, intersected limits, summed efforts."""
-    lows, highs, efforts, velocities, points = [], [], [], [], []
+    lows, highs, efforts, velocities, points, details = [], [], [], [], [], []
     for joint in st.pair(kind):
         iq, iv = st.model.joints[joint].idx_q, st.model.joints[joint].idx_v
         stand = st.q[iq]
+        details.append(f"{st.model.names[joint]} at {stand:g} in [{st.model.lowerPositionLimit[iq]:g}, "
+                       f"{st.model.upperPositionLimit[iq]:g}] rad, effort {st.model.effortLimit[iv]:g} N m, "
+                       f"velocity {st.model.velocityLimit[iv]:g} rad/s")
         ends = sorted(-sign * (limit - stand) for limit in (st.model.lowerPositionLimit[iq],
                                                              st.model.upperPositionLimit[iq]))
         lows.append(ends[0])
@@ -134,7 +138,8 @@ def planar_joint(st: Standing, kind: str, sign: int) -> PlanarJoint:
     if not lower <= 0 <= upper:
         raise URDFError(f"robot '{st.spec.name}': the standing posture is outside the {kind} limits")
     return PlanarJoint(np.mean(points, axis=0), float(lower), float(upper), float(sum(efforts)),
-                       float(min(velocities)), getattr(st.spec, kind), float(np.linalg.norm(points[0] - points[1])))
+                       float(min(velocities)), getattr(st.spec, kind), float(np.linalg.norm(points[0] - points[1])),
+                       f"sign {sign:+d}; " + "; ".join(details))
 
 
 def sole_points(st: Standing) -> tuple[float, float, str]:

@@ -69,9 +69,10 @@ def header(r: Reduction) -> list[str]:
     out.append("  Joints at the mean (x, z) of the left and right 3D pitch joints; limits: the two legs' limits")
     out.append("  mapped by q_planar = -sign (q_3d - q_standing) and intersected; effort: their sum; velocity: min.")
     for kind, joint in r.joints.items():
-        out.append(f"  {kind}: from {joint.sources[0]} and {joint.sources[1]} (left/right apart by "
-                   f"{joint.asymmetry:.2g} m in x, z)")
-    out.append(f"  {r.sole_rule}; on the sole (z = 0).")
+        text = f"{kind}: {joint.detail}; left and right {joint.asymmetry:.2g} m apart in (x, z)."
+        out.extend(wrap(tuple(text.split()), "  "))
+    out.extend(wrap(tuple(f"{r.sole_rule}; on the sole (z = 0), the foot frame's origin below the ankle.".split()),
+                    "  "))
     out.append("  push: at the torso's CoM. head: z the top of the torso segment's collision geometry, x that of its")
     out.append("  highest joint.")
     return ["<!--", *(comment(line) for line in out), "-->"]

@@ -29,10 +29,17 @@
         right_wrist_roll_link right_wrist_pitch_link right_wrist_yaw_link right_rubber_hand
   Joints at the mean (x, z) of the left and right 3D pitch joints; limits: the two legs' limits
   mapped by q_planar = -sign (q_3d - q_standing) and intersected; effort: their sum; velocity: min.
-  ankle: from left_ankle_pitch_joint and right_ankle_pitch_joint (left/right apart by 0 m in x, z)
-  knee: from left_knee_joint and right_knee_joint (left/right apart by 0 m in x, z)
-  hip: from left_hip_pitch_joint and right_hip_pitch_joint (left/right apart by 0 m in x, z)
-  heel and toe: lowest and highest x of both feet's collision geometry; on the sole (z = 0).
+  ankle: sign +1; left_ankle_pitch_joint at -0.2 in [-0.87267, 0.5236] rad, effort 35 N m, velocity 30 rad/s;
+  right_ankle_pitch_joint at -0.2 in [-0.87267, 0.5236] rad, effort 35 N m, velocity 30 rad/s; left and right
+  0 m apart in (x, z).
+  knee: sign +1; left_knee_joint at 0.3 in [-0.087267, 2.8798] rad, effort 139 N m, velocity 20 rad/s;
+  right_knee_joint at 0.3 in [-0.087267, 2.8798] rad, effort 139 N m, velocity 20 rad/s; left and right 0 m
+  apart in (x, z).
+  hip: sign +1; left_hip_pitch_joint at -0.1 in [-2.5307, 2.8798] rad, effort 88 N m, velocity 32 rad/s;
+  right_hip_pitch_joint at -0.1 in [-2.5307, 2.8798] rad, effort 88 N m, velocity 32 rad/s; left and right 0
+  m apart in (x, z).
+  heel and toe: lowest and highest x of both feet's collision geometry; on the sole (z = 0), the foot frame's
+  origin below the ankle.
   push: at the torso's CoM. head: z the top of the torso segment's collision geometry, x that of its
   highest joint.
 -->

@@ -30,10 +30,19 @@
         torso
   Joints at the mean (x, z) of the left and right 3D pitch joints; limits: the two legs' limits
   mapped by q_planar = -sign (q_3d - q_standing) and intersected; effort: their sum; velocity: min.
-  ankle: from l_ankle_pitch and r_ankle_pitch (left/right apart by 6.4e-06 m in x, z)
-  knee: from l_knee and r_knee (left/right apart by 3.3e-06 m in x, z)
-  hip: from l_hip_pitch and r_hip_pitch (left/right apart by 1.7e-17 m in x, z)
-  heel and toe: mean x of the frames ['l_sole', 'r_sole'] -/+ half the longest horizontal side (0.1565 m) of the left foot's collision geometry (icub.urdf places the foot collision meshes turned 90 deg about z (their long side lies along y, under the other foot), so only their length is used, centred on the sole frames); on the sole (z = 0).
+  ankle: sign +1; l_ankle_pitch at -0.08725 in [-0.733038, 0.366519] rad, effort 24 N m, velocity 100 rad/s;
+  r_ankle_pitch at -0.08725 in [-0.733038, 0.366519] rad, effort 24 N m, velocity 100 rad/s; left and right
+  6.4e-06 m apart in (x, z).
+  knee: sign -1; l_knee at -0.1745 in [-2.18166, 0.401426] rad, effort 30 N m, velocity 100 rad/s; r_knee at
+  -0.1745 in [-2.18166, 0.401426] rad, effort 30 N m, velocity 100 rad/s; left and right 3.3e-06 m apart in
+  (x, z).
+  hip: sign -1; l_hip_pitch at 0.08725 in [-0.767945, 2.30383] rad, effort 84 N m, velocity 100 rad/s;
+  r_hip_pitch at 0.08725 in [-0.767945, 2.30383] rad, effort 84 N m, velocity 100 rad/s; left and right
+  1.7e-17 m apart in (x, z).
+  heel and toe: mean x of the frames ['l_sole', 'r_sole'] -/+ half the longest horizontal side (0.1565 m) of
+  the left foot's collision geometry (icub.urdf places the foot collision meshes turned 90 deg about z (their
+  long side lies along y, under the other foot), so only their length is used, centred on the sole frames);
+  on the sole (z = 0), the foot frame's origin below the ankle.
   push: at the torso's CoM. head: z the top of the torso segment's collision geometry, x that of its
   highest joint.
 -->

@@ -34,10 +34,16 @@
         RFinger13Link RThumb1Link RThumb2Link RThumb3Link r_gripper
   Joints at the mean (x, z) of the left and right 3D pitch joints; limits: the two legs' limits
   mapped by q_planar = -sign (q_3d - q_standing) and intersected; effort: their sum; velocity: min.
-  ankle: from LAnklePitch and RAnklePitch (left/right apart by 0 m in x, z)
-  knee: from LKneePitch and RKneePitch (left/right apart by 0 m in x, z)
-  hip: from LHipPitch and RHipPitch (left/right apart by 0 m in x, z)
-  heel and toe: lowest and highest x of both feet's collision geometry; on the sole (z = 0).
+  ankle: sign +1; LAnklePitch at -0.349066 in [-0.523599, 0.785398] rad, effort 25.76 N m, velocity 2.1
+  rad/s; RAnklePitch at -0.349066 in [-0.523599, 0.785398] rad, effort 25.76 N m, velocity 2.1 rad/s; left
+  and right 0 m apart in (x, z).
+  knee: sign +1; LKneePitch at 0.698132 in [0, 2.00713] rad, effort 38.17 N m, velocity 6 rad/s; RKneePitch
+  at 0.698132 in [0, 2.00713] rad, effort 38.17 N m, velocity 6 rad/s; left and right 0 m apart in (x, z).
+  hip: sign +1; LHipPitch at -0.349066 in [-1.71042, 0.401426] rad, effort 46.6 N m, velocity 2.09 rad/s;
+  RHipPitch at -0.349066 in [-1.71042, 0.401426] rad, effort 46.6 N m, velocity 2.09 rad/s; left and right 0
+  m apart in (x, z).
+  heel and toe: lowest and highest x of both feet's collision geometry; on the sole (z = 0), the foot frame's
+  origin below the ankle.
   push: at the torso's CoM. head: z the top of the torso segment's collision geometry, x that of its
   highest joint.
 -->

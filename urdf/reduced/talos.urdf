@@ -37,10 +37,17 @@
         imu_link
   Joints at the mean (x, z) of the left and right 3D pitch joints; limits: the two legs' limits
   mapped by q_planar = -sign (q_3d - q_standing) and intersected; effort: their sum; velocity: min.
-  ankle: from leg_left_5_joint and leg_right_5_joint (left/right apart by 0 m in x, z)
-  knee: from leg_left_4_joint and leg_right_4_joint (left/right apart by 0 m in x, z)
-  hip: from leg_left_3_joint and leg_right_3_joint (left/right apart by 0 m in x, z)
-  heel and toe: lowest and highest x of both feet's collision geometry; on the sole (z = 0).
+  ankle: sign +1; leg_left_5_joint at -0.448041 in [-1.27, 0.68] rad, effort 160 N m, velocity 5.8 rad/s;
+  leg_right_5_joint at -0.448041 in [-1.27, 0.68] rad, effort 160 N m, velocity 5.8 rad/s; left and right 0 m
+  apart in (x, z).
+  knee: sign +1; leg_left_4_joint at 0.859395 in [0, 2.618] rad, effort 300 N m, velocity 7 rad/s;
+  leg_right_4_joint at 0.859395 in [0, 2.618] rad, effort 300 N m, velocity 7 rad/s; left and right 0 m apart
+  in (x, z).
+  hip: sign +1; leg_left_3_joint at -0.411354 in [-2.095, 0.7] rad, effort 160 N m, velocity 5.8 rad/s;
+  leg_right_3_joint at -0.411354 in [-2.095, 0.7] rad, effort 160 N m, velocity 5.8 rad/s; left and right 0 m
+  apart in (x, z).
+  heel and toe: lowest and highest x of both feet's collision geometry; on the sole (z = 0), the foot frame's
+  origin below the ankle.
   push: at the torso's CoM. head: z the top of the torso segment's collision geometry, x that of its
   highest joint.
 -->

@@ -43,10 +43,6 @@ class HumanoidSpec:
     sole_note: str = ""
 
 
-def _legs(left: str, right: str, prefix: tuple[str, str] = ("", "")) -> tuple[str, str]:
-    return prefix[0] + left, prefix[1] + right
-
-
 HUMANOIDS: dict[str, HumanoidSpec] = {spec.name: spec for spec in (
     HumanoidSpec(
         "talos", "talos_data/robots/talos_full_v2.urdf",
@@ -129,6 +125,7 @@ class Standing:
     q: np.ndarray
 
     def joint(self, name: str) -> int:
+        """Id of a named joint of the 3D model (a URDFError naming it if absent)."""
         if not self.model.existJointName(name):
             raise URDFError(f"{self.path.name} has no joint '{name}' (robot spec '{self.spec.name}')")
         return int(self.model.getJointId(name))

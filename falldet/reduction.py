@@ -83,6 +83,7 @@ class Reduction:
 
     @property
     def mass(self) -> float:
+        """Total mass (kg)."""
         return float(sum(segment.mass for segment in self.segments.values()))
 
     @property

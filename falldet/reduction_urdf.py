@@ -27,6 +27,7 @@ def num(value: float) -> str:
 
 
 def xyz(x: float, z: float, y: float = 0.0) -> str:
+    """An ``xyz`` attribute from a planar (x, z)."""
     return f"{num(x)} {num(y)} {num(z)}"
 
 
@@ -38,6 +39,7 @@ def comment(text: str) -> str:
 
 
 def wrap(items: tuple[str, ...], indent: str = "      ", width: int = 110) -> list[str]:
+    """Words (or names) filled into lines of at most ``width`` characters."""
     lines, line = [], indent
     for item in items:
         if len(line) + len(item) + 1 > width and line.strip():
@@ -79,6 +81,7 @@ def header(r: Reduction) -> list[str]:
 
 
 def inertial(seg: Segment, origin: np.ndarray) -> list[str]:
+    """A link's ``<inertial>``, its CoM relative to the link frame at ``origin`` (world x, z)."""
     i = seg.inertia
     lever = seg.com - origin
     return ["    <inertial>", f"      <origin xyz=\"{xyz(*lever)}\"/>", f"      <mass value=\"{num(seg.mass)}\"/>",
@@ -100,6 +103,7 @@ def visual(link: str, start: np.ndarray, end: np.ndarray, width: float, box: boo
 
 
 def revolute(name: str, parent: str, child: str, origin: np.ndarray, joint: PlanarJoint) -> list[str]:
+    """A pitch joint (about +y) at ``origin`` in its parent's frame, with the reduced limits."""
     return [f"  <joint name=\"{name}\" type=\"revolute\">", f"    <parent link=\"{parent}\"/><child link=\"{child}\"/>",
             f"    <origin xyz=\"{xyz(*origin)}\"/><axis xyz=\"0 1 0\"/>",
             f"    <limit lower=\"{num(joint.lower)}\" upper=\"{num(joint.upper)}\" effort=\"{num(joint.effort)}\" "
@@ -107,6 +111,7 @@ def revolute(name: str, parent: str, child: str, origin: np.ndarray, joint: Plan
 
 
 def fixed(name: str, parent: str, point: np.ndarray) -> list[str]:
+    """A named frame: a massless link on a fixed joint at ``point`` of its parent's frame."""
     return [f"  <link name=\"{name}\"/>", f"  <joint name=\"{name}_joint\" type=\"fixed\">",
             f"    <parent link=\"{parent}\"/><child link=\"{name}\"/><origin xyz=\"{xyz(*point)}\"/>", "  </joint>"]
 

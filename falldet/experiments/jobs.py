@@ -96,8 +96,16 @@ def job_reduce(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     if not cfg.reduce.source:
         raise ConfigError(f"choose a robot: reduce.source=NAME with NAME one of {sorted(HUMANOIDS)}")
     humanoid_spec(cfg.reduce.source)
-    target, reduction = write_reduced(cfg.reduce.source, Path(cfg.reduce.output) if cfg.reduce.output else None)
-    print(f"{reduction.summary()}; written to {target.resolve()}")
+    from falldet.experiments.robot_config import robot_config_yaml
+    from falldet.model import Robot
+
+    name = cfg.reduce.source
+    target, reduction = write_reduced(name, Path(cfg.reduce.output) if cfg.reduce.output else None)
+    # the robot group's file beside it: the checked-in conf/robot/, or reduce.output
+    robot_file = (Path(cfg.reduce.output) if cfg.reduce.output else CONF_DIR / "robot") / f"{name}.yaml"
+    command = f"python -m falldet.run +experiment=reduce reduce.source={name}"
+    robot_file.write_text(robot_config_yaml(name, Robot.from_urdf(target), command))
+    print(f"{reduction.summary()}; written to {target.resolve()} and {robot_file.resolve()}")
 
 
 def run_job(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:

@@ -281,3 +281,24 @@ def test_a_stop_from_a_publish_only_witness_ends_the_run_on_its_crossing(method:
     assert t_stop == pytest.approx(t_cross, abs=1e-7)
     np.testing.assert_allclose(sim.x, [math.cos(w * t_stop), -w * math.sin(w * t_stop)], atol=1e-6)
     assert sim.advance_to(12.0) == t_stop
+
+
+@pytest.mark.parametrize("method", ["dopri5", "ros34pw2"])
+def test_dynamics_that_turn_non_finite_end_the_run_with_a_clear_error(method: str) -> None:
+    """A NaN error norm is a rejection, never an accepted step (it used to be: the run went on in NaN), and a
+    step that cannot shrink further raises, naming the time; the state reached stays finite."""
+
+    class Breaking(Oscillator):
+        def calc_derivatives(self, ctx: Context, out: np.ndarray) -> None:
+            super().calc_derivatives(ctx, out)
+            if ctx.time > 1.0:
+                out[1] = math.nan
+
+    b = DiagramBuilder()
+    osc, g = b.add(Breaking(1.0)), b.add(Gain(0.0))
+    b.connect(osc.output_port("x"), g.input_port("u"))
+    b.connect(g.output_port("y"), osc.input_port("u"))
+    sim = Simulator(b.build(), method=method)
+    with pytest.raises(SimulationError, match=r"step size fell below 1e-12 s at t = 1(\.0+\d*)? s"):
+        sim.advance_to(3.0)
+    assert np.isfinite(sim.x).all() and sim.time <= 1.0

@@ -17,6 +17,9 @@ from falldet.sim.crossings import Crossing, CrossingSearch
 from falldet.sim.framework import Context, Diagram, OutputPort, System, Witness
 from falldet.sim.steppers import TABLEAUS, make_stepper
 
+#: Below this step size (s) a rejected step ends the run with a SimulationError instead of shrinking for ever.
+MIN_STEP = 1e-12
+
 __all__ = ["MAX_HANDLER_CALLS", "Simulator", "SimulatorStats"]
 
 #: How many times a witness handler may be called at one event (it asks to run again by returning True).
@@ -195,11 +198,9 @@ class Simulator:
             at_stop = stop - (t + h) < 1e-12  # the step ends on a boundary where inputs may jump
             t_hi = math.nextafter(stop, -math.inf) if at_stop else t + h
             x_new, err = stepper.try_step(t, x, h, t_hi)
-            if err > 1.0:
-                self.stats.rejected += 1
+            if not err <= 1.0:  # a NaN error (a step that overflowed) is rejected too
+                self._reject(t, x, h, err)
                 rejected_before = True
-                stepper.step_rejected()
-                self._h = h * max(0.2, 0.9 * err**stepper.error_exponent)
                 continue
             t_new = t + h
             if stop - t_new < 1e-12:
@@ -235,6 +236,17 @@ class Simulator:
                 stepper.restart()
         self.x[:] = x
         return self.time
+
+    def _reject(self, t: float, x: np.ndarray, h: float, err: float) -> None:
+        """A trial step too long (or non-finite): shrink h; a SimulationError when it cannot shrink further."""
+        self.stats.rejected += 1
+        self.stepper.step_rejected()
+        self._h = h * (max(0.2, 0.9 * err**self.stepper.error_exponent) if err == err else 0.2)
+        if self._h < MIN_STEP:
+            self.x[:] = x  # the run ends at the last accepted state, not a trial stage's
+            state = "non-finite" if not np.isfinite(x).all() else "finite"
+            raise SimulationError(f"the step size fell below {MIN_STEP:g} s at t = {t:.9g} s (last error norm "
+                                  f"{err:.3g}, state {state}): the dynamics are too stiff or singular there")
 
     def _observe(self, observed: list[Crossing], t0: float, x0: np.ndarray, x1: np.ndarray,
                  h: float) -> np.ndarray | None:

@@ -47,3 +47,14 @@ def test_each_robot_stands_ten_seconds(compose_config, name: str, contact: Conta
     assert not trajectory.fell and trajectory.samples["t"].iloc[-1] == pytest.approx(10.0, abs=0.03)
     deviation = np.abs(trajectory.samples[list(JOINT_NAMES)].to_numpy() - np.asarray(cfg.controller.q_ref)).max()
     assert deviation < STANDING_TOLERANCE[contact]
+
+
+def test_data_set_keys_name_the_robot(compose_config) -> None:
+    """Each robot's data set has its own cache key (its name, its URDF's bytes and its gains enter it)."""
+    from falldet.data.generate import dataset_key
+
+    keys = set()
+    for name in packaged_robots():
+        cfg = OmegaConf.to_object(compose_config(f"robot={name}"))
+        keys.add(dataset_key(cfg.scenario(), cfg.dataset, cfg.variability))
+    assert len(keys) == len(packaged_robots())

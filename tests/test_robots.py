@@ -30,9 +30,13 @@ def test_robot_file_is_what_the_reduce_job_writes(compose_config, name: str) -> 
     """conf/robot/NAME.yaml equals a fresh one (so it cannot go stale) and the group selects it."""
     cfg = OmegaConf.to_object(compose_config(f"robot={name}"))
     command = f"python -m falldet.run +experiment=reduce reduce.source={name}"
-    assert (CONF_DIR / "robot" / f"{name}.yaml").read_text() == robot_config_yaml(name, cfg.robot.load(), command)
-    assert cfg.robot.name == name and list(cfg.controller.q_ref) == [0.0, 0.0, 0.0]
+    calibrated = (CONF_DIR / "dataset" / f"{name}.yaml").is_file()
+    expected = robot_config_yaml(name, cfg.robot.load(), command, calibrated=calibrated)
+    assert (CONF_DIR / "robot" / f"{name}.yaml").read_text() == expected
     defaults = OmegaConf.to_object(compose_config())
+    if calibrated:  # its own push ranges, not biped4's
+        assert list(cfg.dataset.abrupt.magnitude) != list(defaults.dataset.abrupt.magnitude)
+    assert cfg.robot.name == name and list(cfg.controller.q_ref) == [0.0, 0.0, 0.0]
     assert defaults.robot.name == "biped4"
     assert list(cfg.controller.kp) != list(defaults.controller.kp)  # its own gains, not biped4's
 

@@ -1,4 +1,6 @@
 # @package _global_
+defaults:
+  - override /dataset: icub  # its push ranges, conf/dataset/icub.yaml
 # robot=icub: urdf/reduced/icub.urdf (28.35 kg). Written by `python -m falldet.run +experiment=reduce reduce.source=icub`
 # (falldet/experiments/robot_config.py); do not edit by hand: rerun it.
 # q_ref 0: the URDF's q = 0 is its standing posture. kp, kd, d_com, k_foot, d_foot: biped4's tuned

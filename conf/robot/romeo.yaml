@@ -1,4 +1,6 @@
 # @package _global_
+defaults:
+  - override /dataset: romeo  # its push ranges, conf/dataset/romeo.yaml
 # robot=romeo: urdf/reduced/romeo.urdf (40.53 kg). Written by `python -m falldet.run +experiment=reduce reduce.source=romeo`
 # (falldet/experiments/robot_config.py); do not edit by hand: rerun it.
 # q_ref 0: the URDF's q = 0 is its standing posture. kp, kd, d_com, k_foot, d_foot: biped4's tuned

@@ -1,4 +1,6 @@
 # @package _global_
+defaults:
+  - override /dataset: talos  # its push ranges, conf/dataset/talos.yaml
 # robot=talos: urdf/reduced/talos.urdf (93.34 kg). Written by `python -m falldet.run +experiment=reduce reduce.source=talos`
 # (falldet/experiments/robot_config.py); do not edit by hand: rerun it.
 # q_ref 0: the URDF's q = 0 is its standing posture. kp, kd, d_com, k_foot, d_foot: biped4's tuned

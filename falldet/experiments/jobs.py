@@ -104,7 +104,8 @@ def job_reduce(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     # the robot group's file beside it: the checked-in conf/robot/, or reduce.output
     robot_file = (Path(cfg.reduce.output) if cfg.reduce.output else CONF_DIR / "robot") / f"{name}.yaml"
     command = f"python -m falldet.run +experiment=reduce reduce.source={name}"
-    robot_file.write_text(robot_config_yaml(name, Robot.from_urdf(target), command))
+    calibrated = (CONF_DIR / "dataset" / f"{name}.yaml").is_file()
+    robot_file.write_text(robot_config_yaml(name, Robot.from_urdf(target), command, calibrated=calibrated))
     print(f"{reduction.summary()}; written to {target.resolve()} and {robot_file.resolve()}")
 
 

@@ -5,7 +5,8 @@
   (:func:`falldet.sim.gains.similar_gains`: the dimensionless gains are kept, the numbers are the
   robot's own, from its masses, lengths and inertias at the standing posture);
 - ``torque_limit``: the URDF's effort limits of ankle, knee and hip (the reduction sums the two legs');
-- ``com_x_ref``: the standing CoM's x ahead of the ankle, so the standing posture is the CoM target.
+- ``com_x_ref``: the standing CoM's x ahead of the ankle, so the standing posture is the CoM target;
+- the push ranges: ``conf/dataset/<name>.yaml`` when the robot has been calibrated, else biped4's.
 """
 
 from __future__ import annotations
@@ -46,11 +47,17 @@ def _yaml_value(value: list[float] | float) -> str:
     return f"[{', '.join(repr(v) for v in value)}]" if isinstance(value, list) else repr(value)
 
 
-def robot_config_yaml(name: str, robot: Robot, command: str) -> str:
-    """The text of ``conf/robot/<name>.yaml`` for the reduced robot ``robot`` (``command``: what wrote it)."""
+def robot_config_yaml(name: str, robot: Robot, command: str, *, calibrated: bool = False) -> str:
+    """The text of ``conf/robot/<name>.yaml`` for the reduced robot ``robot`` (``command``: what wrote it).
+
+    ``calibrated``: ``conf/dataset/<name>.yaml`` holds the robot's push ranges (from ``+experiment=calibrate
+    robot=<name>``), which the file then selects in place of biped4's.
+    """
     settings = controller_settings(robot)
+    ranges = ["defaults:", f"  - override /dataset: {name}  # its push ranges, conf/dataset/{name}.yaml"]
     lines = [
         "# @package _global_",
+        *(ranges if calibrated else []),
         f"# robot={name}: urdf/reduced/{name}.urdf ({robot.mass:.2f} kg). Written by `{command}`",
         "# (falldet/experiments/robot_config.py); do not edit by hand: rerun it.",
         "# q_ref 0: the URDF's q = 0 is its standing posture. kp, kd, d_com, k_foot, d_foot: biped4's tuned",

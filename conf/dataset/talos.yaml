@@ -1,0 +1,20 @@
+# @package dataset
+# Written by `python -m falldet.run +experiment=calibrate robot=talos` (copied from its run directory).
+# Measured thresholds (N): fault_type onset prepush -> lift fall
+#   abrupt    2.50 s    0.0 ->   297.5   380.9
+#   abrupt    2.50 s  148.8 ->   296.7   376.0
+#   abrupt    3.00 s    0.0 ->   297.5   380.9
+#   abrupt    3.00 s  148.8 ->   293.7   376.0
+#   abrupt    3.50 s    0.0 ->   297.5   380.9
+#   abrupt    3.50 s  148.8 ->   296.7   376.0
+#   incipient 2.00 s    0.0 ->    32.4    38.1
+#   incipient 2.00 s  148.8 ->    32.1    38.1
+#   incipient 2.75 s    0.0 ->    32.4    38.1
+#   incipient 2.75 s  148.8 ->    32.4    38.1
+#   incipient 3.50 s    0.0 ->    32.4    38.1
+#   incipient 3.50 s  148.8 ->    32.5    38.6
+abrupt:
+  magnitude: [215.8, 541.0]
+incipient:
+  magnitude: [26.8, 49.4]
+prepush_magnitude: [0.0, 148.8]

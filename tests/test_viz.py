@@ -206,3 +206,23 @@ def test_a_data_set_trajectory_is_simulated_again_as_recorded(run_config, tmp_pa
     np.testing.assert_array_equal(rec.push_x, stored["f_ext_x"].to_numpy())
     row = trajectories.set_index("trajectory_id").loc[1]
     assert (np.isfinite(rec.t_fall) and rec.t_fall == row.t_fall) or (not row.fell and np.isnan(rec.t_fall))
+
+
+@pytest.mark.parametrize("name", ["talos", "g1", "icub", "romeo"])
+def test_a_reduced_robot_is_drawn_standing_and_then_fallen(run_config, tmp_path, name: str) -> None:
+    """``+experiment=animate robot=NAME``: the reduced robot's own geometry, in its colours while it stands
+    and red once it has fallen (a push of 0.6 of its weight fells each one)."""
+    from falldet import packaged_urdf
+    from falldet.model import Robot
+
+    weight = Robot.from_urdf(packaged_urdf(name)).mass * 9.81
+    cfg = run_config("+experiment=animate", f"robot={name}", f"fault.magnitude={0.6 * weight:.1f}",
+                     "fault.onset=2.0", "sim.t_final=5.0")
+    rec = run_animate(cfg, tmp_path / "run", "")
+    assert np.isfinite(rec.t_fall) and rec.t_fall < 5.0
+    with chromium() as page:
+        images = screenshots(page, (tmp_path / "run" / "animation.html").as_uri(),
+                             {"standing": 1.0, "fallen": rec.t_fall + 0.3}, tmp_path / "shots")
+    standing, fallen = colour_counts(images["standing"]), colour_counts(images["fallen"])
+    assert standing["robot"] > 1000 and standing["blue"] > 200 and standing["red"] < 50, standing  # iCub: 1978, 473
+    assert fallen["red"] > 1000 and fallen["blue"] < 30, fallen  # iCub: 1902 red

@@ -9,7 +9,6 @@ import socket
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import pandas as pd
@@ -30,13 +29,16 @@ GENERATE = textwrap.dedent("""
     print("DIR", d)
 """)
 
+#: Holds the lock ``argv[2]`` s, then writes ``<lock>.done`` just before it releases: a waiter that finds the
+#: marker on acquiring waited for the release (no clock compared).
 HOLD = textwrap.dedent("""
     import sys, time
+    from pathlib import Path
     from falldet.data.lock import SharedFileLock
     with SharedFileLock(sys.argv[1], heartbeat_s=0.1, stale_s=1.5, poll_s=0.05):
-        print("HELD", time.time(), flush=True)
+        print("HELD", flush=True)
         time.sleep(float(sys.argv[2]))
-        print("RELEASED", time.time(), flush=True)
+        Path(sys.argv[1] + ".done").touch()
 """)
 
 
@@ -62,12 +64,11 @@ def test_a_live_holder_keeps_the_lock_past_stale_s_thanks_to_its_heartbeat(tmp_p
         assert holder.stdout.readline().startswith("HELD")
         # the holder beats every 0.1 s: 15 beats per stale_s, a margin no loaded machine eats
         with SharedFileLock(lock, heartbeat_s=0.1, stale_s=1.5, poll_s=0.05, timeout_s=60):
-            acquired = time.time()
-        out, _ = holder.communicate(timeout=60)
+            released_first = Path(f"{lock}.done").exists()
+        holder.communicate(timeout=60)
     finally:
         holder.kill()
-    released = float(out.split()[1])
-    assert acquired >= released  # waited the full 3 s although stale_s is 1.5 s
+    assert released_first  # waited for the release (3 s held) although stale_s is 1.5 s
     assert holder.returncode == 0
 
 
@@ -91,11 +92,9 @@ def test_a_frozen_heartbeat_from_another_host_is_taken_over_after_stale_s(tmp_pa
     with pytest.raises(DatasetError, match="timed out after 1 s waiting for the lock .*node-that-crashed"):
         with SharedFileLock(lock, stale_s=5.0, heartbeat_s=1.0, poll_s=0.05, timeout_s=1.0):
             pass
-    start = time.monotonic()
+    # not taken before stale_s (above: a waiter with a longer stale_s gave up); taken once it is stale
     with SharedFileLock(lock, stale_s=1.5, heartbeat_s=0.5, poll_s=0.05, timeout_s=20):
-        waited = time.monotonic() - start
         assert json.loads(lock.read_text())["host"] == socket.gethostname()
-    assert 1.5 <= waited < 10  # not before stale_s; the upper bound is a hang guard (6x)
 
 
 def test_bad_lock_settings_are_refused(tmp_path) -> None:
@@ -107,7 +106,8 @@ def test_an_empty_lock_file_is_not_broken_before_stale_s(tmp_path) -> None:
     """An empty file may be a lock being written (the O_EXCL fallback): it counts as held until it is stale."""
     lock = tmp_path / "x.lock"
     lock.write_text("")
-    start = time.monotonic()
-    with SharedFileLock(lock, stale_s=1.0, heartbeat_s=0.5, poll_s=0.05, timeout_s=20):
-        waited = time.monotonic() - start
-    assert 1.0 <= waited < 10  # not before stale_s; the upper bound is a hang guard (10x)
+    with pytest.raises(DatasetError, match="timed out after 1 s waiting for the lock"):  # held while fresh
+        with SharedFileLock(lock, stale_s=5.0, heartbeat_s=1.0, poll_s=0.05, timeout_s=1.0):
+            pass
+    with SharedFileLock(lock, stale_s=1.0, heartbeat_s=0.5, poll_s=0.05, timeout_s=20):  # broken once stale
+        assert json.loads(lock.read_text())["host"] == socket.gethostname()

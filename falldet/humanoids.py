@@ -141,6 +141,34 @@ class Standing:
         pin.forwardKinematics(self.model, self.data, self.q)
         pin.updateFramePlacements(self.model, self.data)
 
+    def foot_joints(self) -> set[int]:
+        """The joints of both feet: the subtrees of the two ankle pitch joints."""
+        return {int(j) for ankle in self.pair("ankle") for j in self.model.subtrees[ankle]}
+
+    def check(self) -> None:
+        """The soles are level (the feet as turned as at the neutral pose, up to the base yaw) and the signs right."""
+        neutral = self.model.createData()
+        q0 = pin.neutral(self.model)
+        q0[3:7] = self.q[3:7]
+        pin.forwardKinematics(self.model, neutral, q0)
+        for ankle in self.pair("ankle"):
+            relative = self.data.oMi[ankle].rotation @ neutral.oMi[ankle].rotation.T
+            pitch = float(pin.rpy.matrixToRpy(relative)[1])
+            if abs(pitch) > 1e-6:
+                raise URDFError(f"robot '{self.spec.name}': the posture pitches the sole of "
+                                f"'{self.model.names[ankle]}' by {pitch:.3g} rad (hip + knee + ankle must be 0)")
+        for kind, sign in zip(PITCH_JOINTS, self.spec.signs, strict=True):
+            for joint in self.pair(kind):
+                axis = self.world_axis(joint)
+                if not np.allclose(axis, [0.0, sign, 0.0], atol=1e-4):  # iCub: rpy rounded to 1e-6 rad
+                    raise URDFError(f"robot '{self.spec.name}': joint '{self.model.names[joint]}' turns about "
+                                    f"{np.round(axis, 4).tolist()} in the standing posture, not {sign:+d} y")
+
+    def world_axis(self, joint: int) -> np.ndarray:
+        """World direction of a one-axis joint's rotation axis at the current posture."""
+        jac = pin.computeJointJacobian(self.model, self.data, self.q, joint)  # expressed in the joint's frame
+        return self.data.oMi[joint].rotation @ jac[3:, self.model.joints[joint].idx_v]
+
     def geometry_extent(self, joints: set[int], axis: int) -> tuple[float, float]:
         """Lowest and highest world coordinate ``axis`` (0 x, 2 z) of the collision geometry on these joints."""
         lows, highs = [], []
@@ -184,57 +212,26 @@ def standing(spec: HumanoidSpec, directory: Path | None = None) -> Standing:
         raise URDFError(f"URDF of robot '{spec.name}' not found: {path}")
     model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
     geometry = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION, package_dirs=[str(root.parents[1])])
-    self = Standing(spec, path, model, geometry, model.createData(), pin.neutral(model))
+    st = Standing(spec, path, model, geometry, model.createData(), pin.neutral(model))
     for name, angle in spec.posture.items():
-        joint = model.joints[self.joint(name)]
+        joint = model.joints[st.joint(name)]
         if joint.nq != 1:
             raise URDFError(f"posture joint '{name}' of robot '{spec.name}' is not a one-angle joint")
-        self.q[joint.idx_q] = angle
-    self.place(pin.SE3.Identity())
-    left, right = (self.data.oMi[j].translation for j in self.pair("hip"))
+        st.q[joint.idx_q] = angle
+    st.place(pin.SE3.Identity())
+    left, right = (st.data.oMi[j].translation for j in st.pair("hip"))
     lateral = (left - right) * np.array([1.0, 1.0, 0.0])
     forward = np.cross(lateral, [0.0, 0.0, 1.0])
     yaw = float(np.arctan2(forward[1], forward[0]))
     turn = pin.SE3(pin.utils.rpyToMatrix(0.0, 0.0, -yaw), np.zeros(3))
-    self.place(turn)
-    ankle = np.mean([self.data.oMi[j].translation for j in self.pair("ankle")], axis=0)
-    feet = foot_joints(self)
-    sole = self.geometry_extent(feet, 2)[0]
-    self.place(pin.SE3(turn.rotation, -np.array([ankle[0], ankle[1], sole])))
-    check_standing(self)
-    return self
+    st.place(turn)
+    ankle = np.mean([st.data.oMi[j].translation for j in st.pair("ankle")], axis=0)
+    feet = st.foot_joints()
+    sole = st.geometry_extent(feet, 2)[0]
+    st.place(pin.SE3(turn.rotation, -np.array([ankle[0], ankle[1], sole])))
+    st.check()
+    return st
 
 
-def foot_joints(self: Standing) -> set[int]:
-    """The joints of both feet: the subtrees of the two ankle pitch joints."""
-    return {int(j) for ankle in self.pair("ankle") for j in self.model.subtrees[ankle]}
-
-
-def check_standing(self: Standing) -> None:
-    """The soles are level (the feet as turned as at the neutral pose, up to the base yaw) and the signs right."""
-    neutral = self.model.createData()
-    q0 = pin.neutral(self.model)
-    q0[3:7] = self.q[3:7]
-    pin.forwardKinematics(self.model, neutral, q0)
-    for ankle in self.pair("ankle"):
-        relative = self.data.oMi[ankle].rotation @ neutral.oMi[ankle].rotation.T
-        pitch = float(pin.rpy.matrixToRpy(relative)[1])
-        if abs(pitch) > 1e-6:
-            raise URDFError(f"robot '{self.spec.name}': the posture pitches the sole of "
-                            f"'{self.model.names[ankle]}' by {pitch:.3g} rad (hip + knee + ankle must be 0)")
-    for kind, sign in zip(PITCH_JOINTS, self.spec.signs, strict=True):
-        for joint in self.pair(kind):
-            axis = world_axis(self, joint)
-            if not np.allclose(axis, [0.0, sign, 0.0], atol=1e-4):  # iCub: rpy rounded to 1e-6 rad
-                raise URDFError(f"robot '{self.spec.name}': joint '{self.model.names[joint]}' turns about "
-                                f"{np.round(axis, 4).tolist()} in the standing posture, not {sign:+d} y")
-
-
-def world_axis(self: Standing, joint: int) -> np.ndarray:
-    """World direction of a one-axis joint's rotation axis at the current posture."""
-    jac = pin.computeJointJacobian(self.model, self.data, self.q, joint)  # expressed in the joint's frame
-    return self.data.oMi[joint].rotation @ jac[3:, self.model.joints[joint].idx_v]
-
-
-__all__ = ["HUMANOIDS", "PITCH_JOINTS", "HumanoidSpec", "Standing", "foot_joints", "humanoid_spec",
-           "object_extent", "robots_dir", "standing", "world_axis"]
+__all__ = ["HUMANOIDS", "PITCH_JOINTS", "HumanoidSpec", "Standing", "humanoid_spec", "object_extent", "robots_dir",
+           "standing"]

@@ -37,7 +37,7 @@ import pinocchio as pin
 
 from falldet import URDF_DIR
 from falldet.errors import URDFError
-from falldet.humanoids import PITCH_JOINTS, HumanoidSpec, Standing, foot_joints, humanoid_spec, standing
+from falldet.humanoids import PITCH_JOINTS, HumanoidSpec, Standing, humanoid_spec, standing
 from falldet.schema import LINK_NAMES
 
 #: Where ``+experiment=reduce`` writes by default (checked in).
@@ -100,7 +100,7 @@ class Reduction:
 def segment_joints(st: Standing) -> dict[str, set[int]]:
     """The 3D joints (each with its body) of each planar link, by kinematic subtree."""
     subtree = {kind: {int(j) for joint in st.pair(kind) for j in st.model.subtrees[joint]} for kind in PITCH_JOINTS}
-    foot = foot_joints(st)
+    foot = st.foot_joints()
     shank = subtree["knee"] - foot
     thigh = subtree["hip"] - shank - foot
     torso = set(range(1, st.model.njoints)) - thigh - shank - foot
@@ -147,7 +147,7 @@ def sole_points(st: Standing) -> tuple[float, float, str]:
     """Heel and toe x (world, relative to the ankle at x = 0) and the rule that gave them."""
     spec = st.spec
     if spec.sole_frames is None:
-        low, high = st.geometry_extent(foot_joints(st), 0)
+        low, high = st.geometry_extent(st.foot_joints(), 0)
         return low, high, "heel and toe: lowest and highest x of both feet's collision geometry"
     left = {int(j) for j in st.model.subtrees[st.pair("ankle")[0]]}
     length = max(np.subtract(*st.geometry_extent(left, axis)[::-1]) for axis in (0, 1))

@@ -148,20 +148,11 @@ def _check_links(model: pin.Model, path: Path) -> None:
             raise _fail(path, f"link '{link}' has mass {mass:g} kg; expected a finite mass > 0 "
                               f"(<inertial><mass value=.../>, with the links fixed to it)")
         rotational = inertia.inertia
-        if not _positive_definite(rotational.tolist()):
-            eigenvalues = _vector(np.linalg.eigvalsh(rotational)) if np.all(np.isfinite(rotational)) else "not finite"
+        finite = bool(np.all(np.isfinite(rotational)))
+        if not (finite and np.linalg.eigvalsh(rotational).min() > 0):
+            eigenvalues = _vector(np.linalg.eigvalsh(rotational)) if finite else "not finite"
             raise _fail(path, f"link '{link}' has an inertia about its CoM that is not positive definite "
                               f"(eigenvalues {eigenvalues} kg m^2); expected a positive-definite <inertia>")
-
-
-def _positive_definite(m: list[list[float]]) -> bool:
-    """Whether a symmetric 3 x 3 matrix is finite and positive definite (Sylvester: leading minors > 0)."""
-    if not all(math.isfinite(value) for row in m for value in row):
-        return False
-    minor2 = m[0][0] * m[1][1] - m[0][1] * m[1][0]
-    det = (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-           + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
-    return m[0][0] > 0 and minor2 > 0 and det > 0
 
 
 def _check_frames(model: pin.Model, path: Path) -> dict[str, int]:

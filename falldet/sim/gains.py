@@ -66,10 +66,6 @@ def joint_loads(robot: Robot, q: np.ndarray) -> list[JointLoad]:
     return loads
 
 
-def _com_height(robot: Robot, q: np.ndarray) -> float:
-    return float(pin.centerOfMass(robot.model, robot.model.createData(), q)[2])
-
-
 def _foot_length(robot: Robot) -> float:
     heel, toe = robot.foot_points()
     return float(toe[0] - heel[0])
@@ -85,8 +81,8 @@ def similar_gains(robot: Robot, q_stand: np.ndarray, reference: Robot, q_referen
         stiffness = kp_ref * load.toppling_stiffness(g) / ref.toppling_stiffness(reference.gravity)
         kp.append(stiffness)
         kd.append(kd_ref * math.sqrt(stiffness * load.inertia / (kp_ref * ref.inertia)))
-    mass, height, foot = robot.mass, _com_height(robot, q_stand), _foot_length(robot)
-    ref_mass, ref_height, ref_foot = reference.mass, _com_height(reference, q_reference), _foot_length(reference)
+    mass, height, foot = robot.mass, float(robot.com(q_stand)[0][1]), _foot_length(robot)
+    ref_mass, ref_height, ref_foot = reference.mass, float(reference.com(q_reference)[0][1]), _foot_length(reference)
     velocity_scale = mass * math.sqrt(g * height) / (ref_mass * math.sqrt(reference.gravity * ref_height))
     torque_scale = mass * g * foot / (ref_mass * reference.gravity * ref_foot)
     time_scale = math.sqrt(height / g) / math.sqrt(ref_height / reference.gravity)

@@ -241,12 +241,11 @@ class Simulator:
         """A trial step too long (or non-finite): shrink h; a SimulationError when it cannot shrink further."""
         self.stats.rejected += 1
         self.stepper.step_rejected()
-        self._h = h * (max(0.2, 0.9 * err**self.stepper.error_exponent) if err == err else 0.2)
+        self._h = h * (0.2 if math.isnan(err) else max(0.2, 0.9 * err**self.stepper.error_exponent))
         if self._h < MIN_STEP:
             self.x[:] = x  # the run ends at the last accepted state, not a trial stage's
-            state = "non-finite" if not np.isfinite(x).all() else "finite"
             raise SimulationError(f"the step size fell below {MIN_STEP:g} s at t = {t:.9g} s (last error norm "
-                                  f"{err:.3g}, state {state}): the dynamics are too stiff or singular there")
+                                  f"{err:.3g}): the dynamics are too stiff or singular there")
 
     def _observe(self, observed: list[Crossing], t0: float, x0: np.ndarray, x1: np.ndarray,
                  h: float) -> np.ndarray | None:

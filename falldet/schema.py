@@ -59,6 +59,21 @@ TRAJECTORY_COLUMNS: tuple[str, ...] = (
 )
 #: The trajectory columns the learning side needs (labels, selection, outcomes).
 OUTCOME_COLUMNS: tuple[str, ...] = ("trajectory_id", "fault_type", "onset", "fell", "t_fall")
+
+#: A log (``+experiment=detect detect.logs=PATH``, docs/logs.md): a table, or a folder of tables, one row per
+#: sample of a robot's or another simulator's recording. ``t`` in s, strictly increasing per trajectory.
+LOG_INDEX_COLUMNS: tuple[str, ...] = ("trajectory_id", "t")
+#: The lowest sample rate a log may have (Hz): the paper's 0.03 s sample period.
+MIN_LOG_RATE_HZ = 33.0
+#: The measured signals a log needs for a model trained with ``sensors=realistic``: the joint encoders,
+#: the torso IMU's pitch and rate, the heel and toe forces in the foot frame.
+LOG_MEASURED_COLUMNS: tuple[str, ...] = tuple(c for c in MEASURED_COLUMNS if not c.startswith("meas_v_"))
+#: Optional in a log: the measured joint rates (computed from the encoders when absent).
+LOG_OPTIONAL_MEASURED_COLUMNS: tuple[str, ...] = tuple(c for c in MEASURED_COLUMNS if c.startswith("meas_v_"))
+#: What a log carries instead for a model trained with ideal sensing: the true state and ground forces.
+LOG_TRUE_STATE_COLUMNS: tuple[str, ...] = (*Q_NAMES, *V_NAMES, *CONTACT_FORCE_COLUMNS)
+#: The optional outcomes table beside a log, so the run can score itself (as ``trajectories.parquet``).
+LOG_OUTCOME_COLUMNS: tuple[str, ...] = OUTCOME_COLUMNS
 #: ``predictions.parquet`` of a run directory: one row per detector, fold and test trajectory.
 PREDICTION_COLUMNS: tuple[str, ...] = (
     "detector", "fold", "trajectory_id", "fault_type", "fell", "onset", "t_fall", "t_declare", "outcome",

@@ -72,8 +72,17 @@ LOG_MEASURED_COLUMNS: tuple[str, ...] = tuple(c for c in MEASURED_COLUMNS if not
 LOG_OPTIONAL_MEASURED_COLUMNS: tuple[str, ...] = tuple(c for c in MEASURED_COLUMNS if c.startswith("meas_v_"))
 #: What a log carries instead for a model trained with ideal sensing: the true state and ground forces.
 LOG_TRUE_STATE_COLUMNS: tuple[str, ...] = (*Q_NAMES, *V_NAMES, *CONTACT_FORCE_COLUMNS)
+#: Optional beside the true state: the contact mode (derived from the true vertical forces when absent).
+LOG_OPTIONAL_TRUE_STATE_COLUMNS: tuple[str, ...] = ("contact_mode",)
+#: Optional in a log: the robot it was recorded on (a packaged robot's name, or its URDF's robot name), one value
+#: per table; ``+experiment=detect`` refuses a model trained for another robot.
+LOG_ROBOT_COLUMN = "robot"
 #: The optional outcomes table beside a log, so the run can score itself (as ``trajectories.parquet``).
 LOG_OUTCOME_COLUMNS: tuple[str, ...] = OUTCOME_COLUMNS
+#: ``declarations.parquet`` of ``+experiment=detect``: one row per trajectory and resampled sample fed to the
+#: detector: the decision value (NaN until the first full window; <= 0 faulty), the latched declaration, and the
+#: trajectory's declaration time (NaN: never), repeated on each of its rows.
+DECLARATION_COLUMNS: tuple[str, ...] = ("trajectory_id", "t", "decision", "declared", "t_declare")
 #: ``predictions.parquet`` of a run directory: one row per detector, fold and test trajectory.
 PREDICTION_COLUMNS: tuple[str, ...] = (
     "detector", "fold", "trajectory_id", "fault_type", "fell", "onset", "t_fall", "t_declare", "outcome",

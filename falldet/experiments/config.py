@@ -3,7 +3,7 @@
 It assembles each layer's own dataclasses (the scenario's from :mod:`falldet.sim`, the data
 set's from :mod:`falldet.data`, the learning settings from :mod:`falldet.learn.config`, the
 view's from :mod:`falldet.viz`) and adds the experiment-only ones (which job, ``animate``,
-``tradeoff``, ``reduce``).
+``tradeoff``, ``reduce``, ``detect``).
 
 The YAML files under conf/ pick values; these dataclasses fix the keys and types, so
 a mistyped override is an error rather than a silently ignored setting. Choices are
@@ -58,6 +58,20 @@ class ReduceConfig:
 
 
 @dataclass
+class DetectConfig:
+    """``+experiment=detect``: a saved detector on logs (docs/logs.md)."""
+
+    logs: str = ""  # a Parquet or CSV log, or a folder of them (with an optional outcomes.parquet / .csv)
+    model: str = ""  # run directory of a training run (abrupt, incipient, both, intermittent, all, multiclass)
+    detector: str = "svm"  # one the run trained: svm, ward, threshold, multiclass-svm, multiclass-ward
+    fold: int = 1  # folds are numbered from 1 (models/<detector>_fold<k>.skops)
+    outcomes: str = ""  # the outcomes table; "": outcomes.parquet / .csv in the logs' folder, if any
+    robot: str = ""  # the robot the logs are of (checked against the run's); "": the logs' robot column, if any
+    from_onset: bool = True  # with outcomes: incipient faults from their onset, as the run's selection; false: all
+    # from the transient cut, as a robot that does not know the onset
+
+
+@dataclass
 class RunConfig(ScenarioConfig):
     """The whole app config: the scenario, data set, learning settings, and which job to run."""
 
@@ -77,6 +91,7 @@ class RunConfig(ScenarioConfig):
     animate: AnimateConfig = field(default_factory=AnimateConfig)
     viz: VizConfig = field(default_factory=VizConfig)
     parallel: ParallelConfig = field(default_factory=ParallelConfig)  # every fan-out (falldet/parallel.py)
+    detect: DetectConfig = field(default_factory=DetectConfig)  # +experiment=detect
 
     def scenario(self) -> ScenarioConfig:
         """The scenario part alone: what each trajectory is simulated with."""
@@ -90,4 +105,12 @@ def register_configs() -> None:
     ConfigStore.instance().store(name="falldet_schema", node=RunConfig)
 
 
-__all__ = ["AnimateConfig", "DetectorName", "ReduceConfig", "RunConfig", "TradeoffConfig", "register_configs"]
+__all__ = [
+    "AnimateConfig",
+    "DetectConfig",
+    "DetectorName",
+    "ReduceConfig",
+    "RunConfig",
+    "TradeoffConfig",
+    "register_configs",
+]

@@ -109,6 +109,13 @@ def job_reduce(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     print(f"{reduction.summary()}; written to {target.resolve()} and {robot_file.resolve()}")
 
 
+def job_detect(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """A saved detector on logs: declarations.parquet, and with outcomes the rates and lead (docs/logs.md)."""
+    from falldet.experiments.detect import run_detect
+
+    run_detect(cfg, run_dir, config_yaml)
+
+
 def run_job(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     """Run ``cfg.job`` inside the ``parallel.*`` back end, entered once for every fan-out of the job."""
     from falldet.parallel import parallel_backend
@@ -130,4 +137,5 @@ JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
     "animate": job_animate,
     "multiclass": job_multiclass,
     "reduce": job_reduce,
+    "detect": job_detect,
 }

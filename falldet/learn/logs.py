@@ -201,7 +201,8 @@ def check_values(samples: pd.DataFrame, columns: Sequence[str]) -> None:
         if bad.any():
             i = _first_bad(bad)
             raw = samples[column].iat[i]
-            raise DatasetError(f"{_where(samples, i)}: column {column} is {raw!r}, not a finite number "
+            shown = repr(raw) if isinstance(raw, str) else str(raw)
+            raise DatasetError(f"{_where(samples, i)}: column {column} is {shown}, not a finite number "
                                f"({int(bad.sum())} such values in the logs)")
 
 

@@ -278,3 +278,25 @@ def test_bad_inputs_are_one_line_exit_2_and_nothing_written(realistic, small_run
     (short / "log.parquet").unlink()
     message = bad(monkeypatch, capsys, tmp_path, "k", f"detect.logs={short / 'log.csv'}", model)
     assert f"log log.csv, trajectory {ids[0]}, row 50: column meas_imu_pitch is nan" in message
+
+
+def test_a_multiclass_composite_on_its_own_test_samples_gives_its_predictions(realistic, compose_config,
+                                                                              tmp_path) -> None:
+    """``+experiment=multiclass`` on the realistic run's data set; detect.detector=multiclass-svm loads the three
+    models and their features, and declares as the run did."""
+    base = realistic["base"]
+    result = run_app(base, "+experiment=multiclass", *REALISTIC[1:], "detectors=[svm]",
+                     f"dataset.root={realistic['datasets']}", f"hydra.run.dir={base / 'multiclass'}")
+    assert result.returncode == 0, result.stderr[-3000:]
+    predictions = pd.read_parquet(base / "multiclass" / "predictions.parquet")
+    run = predictions[(predictions["detector"] == "multiclass-svm") & (predictions["fold"] == 2)]
+    logs = write_logs(tmp_path / "logs", realistic["samples"], realistic["trajectories"], run["trajectory_id"],
+                      sensing="realistic")
+    results = detect(compose_config, base / "multiclass", logs, tmp_path / "out", "detect.detector=multiclass-svm",
+                     "detect.fold=2")
+    ours = pd.read_parquet(tmp_path / "out" / "predictions.parquet").set_index("trajectory_id")
+    run = run.set_index("trajectory_id")
+    np.testing.assert_array_equal(ours.loc[run.index, "t_declare"], run["t_declare"])
+    assert results["trained_by"] == "multiclass" and results["metrics"]["n_tp"] > 0
+    assert set(results["features"]) >= set(strict_json(base / "multiclass" / "results.json")["multiclass"]["features"]
+                                           ["2"]["identifier"])

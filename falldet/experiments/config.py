@@ -3,7 +3,7 @@
 It assembles each layer's own dataclasses (the scenario's from :mod:`falldet.sim`, the data
 set's from :mod:`falldet.data`, the learning settings from :mod:`falldet.learn.config`, the
 view's from :mod:`falldet.viz`) and adds the experiment-only ones (which job, ``animate``,
-``tradeoff``, ``reduce``, ``detect``).
+``tradeoff``, ``reduce``, ``detect``, ``logs``).
 
 The YAML files under conf/ pick values; these dataclasses fix the keys and types, so
 a mistyped override is an error rather than a silently ignored setting. Choices are
@@ -72,6 +72,15 @@ class DetectConfig:
 
 
 @dataclass
+class LogsConfig:
+    """``+experiment=logs``: how the data set is written as logs (docs/logs.md)."""
+
+    format: str = "parquet"  # parquet or csv
+    per_trajectory: bool = True  # one file per trajectory; false: one table
+    drop_rates: bool = False  # leave out the measured joint rates (detect computes them from the encoders)
+
+
+@dataclass
 class RunConfig(ScenarioConfig):
     """The whole app config: the scenario, data set, learning settings, and which job to run."""
 
@@ -92,6 +101,7 @@ class RunConfig(ScenarioConfig):
     viz: VizConfig = field(default_factory=VizConfig)
     parallel: ParallelConfig = field(default_factory=ParallelConfig)  # every fan-out (falldet/parallel.py)
     detect: DetectConfig = field(default_factory=DetectConfig)  # +experiment=detect
+    logs: LogsConfig = field(default_factory=LogsConfig)  # +experiment=logs
 
     def scenario(self) -> ScenarioConfig:
         """The scenario part alone: what each trajectory is simulated with."""
@@ -109,6 +119,7 @@ __all__ = [
     "AnimateConfig",
     "DetectConfig",
     "DetectorName",
+    "LogsConfig",
     "ReduceConfig",
     "RunConfig",
     "TradeoffConfig",

@@ -32,7 +32,7 @@ import pandas as pd
 
 from falldet.data.store import write_table_atomic, write_text_atomic
 from falldet.errors import ConfigError, DatasetError
-from falldet.experiments.artifacts import to_jsonable
+from falldet.experiments.artifacts import Timings, to_jsonable
 from falldet.experiments.config import RunConfig
 from falldet.experiments.online import first_sample_time
 from falldet.experiments.saved_run import SavedRun, load_saved_run
@@ -174,30 +174,41 @@ def check_detect_config(cfg: RunConfig) -> None:
         raise ConfigError(f"detect.fold must be >= 1 (folds are numbered from 1), got {d.fold}")
 
 
-def run_detect(cfg: RunConfig, run_dir: Path, config_yaml: str = "") -> dict[str, Any]:
-    """The ``detect`` job: checks, detection, then the run directory's files; returns results.json's dict."""
-    started = time.perf_counter()
-    check_detect_config(cfg)
-    d = cfg.detect
-    saved = load_saved_run(d.model, d.detector, d.fold)
-    logs = read_logs(d.logs, d.outcomes or None)
-    robot_name = check_robot(saved, logs, d.robot)
+def detect_logs(saved: SavedRun, logs: LogSet, from_onset: bool, timings: Timings
+                ) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    """``(resampled log, fed samples, declarations)``: the training run's chain on checked logs, timed by stage."""
     columns = check_logs(logs, saved.sensing, saved.period)
     robot = saved.load_robot()
-    resampled, samples = model_samples(logs.samples, columns, sensing=saved.sensing, period=saved.period,
-                                       cutoff=saved.velocity_cutoff, robot=robot)
-    features = compute_features(samples, robot)
-    ids = logs.trajectory_ids
-    kept = fed_samples(features, start_times(ids, saved, logs.outcomes, d.from_onset), saved.n_window, saved.period)
-    windows = make_windows(kept, saved.feature_names, saved.n_window)
-    declarations = declaration_table(kept, windows, decisions(saved, windows), saved.eval.n_monitor)
+    with timings.stage("resample"):
+        resampled, samples = model_samples(logs.samples, columns, sensing=saved.sensing, period=saved.period,
+                                           cutoff=saved.velocity_cutoff, robot=robot)
+    with timings.stage("features"):
+        features = compute_features(samples, robot)
+    with timings.stage("detect"):
+        starts = start_times(logs.trajectory_ids, saved, logs.outcomes, from_onset)
+        kept = fed_samples(features, starts, saved.n_window, saved.period)
+        windows = make_windows(kept, saved.feature_names, saved.n_window)
+        declarations = declaration_table(kept, windows, decisions(saved, windows), saved.eval.n_monitor)
+    return resampled, kept, declarations
+
+
+def run_detect(cfg: RunConfig, run_dir: Path, config_yaml: str = "") -> dict[str, Any]:
+    """The ``detect`` job: checks, detection, then the run directory's files; returns results.json's dict."""
+    started, timings = time.perf_counter(), Timings()
+    check_detect_config(cfg)
+    d = cfg.detect
+    with timings.stage("read"):
+        saved = load_saved_run(d.model, d.detector, d.fold)
+        logs = read_logs(d.logs, d.outcomes or None)
+        robot_name = check_robot(saved, logs, d.robot)
+    resampled, kept, declarations = detect_logs(saved, logs, d.from_onset, timings)
     declared = per_trajectory(declarations)
     results: dict[str, Any] = {
         "experiment": "detect", "logs": str(Path(d.logs).resolve()), "files": [p.name for p in logs.files],
         "model": str(saved.run_dir.resolve()), "trained_by": saved.job, "detector": saved.detector,
         "fold": saved.fold, "sensing": saved.sensing, "robot": robot_name, "period": saved.period,
         "features": list(saved.feature_names), "n_window": saved.n_window, "n_monitor": saved.eval.n_monitor,
-        "from_onset": bool(d.from_onset and logs.outcomes is not None), "n_trajectories": int(len(ids)),
+        "from_onset": bool(d.from_onset and logs.outcomes is not None), "n_trajectories": int(len(declared)),
         "n_log_samples": int(len(logs.samples)), "n_samples": int(len(resampled)), "n_fed": int(len(kept)),
         "n_declared": int(np.isfinite(declared["t_declare"]).sum()),
     }
@@ -205,9 +216,10 @@ def run_detect(cfg: RunConfig, run_dir: Path, config_yaml: str = "") -> dict[str
     if logs.outcomes is not None:
         predictions, scores = score(saved, declared, logs.outcomes, resampled[["trajectory_id", "t"]])
         results |= scores
-    results["elapsed_s"] = time.perf_counter() - started
-    write_outputs(Path(run_dir), declarations, predictions, results)
-    for line in summary_lines(saved, len(ids), declared, scores):
+    with timings.stage("write"):
+        results["timings"] = timings.stages | {"total": time.perf_counter() - started}
+        write_outputs(Path(run_dir), declarations, predictions, results)
+    for line in summary_lines(saved, len(declared), declared, scores):
         print(line)
     print(f"run dir: {Path(run_dir).resolve()}")
     return results
@@ -228,6 +240,7 @@ __all__ = [
     "check_robot",
     "declaration_table",
     "decisions",
+    "detect_logs",
     "fed_samples",
     "per_trajectory",
     "run_detect",

@@ -116,6 +116,13 @@ def job_detect(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     run_detect(cfg, run_dir, config_yaml)
 
 
+def job_logs(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """The data set written as logs (docs/logs.md): what a log looks like, and input for +experiment=detect."""
+    from falldet.experiments.export_logs import run_export_logs
+
+    run_export_logs(cfg, run_dir, config_yaml)
+
+
 def run_job(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     """Run ``cfg.job`` inside the ``parallel.*`` back end, entered once for every fan-out of the job."""
     from falldet.parallel import parallel_backend
@@ -138,4 +145,5 @@ JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
     "multiclass": job_multiclass,
     "reduce": job_reduce,
     "detect": job_detect,
+    "logs": job_logs,
 }

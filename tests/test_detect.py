@@ -300,3 +300,25 @@ def test_a_multiclass_composite_on_its_own_test_samples_gives_its_predictions(re
     assert results["trained_by"] == "multiclass" and results["metrics"]["n_tp"] > 0
     assert set(results["features"]) >= set(strict_json(base / "multiclass" / "results.json")["multiclass"]["features"]
                                            ["2"]["identifier"])
+
+
+def test_the_logs_job_writes_a_data_set_as_logs_detect_reads(realistic, monkeypatch, capsys, tmp_path) -> None:
+    """``+experiment=logs``: one CSV table without rates and its outcomes, which detect reads and scores as the
+    per-trajectory Parquet logs of the same data."""
+    status, out, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=logs", *REALISTIC[1:],
+                                f"dataset.root={realistic['datasets']}", "logs.format=csv",
+                                "logs.per_trajectory=false", "logs.drop_rates=true", f"hydra.run.dir={tmp_path / 'x'}")
+    assert status == 0, err
+    folder = tmp_path / "x" / "logs"
+    assert sorted(p.name for p in folder.iterdir()) == ["logs.csv", "outcomes.csv"]
+    logs = read_logs(folder)
+    assert logs.robot == "biped4" and len(logs.trajectory_ids) == len(realistic["trajectories"])
+    assert not set(LOG_OPTIONAL_MEASURED_COLUMNS) & set(logs.samples.columns)
+    assert f"logs: {folder.resolve()}" in out
+    status, out, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=detect", f"detect.logs={folder}",
+                                f"detect.model={realistic['dir']}", f"hydra.run.dir={tmp_path / 'y'}")
+    assert status == 0, err
+    predictions = pd.read_parquet(tmp_path / "y" / "predictions.parquet")
+    run = pd.read_parquet(realistic["dir"] / "predictions.parquet")
+    run = run[(run["detector"] == "svm") & (run["fold"] == 1)].set_index("trajectory_id")
+    np.testing.assert_array_equal(predictions.set_index("trajectory_id").loc[run.index, "t_declare"], run["t_declare"])

@@ -148,6 +148,12 @@ def test_reading_refuses_what_is_not_a_log(tmp_path) -> None:
     write(outcomes([0], fell=True).assign(t_fall=np.nan), tmp_path / "o.csv")
     with pytest.raises(DatasetError, match="no finite t_fall"):
         read_outcomes(tmp_path / "o.csv")
+    write(outcomes([0]).assign(fault_type="slip"), tmp_path / "o.csv")
+    with pytest.raises(DatasetError, match=r"fault_type must be one of \['abrupt', 'incipient', 'intermittent'\]"):
+        read_outcomes(tmp_path / "o.csv")
+    write(outcomes([0, 1]).assign(onset=[2.0, np.nan]), tmp_path / "o.csv")
+    with pytest.raises(DatasetError, match=r"trajectories \[1\] have no finite onset"):
+        read_outcomes(tmp_path / "o.csv")
 
 
 def test_columns_a_model_needs_by_its_sensing(tmp_path) -> None:
@@ -164,6 +170,10 @@ def test_columns_a_model_needs_by_its_sensing(tmp_path) -> None:
     write(log_table(0), tmp_path / "measured.parquet")
     with pytest.raises(DatasetError, match=r"trained with sensors=ideal.*carry the columns of sensors=realistic"):
         required_columns(read_logs(tmp_path / "measured.parquet"), "ideal")
+    true_state.loc[20, "contact_mode"] = 5
+    write(true_state.assign(contact_mode=true_state["contact_mode"].fillna(0)), tmp_path / "modes.parquet")
+    with pytest.raises(DatasetError, match="trajectory 0, row 20: contact_mode is 5, not one of"):
+        check_logs(read_logs(tmp_path / "modes.parquet"), "ideal", T)
     write(log_table(0).assign(meas_v_knee=0.0), tmp_path / "some_rates.parquet")
     with pytest.raises(DatasetError, match=r"have \['meas_v_knee'\] but not \['meas_v_ankle', 'meas_v_hip'\]"):
         required_columns(read_logs(tmp_path / "some_rates.parquet"), "realistic")

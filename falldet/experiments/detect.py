@@ -80,7 +80,7 @@ def start_times(ids: np.ndarray, saved: SavedRun, outcomes: pd.DataFrame | None,
 def fed_samples(features: pd.DataFrame, t_start: pd.Series, n_window: int, period: float) -> pd.DataFrame:
     """The samples fed to the detector (from each trajectory's start), sorted; DatasetError for one shorter than
     a window."""
-    kept = features[features["t"].to_numpy() >= t_start.reindex(features["trajectory_id"]).to_numpy() - 1e-9]
+    kept = features[features["t"].to_numpy() >= t_start.reindex(features["trajectory_id"]).to_numpy()]
     kept = kept.sort_values(["trajectory_id", "t"], kind="stable")
     counts = kept.groupby("trajectory_id").size().reindex(t_start.index, fill_value=0)
     short = counts[counts < n_window]

@@ -22,6 +22,7 @@ import pandas as pd
 
 from falldet.errors import DatasetError
 from falldet.schema import (
+    DATASET_FAULT_TYPES,
     LOG_INDEX_COLUMNS,
     LOG_MEASURED_COLUMNS,
     LOG_OPTIONAL_MEASURED_COLUMNS,
@@ -31,6 +32,7 @@ from falldet.schema import (
     LOG_TRUE_STATE_COLUMNS,
     MEASURED_COLUMNS,
     MIN_LOG_RATE_HZ,
+    ContactMode,
 )
 
 #: The file types a log may be.
@@ -152,6 +154,13 @@ def read_outcomes(path: str | Path) -> pd.DataFrame:
         bad = frame.loc[fell.isna(), "fell"].tolist()[:3]
         raise DatasetError(f"outcomes {path}: fell must be true or false, got {bad}")
     frame["fell"] = fell.astype(bool)
+    unknown = sorted(set(frame["fault_type"].astype(str)) - set(DATASET_FAULT_TYPES))
+    if unknown:
+        raise DatasetError(f"outcomes {path}: fault_type must be one of {list(DATASET_FAULT_TYPES)}, got {unknown}")
+    onset = pd.to_numeric(frame["onset"], errors="coerce").to_numpy(dtype=float)
+    if not np.isfinite(onset).all():
+        bad = frame.loc[~np.isfinite(onset), "trajectory_id"].tolist()[:5]
+        raise DatasetError(f"outcomes {path}: trajectories {bad} have no finite onset")
     t_fall = frame["t_fall"].to_numpy(dtype=float)
     bad = frame["fell"].to_numpy() & ~np.isfinite(t_fall)
     if bad.any():
@@ -206,6 +215,18 @@ def check_values(samples: pd.DataFrame, columns: Sequence[str]) -> None:
                                f"({int(bad.sum())} such values in the logs)")
 
 
+def check_modes(samples: pd.DataFrame) -> None:
+    """A log's ``contact_mode``, if it has one, holds the codes of :class:`~falldet.schema.ContactMode` only."""
+    if "contact_mode" not in samples.columns:
+        return
+    values = samples["contact_mode"].to_numpy(dtype=float)
+    bad = ~np.isin(values, [int(m) for m in ContactMode])
+    if bad.any():
+        i = _first_bad(bad)
+        raise DatasetError(f"{_where(samples, i)}: contact_mode is {values[i]:g}, not one of "
+                           f"{[f'{int(m)} ({m.name.lower()})' for m in ContactMode]}")
+
+
 def check_times(samples: pd.DataFrame, period: float) -> None:
     """Per trajectory: ``t`` strictly increasing, at least two samples, a rate of at least MIN_LOG_RATE_HZ, and no
     interval longer than MAX_GAP_PERIODS model periods."""
@@ -234,6 +255,8 @@ def check_logs(logs: LogSet, sensing: str, period: float) -> tuple[str, ...]:
     """All checks of the logs for a model of ``sensing`` and sample period ``period``; the columns it reads."""
     columns = required_columns(logs, sensing)
     check_values(logs.samples, columns)
+    if "contact_mode" in columns:
+        check_modes(logs.samples)
     check_times(logs.samples, period)
     if logs.outcomes is not None:
         known = logs.outcomes["trajectory_id"].to_numpy()
@@ -281,6 +304,7 @@ __all__ = [
     "SENSING_COLUMNS",
     "LogSet",
     "check_logs",
+    "check_modes",
     "check_times",
     "check_values",
     "log_files",

@@ -322,3 +322,18 @@ def test_the_logs_job_writes_a_data_set_as_logs_detect_reads(realistic, monkeypa
     run = pd.read_parquet(realistic["dir"] / "predictions.parquet")
     run = run[(run["detector"] == "svm") & (run["fold"] == 1)].set_index("trajectory_id")
     np.testing.assert_array_equal(predictions.set_index("trajectory_id").loc[run.index, "t_declare"], run["t_declare"])
+
+
+def test_without_outcomes_only_declarations(realistic, compose_config, tmp_path) -> None:
+    """A single log table and no outcomes: declarations for every trajectory from the transient cut, no scores."""
+    ids = realistic["trajectories"]["trajectory_id"].to_numpy()[:6]
+    log = samples_to_logs(realistic["samples"][realistic["samples"]["trajectory_id"].isin(ids)], "realistic")
+    log.to_parquet(tmp_path / "log.parquet", index=False)
+    results = detect(compose_config, realistic["dir"], tmp_path / "log.parquet", tmp_path / "out", "detect.fold=2")
+    declarations = pd.read_parquet(tmp_path / "out" / "declarations.parquet")
+    assert sorted(declarations["trajectory_id"].unique()) == sorted(ids)
+    assert declarations.groupby("trajectory_id")["t"].min().eq(2.01).all()  # the first instant k T >= 2 s
+    assert "metrics" not in results and not results["from_onset"] and results["n_declared"] >= 1
+    assert not (tmp_path / "out" / "predictions.parquet").exists()
+    saved = strict_json(tmp_path / "out" / "results.json")
+    assert saved["n_trajectories"] == 6 and saved["fold"] == 2 and set(saved["timings"]) >= {"read", "total"}

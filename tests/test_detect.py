@@ -24,6 +24,9 @@ from falldet.data.store import read_dataset
 from falldet.experiments.detect import run_detect
 from falldet.experiments.online import detector_block, first_sample_time
 from falldet.experiments.saved_run import load_saved_run
+from falldet.learn.detectors.multiclass import MulticlassOnlineDetector
+from falldet.learn.estimation import StreamingEstimator
+from falldet.learn.features import SampleFeatures
 from falldet.learn.logs import check_logs, outcomes_of, read_logs, samples_to_logs
 from falldet.learn.resample import model_samples
 from falldet.schema import (
@@ -34,6 +37,7 @@ from falldet.schema import (
     Q_NAMES,
     V_NAMES,
 )
+from falldet.sim.detector import FallDetector
 
 #: The realistic training run: small, but both fault types, both outcomes and every detector.
 REALISTIC = ("+experiment=both", "sensors=realistic", "dataset.n_per_fault=20", "dataset.chunk_size=20",
@@ -300,6 +304,27 @@ def test_a_multiclass_composite_on_its_own_test_samples_gives_its_predictions(re
     assert results["trained_by"] == "multiclass" and results["metrics"]["n_tp"] > 0
     assert set(results["features"]) >= set(strict_json(base / "multiclass" / "results.json")["multiclass"]["features"]
                                            ["2"]["identifier"])
+    # online: the FallDetector block streaming the composite (MulticlassOnlineDetector) declares at the same times
+    saved = load_saved_run(base / "multiclass", "multiclass-svm", 2)
+    robot = saved.load_robot()
+    read = read_logs(logs)
+    resampled, _ = model_samples(read.samples, check_logs(read, "realistic", saved.period), sensing="realistic",
+                                 period=saved.period, cutoff=saved.velocity_cutoff, robot=robot)
+    declarations = pd.read_parquet(tmp_path / "out" / "declarations.parquet")
+    for row in run.itertuples():
+        block = FallDetector(SampleFeatures(saved.feature_names, robot),
+                             lambda: MulticlassOnlineDetector(saved.model, saved.feature_names, saved.n_window),
+                             robot.model.nq, period=saved.period, make_estimator=lambda: StreamingEstimator(robot),
+                             t_start=first_sample_time(saved.eval, row.fault_type, row.onset))
+        ctx = block.create_context()
+        for sample in resampled[resampled["trajectory_id"] == row.Index].itertuples(index=False):
+            ctx.time = sample.t
+            ctx.fix_input("measurements", [getattr(sample, c) for c in MEASURED_COLUMNS])
+            block.periodic_events[0].callback(ctx)
+        offline = declarations[declarations["trajectory_id"] == row.Index]
+        np.testing.assert_allclose(ctx.discrete.table()["decision"], offline["decision"], rtol=1e-9, atol=1e-9)
+        assert ctx.discrete.t_declare == row.t_declare or (math.isnan(ctx.discrete.t_declare)
+                                                           and math.isnan(row.t_declare))
 
 
 def test_the_logs_job_writes_a_data_set_as_logs_detect_reads(realistic, monkeypatch, capsys, tmp_path) -> None:

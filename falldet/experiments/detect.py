@@ -49,7 +49,7 @@ from falldet.learn.metrics import (
 )
 from falldet.learn.resample import model_samples
 from falldet.learn.windows import Windows, make_windows
-from falldet.schema import DECLARATION_COLUMNS, PREDICTION_COLUMNS
+from falldet.schema import DECLARATION_COLUMNS, LOG_OPTIONAL_MEASURED_COLUMNS, PREDICTION_COLUMNS
 
 log = logging.getLogger(__name__)
 
@@ -178,6 +178,11 @@ def detect_logs(saved: SavedRun, logs: LogSet, from_onset: bool, timings: Timing
                 ) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
     """``(resampled log, fed samples, declarations)``: the training run's chain on checked logs, timed by stage."""
     columns = check_logs(logs, saved.sensing, saved.period)
+    rates = all(c in columns for c in LOG_OPTIONAL_MEASURED_COLUMNS)
+    if saved.sensing == "realistic" and not rates and abs(saved.sensor_period - saved.period) > 1e-12:
+        raise DatasetError(f"the logs have no joint rates {list(LOG_OPTIONAL_MEASURED_COLUMNS)}, and this model's "
+                           f"sensors differenced the encoders every sensors.period={saved.sensor_period:g} s, not at "
+                           f"its {saved.period:g} s period: give the joint rates in the logs")
     robot = saved.load_robot()
     with timings.stage("resample"):
         resampled, samples = model_samples(logs.samples, columns, sensing=saved.sensing, period=saved.period,

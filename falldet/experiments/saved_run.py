@@ -44,6 +44,7 @@ class SavedRun:
     sensing: str  # sensors.kind of the run: realistic or ideal
     period: float  # sim.record_period: the features' sample period
     velocity_cutoff: float  # sensors.velocity_cutoff (Hz): the joint-rate filter
+    sensor_period: float  # sensors.period: where the run's joint rates were differenced (sensors=realistic)
     robot: RobotConfig
     robot_names: tuple[str, ...]  # what logs of this robot may call it: robot.name (packaged) and the URDF's name
     fold_result: dict[str, Any] = field(repr=False)  # the fold's entry of results.json
@@ -125,7 +126,8 @@ def load_saved_run(run_dir: str | Path, detector: str, fold: int, *, key: str = 
     robot, robot_names = _robot(run)
     return SavedRun(run_dir=run_dir, job=job, detector=detector, fold=fold, model=model, feature_names=names,
                     n_window=n_window, eval=ecfg, sensing=str(run.sensors.kind), period=float(run.sim.record_period),
-                    velocity_cutoff=float(run.sensors.velocity_cutoff), robot=robot, robot_names=robot_names,
+                    velocity_cutoff=float(run.sensors.velocity_cutoff), sensor_period=float(run.sensors.period),
+                    robot=robot, robot_names=robot_names,
                     fold_result=folds[fold])
 
 

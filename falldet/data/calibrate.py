@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,6 +25,9 @@ from falldet.parallel import run_jobs
 from falldet.sim.scenario import ScenarioConfig, simulate
 
 PAPER_RANGES = {"abrupt": 320.0, "incipient": 46.0, "prepush": 159.0}
+#: What calibration simulates with: ``simulator(scenario, robot)`` -> anything with ``fell``, ``heel_lift`` and
+#: ``toe_lift`` (falldet's :func:`~falldet.sim.scenario.simulate` by default; the MuJoCo source passes its own).
+Simulator = Callable[[ScenarioConfig, Robot], object]
 
 
 @dataclass
@@ -36,14 +40,14 @@ class Thresholds:
 
 
 def _outcome(scenario: ScenarioConfig, kind: str, magnitude: float, onset: float, prepush: float,
-             duration: float, robot: Robot) -> tuple[bool, bool]:
+             duration: float, robot: Robot, simulator: Simulator = simulate) -> tuple[bool, bool]:
     cfg = copy.deepcopy(scenario)
     cfg.fault.type, cfg.fault.magnitude, cfg.fault.onset, cfg.fault.duration = kind, magnitude, onset, duration
     cfg.prepush.magnitude = prepush
     # horizon: the scenario's sim.t_final, which calibrate() sets to the data set's own dataset.t_final (what the
     # data set simulates), so a slow fall counts here exactly when it counts there (a 605 N push falls 3.24 s after
     # it: past the former onset + duration + 3 s)
-    traj = simulate(cfg, robot)
+    traj = simulator(cfg, robot)
     return traj.fell, traj.heel_lift or traj.toe_lift
 
 
@@ -60,24 +64,27 @@ def bisect(predicate, low: float, high: float, tol: float) -> float:
 
 
 def thresholds_at(scenario: ScenarioConfig, kind: str, onset: float, prepush: float, duration: float,
-                  upper: float, tol: float) -> Thresholds:
+                  upper: float, tol: float, simulator: Simulator = simulate) -> Thresholds:
     robot = scenario.robot.load()
-    fall = bisect(lambda f: _outcome(scenario, kind, f, onset, prepush, duration, robot)[0], 0.0, upper, tol)
-    lift = bisect(lambda f: _outcome(scenario, kind, f, onset, prepush, duration, robot)[1], 0.0, fall, tol)
+    fall = bisect(lambda f: _outcome(scenario, kind, f, onset, prepush, duration, robot, simulator)[0], 0.0, upper,
+                  tol)
+    lift = bisect(lambda f: _outcome(scenario, kind, f, onset, prepush, duration, robot, simulator)[1], 0.0, fall,
+                  tol)
     return Thresholds(kind, onset, prepush, lift, fall)
 
 
 def calibrate(scenario: ScenarioConfig, dataset: DatasetConfig, *, prepush_fraction: float = 0.5,
-              tol_fraction: float = 0.01) -> tuple[DatasetConfig, list[Thresholds]]:
+              tol_fraction: float = 0.01, simulator: Simulator = simulate) -> tuple[DatasetConfig, list[Thresholds]]:
     """Proposed ranges (a copy of ``dataset`` with new magnitudes) and the measured thresholds.
 
+    ``simulator`` runs each trial (falldet's simulator by default; it must pickle for parallel back ends).
     The bisections run on the active :func:`falldet.parallel.parallel_backend` (sequential outside one).
     """
     upper = {"abrupt": 5000.0, "incipient": 500.0}
     scenario = copy.deepcopy(scenario)
     scenario.sim.t_final = dataset.t_final  # the outcomes over the data set's horizon (see _outcome)
     abrupt_lift_at_rest = thresholds_at(scenario, "abrupt", 0.5, 0.0, dataset.abrupt.duration,
-                                        upper["abrupt"], upper["abrupt"] * 1e-3).lift
+                                        upper["abrupt"], upper["abrupt"] * 1e-3, simulator).lift
     prepush_max = prepush_fraction * abrupt_lift_at_rest
     jobs = []
     for kind in ("abrupt", "incipient"):
@@ -85,7 +92,7 @@ def calibrate(scenario: ScenarioConfig, dataset: DatasetConfig, *, prepush_fract
         onsets = np.linspace(ranges.onset[0], ranges.onset[1], 3)
         for onset, prepush in itertools.product(onsets, (0.0, prepush_max)):
             jobs.append(delayed(thresholds_at)(scenario, kind, float(onset), prepush, ranges.duration,
-                                               upper[kind], tol_fraction * upper[kind] / 10))
+                                               upper[kind], tol_fraction * upper[kind] / 10, simulator))
     measured: list[Thresholds] = list(run_jobs(jobs))
     proposal = copy.deepcopy(dataset)
     proposal.prepush_magnitude = [0.0, round(prepush_max, 1)]

@@ -2,8 +2,8 @@
 
 It assembles each layer's own dataclasses (the scenario's from :mod:`falldet.sim`, the data
 set's from :mod:`falldet.data`, the learning settings from :mod:`falldet.learn.config`, the
-view's from :mod:`falldet.viz`) and adds the experiment-only ones (which job, ``animate``,
-``tradeoff``, ``reduce``).
+view's from :mod:`falldet.viz`, the MuJoCo source's from :mod:`falldet.mujoco.config`) and adds the
+experiment-only ones (which job, ``animate``, ``tradeoff``, ``reduce``).
 
 The YAML files under conf/ pick values; these dataclasses fix the keys and types, so
 a mistyped override is an error rather than a silently ignored setting. Choices are
@@ -20,6 +20,7 @@ from enum import StrEnum
 from falldet.data.faults import DatasetConfig
 from falldet.data.variability import VariabilityConfig
 from falldet.learn.config import EvalConfig, FeaturesConfig, MulticlassConfig, SVMConfig, ThresholdConfig, WardConfig
+from falldet.mujoco.config import MujocoConfig
 from falldet.parallel import ParallelConfig
 from falldet.sim.scenario import ScenarioConfig
 from falldet.viz.config import VizConfig
@@ -77,6 +78,7 @@ class RunConfig(ScenarioConfig):
     animate: AnimateConfig = field(default_factory=AnimateConfig)
     viz: VizConfig = field(default_factory=VizConfig)
     parallel: ParallelConfig = field(default_factory=ParallelConfig)  # every fan-out (falldet/parallel.py)
+    mujoco: MujocoConfig = field(default_factory=MujocoConfig)  # +experiment=mujoco_logs|mujoco_calibrate
 
     def scenario(self) -> ScenarioConfig:
         """The scenario part alone: what each trajectory is simulated with."""

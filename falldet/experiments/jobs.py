@@ -109,6 +109,42 @@ def job_reduce(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     print(f"{reduction.summary()}; written to {target.resolve()} and {robot_file.resolve()}")
 
 
+def job_mujoco_logs(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """The data set's draws simulated in MuJoCo, written as a log folder ``logs/`` in the run directory."""
+    from falldet.mujoco.logs import generate_logs
+
+    directory = generate_logs(cfg.scenario(), cfg.dataset, run_dir / "logs", config_yaml, cfg.mujoco, cfg.variability)
+    print((directory / "report.txt").read_text(), end="")
+    manifest = (directory / "manifest.json").read_text()
+    wall = __import__("json").loads(manifest)["wall_time_s"]
+    print(f"logs: {directory.resolve()} ({wall:.1f} s)")
+
+
+def job_mujoco_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """The lift and fall thresholds in MuJoCo, bisected as ``+experiment=calibrate`` does in falldet."""
+    import functools
+
+    from falldet.data.calibrate import calibrate, calibration_yaml
+    from falldet.data.store import write_text_atomic
+    from falldet.mujoco.config import validate_mujoco
+    from falldet.mujoco.simulate import simulate_mujoco
+
+    validate(cfg.scenario())
+    validate_dataset_config(cfg.dataset)
+    validate_mujoco(cfg.mujoco)
+    simulator = functools.partial(simulate_mujoco, settings=cfg.mujoco)
+    proposal, measured = calibrate(cfg.scenario(), cfg.dataset, simulator=simulator)
+    target = run_dir / "calibrated.yaml"
+    write_text_atomic(calibration_yaml(proposal, measured).replace("+experiment=calibrate",
+                                                                   "+experiment=mujoco_calibrate"), target)
+    print(f"{'MuJoCo (N)':<12} {'lift':>8} {'fall':>8}   median over onsets and pre-pushes")
+    for kind in ("abrupt", "incipient"):
+        rows = [m for m in measured if m.fault_type == kind]
+        lift, fall = (sorted(getattr(m, key) for m in rows)[len(rows) // 2] for key in ("lift", "fall"))
+        print(f"{kind:<12} {lift:8.1f} {fall:8.1f}")
+    print(f"written to {target.resolve()}")
+
+
 def run_job(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     """Run ``cfg.job`` inside the ``parallel.*`` back end, entered once for every fan-out of the job."""
     from falldet.parallel import parallel_backend
@@ -130,4 +166,6 @@ JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
     "animate": job_animate,
     "multiclass": job_multiclass,
     "reduce": job_reduce,
+    "mujoco_logs": job_mujoco_logs,
+    "mujoco_calibrate": job_mujoco_calibrate,
 }

@@ -1,4 +1,4 @@
-"""The import rule (docs/ARCHITECTURE.md): experiments -> learn, data, viz; data -> sim;
+"""The import rule (docs/ARCHITECTURE.md): experiments -> learn, data, viz, mujoco; mujoco -> data, sim; data -> sim;
 sim, learn, viz -> the shared base (falldet/__init__, errors, schema, model, parallel); the base imports no layer.
 
 Checked statically: every module under falldet/ is parsed with ``ast`` and every ``import`` and
@@ -38,7 +38,8 @@ BASE: frozenset[str] = frozenset({
 })
 #: Layer -> the layers it may import directly (besides BASE and itself); what those may import, it may too.
 LAYERS: dict[str, tuple[str, ...]] = {
-    "falldet.experiments": ("falldet.learn", "falldet.data", "falldet.viz"),
+    "falldet.experiments": ("falldet.learn", "falldet.data", "falldet.viz", "falldet.mujoco"),
+    "falldet.mujoco": ("falldet.data", "falldet.sim"),
     "falldet.data": ("falldet.sim",),
     "falldet.sim": (),
     "falldet.learn": (),

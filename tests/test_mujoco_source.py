@@ -26,7 +26,7 @@ from falldet.model import Robot, to_foot_frame
 from falldet.mujoco.config import MujocoConfig
 from falldet.mujoco.logs import OUTCOMES_COLUMNS, generate_logs
 from falldet.mujoco.model import compile_model
-from falldet.mujoco.simulate import make_controller, simulate_mujoco, step_force
+from falldet.mujoco.simulate import FallCheck, make_controller, simulate_mujoco, step_force
 from falldet.schema import (
     LOG_INDEX_COLUMNS,
     LOG_MEASURED_COLUMNS,
@@ -36,6 +36,7 @@ from falldet.schema import (
     MIN_LOG_RATE_HZ,
 )
 from falldet.sim.disturbance import Pulse
+from falldet.sim.monitor import FallMonitor
 from falldet.sim.scenario import ScenarioConfig, simulate
 
 mujoco = pytest.importorskip("mujoco")  # the test extra installs it; without it these tests are skipped, not failed
@@ -70,6 +71,23 @@ def test_mass_matrix_gravity_and_frames_equal_pinocchio(name):
             np.testing.assert_allclose(data.site_xpos[sid], pdata.oMf[robot.frame_ids[site]].translation, atol=1e-12)
     limits = mm.model.jnt_range[3:]
     np.testing.assert_allclose(limits, np.c_[robot.model.lowerPositionLimit[3:], robot.model.upperPositionLimit[3:]])
+
+
+def test_the_fall_check_is_falldet_s_monitor_on_mujoco_s_sites(robot):
+    """The witness values read from MuJoCo's sites equal FallMonitor's own witness function, falling states included."""
+    cfg = ScenarioConfig()
+    cfg.fault.magnitude, cfg.fault.onset, cfg.sim.t_final = 900.0, 0.2, 3.0
+    samples = simulate(cfg, robot).samples
+    mm = compile_model(robot, 0.8, MujocoConfig())
+    monitor = FallMonitor(robot)
+    check, ctx, data = FallCheck(monitor, mm), monitor.create_context(), mujoco.MjData(mm.model)
+    q_names = ["foot_x", "foot_z", "foot_angle", "ankle", "knee", "hip"]
+    for _, row in samples.iloc[::5].iterrows():
+        data.qpos[:] = row[q_names].to_numpy(dtype=float)
+        mujoco.mj_kinematics(mm.model, data)
+        ctx.fix_input("state", np.r_[data.qpos, np.zeros(6)])
+        np.testing.assert_allclose(check.values(data), monitor.witnesses[0].function(ctx), atol=1e-12)
+    assert samples["foot_angle"].max() > 1.0  # the states cover the fall
 
 
 def test_undisturbed_it_stands_still_for_10_s(robot):

@@ -26,7 +26,7 @@ from falldet.mujoco.model import MujocoModel, compile_model, require_mujoco
 from falldet.schema import MEASURED_COLUMNS, SAMPLE_COLUMNS, ContactMode
 from falldet.sim.controller import PDController
 from falldet.sim.disturbance import Pulse
-from falldet.sim.monitor import FallMonitor, MonitorState
+from falldet.sim.monitor import LINK_POINTS, FallMonitor, MonitorState
 from falldet.sim.scenario import ScenarioConfig, pulses, standing_state, validate
 from falldet.sim.sensors import Sensors
 
@@ -126,34 +126,49 @@ def settle(mm: MujocoModel, data, controller: PDController, seconds: float) -> N
     data.time = 0.0
 
 
-class _Monitor:
-    """falldet's FallMonitor witnesses on the MuJoCo state, each falling crossing located between two steps."""
+class FallCheck:
+    """falldet's fall check on MuJoCo's sites: the FallMonitor's witness values, crossings handled by its handler.
 
-    def __init__(self, monitor: FallMonitor) -> None:
+    The values are :class:`~falldet.sim.monitor.FallMonitor`'s (link points' heights, the foot's lift-off
+    margin, the heel and toe lift margins, in its witness order), read from the sites ``mj_step1`` has
+    placed, which are Pinocchio's frames to round-off (tests/test_mujoco_source.py checks both against
+    the monitor's own witness function); a falling zero crossing between two steps is located by linear
+    interpolation and the monitor's handler records it (fall, its time and cause; heel or toe lift).
+    """
+
+    def __init__(self, monitor: FallMonitor, mm: MujocoModel) -> None:
         self.monitor = monitor
         self.ctx = monitor.create_context()
-        self.x = self.ctx.inputs[monitor.state_port.index]
         self.witness = monitor.witnesses[0]
-        self.previous: np.ndarray | None = None
+        names = tuple(f"{n}_ground" for n in LINK_POINTS) + ("foot_liftoff", "heel_lift", "toe_lift")
+        if self.witness.names != names:
+            raise SimulationError(f"FallMonitor's witnesses {self.witness.names} are not the expected {names}")
+        self.links = [mm.site_ids[n] for n in LINK_POINTS]
+        self.heel, self.toe = mm.site_ids["heel"], mm.site_ids["toe"]
+        self.lift, self.liftoff = monitor.lift_height, monitor.liftoff_height
+        self.previous: list[float] = []
         self.t_previous = 0.0
 
     @property
     def state(self) -> MonitorState:
         return self.ctx.discrete
 
-    def check(self, t: float, x: np.ndarray) -> bool:
-        """Run the handlers of the crossings since the last check in time order; True if the run must stop."""
-        self.x[:] = x
-        values = np.array(self.witness.function(self.ctx), dtype=float)
-        if self.previous is not None:
-            prev, dt = self.previous, t - self.t_previous
-            crossed = np.flatnonzero((prev > 0) & (values <= 0))
-            times = [(self.t_previous + dt * prev[i] / (prev[i] - values[i]), int(i)) for i in crossed]
-            for t_cross, i in sorted(times):
-                self.ctx.time = t_cross
-                self.witness.handler(self.ctx, self.witness.names[i])
-                if self.ctx.stop_requested:
-                    return True
+    def values(self, data) -> list[float]:
+        """The witness values at MuJoCo's current kinematics (after ``mj_step1``)."""
+        z = data.site_xpos[:, 2].tolist()
+        heel, toe = z[self.heel], z[self.toe]
+        return [*(z[i] for i in self.links), self.liftoff - min(heel, toe), self.lift - heel, self.lift - toe]
+
+    def check(self, t: float, data) -> bool:
+        """Run the handler of each crossing since the last check, in time order; True if the run must stop."""
+        values, prev = self.values(data), self.previous
+        crossings = [(self.t_previous + (t - self.t_previous) * p / (p - v), i)
+                     for i, (p, v) in enumerate(zip(prev, values, strict=False)) if p > 0 >= v]
+        for t_cross, i in sorted(crossings):
+            self.ctx.time = t_cross
+            self.witness.handler(self.ctx, self.witness.names[i])
+            if self.ctx.stop_requested:
+                return True
         self.previous, self.t_previous = values, t
         return False
 
@@ -186,7 +201,7 @@ class _Loop:
         self.x = self.ctrl_ctx.inputs[controller.state_port.index]
         self.pulses = [p for p in pulses(cfg) if p.duration > 0 and p.magnitude != 0]
         m = cfg.monitor
-        self.monitor = _Monitor(FallMonitor(robot, m.lift_height, m.liftoff_height, m.stop_on_fall))
+        self.monitor = FallCheck(FallMonitor(robot, m.lift_height, m.liftoff_height, m.stop_on_fall), mm)
         self.contacts = ContactReader(mm).bind(mm.model)
         self.sensors = Sensors(cfg.sensors) if cfg.sensors.kind == "realistic" else None
         if self.sensors is not None:
@@ -194,18 +209,23 @@ class _Loop:
             self.sens_ctx = self.sensors.create_context()
             self.sample = self.sensors.periodic_events[0].callback
         self.push = np.zeros(3)
+        self.pushed = False
         self.rows: list[list[float]] = []
 
-    def _apply(self, t: float) -> float:
-        """Torque and push for the step from ``t``; returns the pulses' force at ``t`` (the logged f_ext)."""
-        data, mujoco = self.data, self.mujoco
-        self.data.ctrl[:] = self.ctrl_ctx.eval_output("tau")
-        data.qfrc_applied[:] = 0.0
+    def _apply(self, t: float) -> None:
+        """Torque and push for the step from ``t``, held over it."""
+        data = self.data
+        data.ctrl[:] = self.ctrl_ctx.eval_output("tau")
         force = step_force(self.pulses, t, self.dt)
-        if force:
+        if force or self.pushed:
+            data.qfrc_applied[:] = 0.0
             self.push[0] = force
-            mujoco.mj_applyFT(self.mm.model, data, self.push, np.zeros(3), data.site_xpos[self.mm.site_ids["push"]],
-                              self.mm.torso_body, data.qfrc_applied)
+            self.mujoco.mj_applyFT(self.mm.model, data, self.push, np.zeros(3),
+                                   data.site_xpos[self.mm.site_ids["push"]], self.mm.torso_body, data.qfrc_applied)
+        self.pushed = bool(force)
+
+    def _f_ext(self, t: float) -> float:
+        """The pulses' force at ``t`` (falldet's logged f_ext_x; the step applies its mean over the step)."""
         return sum(p.magnitude for p in self.pulses if p.onset <= t < p.onset + p.duration)
 
     def _measure(self, k: int, t: float, forces: list[float]) -> None:
@@ -222,21 +242,21 @@ class _Loop:
             t = k * self.dt
             mujoco.mj_step1(model, data)
             x[:nq], x[nq:] = data.qpos, data.qvel
-            if not math.isfinite(float(x.sum())) or data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
-                raise SimulationError(f"MuJoCo's state diverged at t = {t:.4f} s")
-            if self.monitor.check(t, x):
+            if self.monitor.check(t, data):
                 stopped = True
                 break
-            f_ext = self._apply(t)
+            self._apply(t)
             mujoco.mj_step2(model, data)
             record = k % record_every == 0
             measure = self.sensors is not None and k % self.sensor_every == 0
             if record or measure:
+                if not math.isfinite(float(x.sum())) or data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+                    raise SimulationError(f"MuJoCo's state diverged at t = {t:.4f} s")
                 forces, mode = self.contacts.read(data)
             if measure:
                 self._measure(k, t, forces)
             if record:
-                row = [t, *x, *self.ctrl_ctx.outputs[0], f_ext, 0.0, *forces, mode]
+                row = [t, *x, *self.ctrl_ctx.outputs[0], self._f_ext(t), 0.0, *forces, mode]
                 if self.sensors is not None:
                     row.extend(self.sens_ctx.eval_output("measurements"))
                 self.rows.append(row)
@@ -248,4 +268,5 @@ class _Loop:
                                 state.toe_lift, state.cause, samples, k + (0 if stopped else 1))
 
 
-__all__ = ["ContactReader", "MujocoTrajectory", "make_controller", "settle", "simulate_mujoco", "step_force", "ticks"]
+__all__ = ["ContactReader", "FallCheck", "MujocoTrajectory", "make_controller", "settle", "simulate_mujoco",
+           "step_force", "ticks"]

@@ -1,4 +1,4 @@
-"""Wall time of one 10 s standing trajectory with an abrupt push: falldet rigid, compliant, MuJoCo.
+"""Wall time of one 10 s standing trajectory with an abrupt push: falldet rigid, compliant, MuJoCo, falldet.mujoco.
 
 The three simulators take turns within each repeat (rigid, compliant, MuJoCo, rigid, ...), so
 load from other processes hits them alike; the table gives medians, the integrator's work
@@ -7,7 +7,10 @@ compliant / rigid, with the load average before and after.
 
 MuJoCo simulates the same URDF (loaded by MuJoCo's own URDF compiler, with heel and toe
 contact spheres and a floor added) at 1 ms with the same PD law evaluated in Python at
-every step: what a user would write instead. Prints a table of medians over repeats.
+every step: what a user would write instead. ``falldet.mujoco`` is the MuJoCo source of the log
+format (docs/mujoco.md): the MJCF built from the Pinocchio model, falldet's own controller, fall check
+and pushes run around ``mj_step1`` / ``mj_step2`` at 1 ms, after its 1 s settling on the soft ground
+(included in its time). Prints a table of medians over repeats.
 
 ``--baseline REV`` times falldet at another git revision too, in the same run: the
 revision is checked out with ``git worktree add`` into a temporary directory, and each
@@ -113,6 +116,19 @@ def run_mujoco(magnitude: float, t_final: float) -> tuple[float, str]:
     return time.perf_counter() - start, f"fell={fell} t={data.time:.3f}"
 
 
+def run_falldet_mujoco(magnitude: float, t_final: float) -> tuple[float, str]:
+    """The MuJoCo source (falldet.mujoco) on the same scenario as :func:`run_falldet`."""
+    from falldet.mujoco.simulate import simulate_mujoco
+
+    ScenarioConfig = _scenario_api()[0]
+    cfg = ScenarioConfig()
+    cfg.fault.magnitude = magnitude
+    cfg.sim.t_final = t_final
+    start = time.perf_counter()
+    traj = simulate_mujoco(cfg)
+    return time.perf_counter() - start, f"{traj.summary_line()} | steps {traj.steps}"
+
+
 # --------------------------------------------------------------------------- one side, in its own process
 def worker(contact: str, magnitude: float, t_final: float, inner: int) -> None:
     """Print, as one JSON line, the wall times of ``inner`` trajectories after a warm-up one."""
@@ -183,6 +199,7 @@ def main() -> None:
         "falldet rigid": lambda: run_falldet("rigid", args.magnitude, args.t_final),
         "falldet compliant": lambda: run_falldet("compliant", args.magnitude, args.t_final),
         "mujoco 1 ms + Python PD": lambda: run_mujoco(args.magnitude, args.t_final),
+        "falldet.mujoco (1 ms)": lambda: run_falldet_mujoco(args.magnitude, args.t_final),
     }
     for runner in runners.values():  # warm-up: imports, first-call costs
         runner()

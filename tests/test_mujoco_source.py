@@ -9,6 +9,7 @@ from __future__ import annotations
 import copy
 import functools
 
+import mujoco  # in the test extra: a missing MuJoCo fails these tests rather than skipping them
 import numpy as np
 import pandas as pd
 import pinocchio as pin
@@ -38,8 +39,6 @@ from falldet.schema import (
 from falldet.sim.disturbance import Pulse
 from falldet.sim.monitor import FallMonitor
 from falldet.sim.scenario import ScenarioConfig, simulate
-
-mujoco = pytest.importorskip("mujoco")  # the test extra installs it; without it these tests are skipped, not failed
 
 
 def _dense_crba(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -187,6 +186,7 @@ def test_the_sensors_measure_mujoco_s_state_one_sample_late(tmp_path):
     heel_x, heel_z = to_foot_frame(before["f_heel_x"].to_numpy(), before["f_heel_z"].to_numpy(),
                                    before["foot_angle"].to_numpy())
     np.testing.assert_allclose(now["meas_f_heel_z"], heel_z, atol=15.0)
+    np.testing.assert_allclose(now["meas_f_heel_x"], heel_x, atol=15.0)
 
 
 def test_same_seed_same_logs_and_another_seed_other_logs(tmp_path):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shlex
 from collections.abc import Callable
 from pathlib import Path
@@ -115,14 +116,14 @@ def job_mujoco_logs(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
 
     directory = generate_logs(cfg.scenario(), cfg.dataset, run_dir / "logs", config_yaml, cfg.mujoco, cfg.variability)
     print((directory / "report.txt").read_text(), end="")
-    manifest = (directory / "manifest.json").read_text()
-    wall = __import__("json").loads(manifest)["wall_time_s"]
+    wall = json.loads((directory / "manifest.json").read_text())["wall_time_s"]
     print(f"logs: {directory.resolve()} ({wall:.1f} s)")
 
 
 def job_mujoco_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     """The lift and fall thresholds in MuJoCo, bisected as ``+experiment=calibrate`` does in falldet."""
     import functools
+    import time
 
     from falldet.data.calibrate import calibrate, calibration_yaml
     from falldet.data.store import write_text_atomic
@@ -133,7 +134,9 @@ def job_mujoco_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> Non
     validate_dataset_config(cfg.dataset)
     validate_mujoco(cfg.mujoco)
     simulator = functools.partial(simulate_mujoco, settings=cfg.mujoco)
+    start = time.perf_counter()
     proposal, measured = calibrate(cfg.scenario(), cfg.dataset, simulator=simulator)
+    wall = time.perf_counter() - start
     target = run_dir / "calibrated.yaml"
     write_text_atomic(calibration_yaml(proposal, measured).replace("+experiment=calibrate",
                                                                    "+experiment=mujoco_calibrate"), target)
@@ -142,7 +145,7 @@ def job_mujoco_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> Non
         rows = [m for m in measured if m.fault_type == kind]
         lift, fall = (sorted(getattr(m, key) for m in rows)[len(rows) // 2] for key in ("lift", "fall"))
         print(f"{kind:<12} {lift:8.1f} {fall:8.1f}")
-    print(f"written to {target.resolve()}")
+    print(f"written to {target.resolve()} ({wall:.0f} s)")
 
 
 def run_job(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:

@@ -2,6 +2,9 @@
 
     python benchmarks/compare_datasets.py OLD_DIR NEW_DIR [--tol 1e-3]
 
+Either directory may also be a log folder with its outcomes table (``outcomes.parquet``, e.g.
+``+experiment=mujoco_logs``'s ``logs/``), to compare MuJoCo's outcomes with falldet's on the same draws.
+
 Prints how many trajectories changed their outcome (fell / not) or their t_fall by more
 than ``--tol`` seconds, and lists them with their push, so a physics change to the
 simulator can be reported against the data set it replaces.
@@ -43,14 +46,19 @@ def compare(old: pd.DataFrame, new: pd.DataFrame, tol: float) -> pd.DataFrame:
     return out.assign(t_fall_shift=shift[changed])
 
 
+def outcomes_file(directory: Path) -> Path:
+    """A data set's trajectories table, or a log folder's outcomes table."""
+    logs = directory / "outcomes.parquet"
+    return logs if logs.is_file() else directory / "trajectories.parquet"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("old", type=Path)
     parser.add_argument("new", type=Path)
     parser.add_argument("--tol", type=float, default=1e-3, help="t_fall tolerance (s)")
     args = parser.parse_args(argv)
-    old = read_table(args.old / "trajectories.parquet", COMPARED)[list(COMPARED)]
-    new = read_table(args.new / "trajectories.parquet", COMPARED)[list(COMPARED)]
+    old, new = (read_table(outcomes_file(d), COMPARED)[list(COMPARED)] for d in (args.old, args.new))
     diff = compare(old, new, args.tol)
     n = len(old)
     outcome = int((diff["fell_old"] != diff["fell_new"]).sum())

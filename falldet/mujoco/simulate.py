@@ -79,6 +79,7 @@ class ContactReader:
 
     def __init__(self, mm: MujocoModel) -> None:
         self.mujoco = require_mujoco()
+        self.model = mm.model
         self.floor = mm.geom_ids["floor"]
         self.points = (mm.geom_ids["heel"], mm.geom_ids["toe"])
         self._wrench = np.zeros(6)
@@ -95,7 +96,7 @@ class ContactReader:
             point = geoms[1] if geoms[0] == self.floor else geoms[0]
             if point not in self.points:
                 continue
-            self.mujoco.mj_contactForce(self._model, data, i, self._wrench)
+            self.mujoco.mj_contactForce(self.model, data, i, self._wrench)
             # the contact frame's rows are its axes (normal first); the force is the one geom[0] exerts on geom[1]
             world = np.asarray(contact.frame).reshape(3, 3).T @ self._wrench[:3]
             if geoms[1] != point:
@@ -105,10 +106,6 @@ class ContactReader:
             forces[2 * j + 1] += float(world[2])
             touching[j] = touching[j] or self._wrench[0] > 0
         return forces, int(ContactMode.of_contacts(*touching))
-
-    def bind(self, model) -> ContactReader:
-        self._model = model
-        return self
 
 
 def settle(mm: MujocoModel, data, controller: PDController, seconds: float) -> None:
@@ -202,7 +199,7 @@ class _Loop:
         self.pulses = [p for p in pulses(cfg) if p.duration > 0 and p.magnitude != 0]
         m = cfg.monitor
         self.monitor = FallCheck(FallMonitor(robot, m.lift_height, m.liftoff_height, m.stop_on_fall), mm)
-        self.contacts = ContactReader(mm).bind(mm.model)
+        self.contacts = ContactReader(mm)
         self.sensors = Sensors(cfg.sensors) if cfg.sensors.kind == "realistic" else None
         if self.sensors is not None:
             self.sensor_every = ticks(cfg.sensors.period, self.dt, "sensors.period")
@@ -258,6 +255,7 @@ class _Loop:
             if record:
                 row = [t, *x, *self.ctrl_ctx.outputs[0], self._f_ext(t), 0.0, *forces, mode]
                 if self.sensors is not None:
+                    self.sens_ctx.time = t  # the measurement published at t (taken sensors.delay samples earlier)
                     row.extend(self.sens_ctx.eval_output("measurements"))
                 self.rows.append(row)
         state = self.monitor.state

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import pandas as pd
 from joblib import delayed
+from tqdm import tqdm
 
 from falldet.data.faults import DatasetConfig, FaultDraw, sample_faults, validate_dataset_config
 from falldet.data.generate import data_report, draw_scenario, trajectory_row
@@ -89,7 +90,8 @@ def _simulate_chunk(scenario: ScenarioConfig, dataset: DatasetConfig, draws: lis
 
 
 def generate_logs(scenario: ScenarioConfig, dataset: DatasetConfig, directory: Path, config_yaml: str = "",
-                  settings: MujocoConfig | None = None, variability: VariabilityConfig | None = None) -> Path:
+                  settings: MujocoConfig | None = None, variability: VariabilityConfig | None = None,
+                  progress: bool = True) -> Path:
     """Simulate every draw of ``dataset`` in MuJoCo on the active parallel back end; write the log folder.
 
     Checks every config first (nothing is written on bad settings); chunks of ``dataset.chunk_size``
@@ -105,8 +107,12 @@ def generate_logs(scenario: ScenarioConfig, dataset: DatasetConfig, directory: P
     start = time.perf_counter()
     draws = sample_faults(dataset)
     chunks = [draws[i: i + dataset.chunk_size] for i in range(0, len(draws), dataset.chunk_size)]
-    results = list(run_jobs(delayed(_simulate_chunk)(scenario, dataset, chunk, variability, settings)
-                            for chunk in chunks))
+    results = []
+    with tqdm(total=len(draws), unit="traj", desc="simulating in MuJoCo", disable=not progress) as bar:
+        for result in run_jobs(delayed(_simulate_chunk)(scenario, dataset, chunk, variability, settings)
+                               for chunk in chunks):
+            results.append(result)
+            bar.update(len(result[0]))
     outcomes = pd.DataFrame([row for rows, _ in results for row in rows])[list(OUTCOMES_COLUMNS)]
     measured = scenario.sensors.kind == "realistic"
     logs = pd.concat([frame for _, frame in results], ignore_index=True)[log_columns(measured)]

@@ -164,8 +164,8 @@ def test_logs_follow_the_format_and_the_draws_are_falldet_s(tmp_path, robot):
     for _, log in logs.groupby("trajectory_id"):
         dt = np.diff(log["t"].to_numpy())
         assert (dt > 0).all() and 1.0 / dt.max() >= MIN_LOG_RATE_HZ
-        assert log[list(LOG_TRUE_STATE_COLUMNS)].notna().all().all()
-        assert log[list(LOG_MEASURED_COLUMNS)].iloc[1:].notna().all().all()  # the first sample: nothing yet
+        assert np.isfinite(log[list(required)[2:]].to_numpy()).all()
+        assert log["t"].iloc[0] == pytest.approx(0.03)  # the row at t = 0 has no measurement yet: not logged
     # falldet's own data set with the same settings: the same draws, trajectory by trajectory
     dataset.root = str(tmp_path / "datasets")
     trajectories, _ = read_dataset(generate_dataset(scenario, dataset, progress=False, variability=variability))

@@ -7,7 +7,9 @@ trajectory ``i`` of falldet's data set with the same ``dataset.*`` and ``variabi
 
 - ``logs.parquet``: ``trajectory_id``, ``t``, the measured columns (``sensors=realistic``), the
   true-state columns (``LOG_TRUE_STATE_COLUMNS``) and, for analysis, the rest of falldet's sample
-  columns (torques, push force, contact mode): every ``SAMPLE_COLUMNS`` column is there;
+  columns (torques, push force, contact mode): every ``SAMPLE_COLUMNS`` column is there. With
+  measurements, each trajectory's leading rows that carry none yet (the sensors publish one sample
+  late: the row at t = 0) are left out, as a robot's log would start with its first measurement;
 - ``outcomes.parquet``: ``LOG_OUTCOME_COLUMNS`` first, then the rest of falldet's trajectories columns
   (magnitude, pre-push, heel and toe lift, seed, variation);
 - ``config.yaml`` (the run's config) and ``manifest.json`` (source, seed, counts, MuJoCo version, wall time),
@@ -23,6 +25,7 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 from joblib import delayed
 from tqdm import tqdm
@@ -116,6 +119,9 @@ def generate_logs(scenario: ScenarioConfig, dataset: DatasetConfig, directory: P
     outcomes = pd.DataFrame([row for rows, _ in results for row in rows])[list(OUTCOMES_COLUMNS)]
     measured = scenario.sensors.kind == "realistic"
     logs = pd.concat([frame for _, frame in results], ignore_index=True)[log_columns(measured)]
+    if measured:  # the rows before the first published measurement (NaN) are not part of a log
+        logs = logs[np.isfinite(logs[list(MEASURED_COLUMNS)].to_numpy(dtype=float)).all(axis=1)]
+        logs = logs.reset_index(drop=True)
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     wall = time.perf_counter() - start

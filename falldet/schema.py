@@ -74,9 +74,12 @@ LOG_OPTIONAL_MEASURED_COLUMNS: tuple[str, ...] = tuple(c for c in MEASURED_COLUM
 LOG_TRUE_STATE_COLUMNS: tuple[str, ...] = (*Q_NAMES, *V_NAMES, *CONTACT_FORCE_COLUMNS)
 #: The optional outcomes table beside a log, so the run can score itself (as ``trajectories.parquet``).
 LOG_OUTCOME_COLUMNS: tuple[str, ...] = OUTCOME_COLUMNS
-#: ``predictions.parquet`` of a run directory: one row per detector, fold and test trajectory.
+#: ``predictions.parquet`` of a run directory: one row per detector, fold and test trajectory. ``ttf_at_declare``
+#: is the predicted time to fall (s) at the declaration, with ``eval.ttf=true``, of the falling trajectories declared
+#: in time (TP); NaN elsewhere and without ``eval.ttf``.
 PREDICTION_COLUMNS: tuple[str, ...] = (
     "detector", "fold", "trajectory_id", "fault_type", "fell", "onset", "t_fall", "t_declare", "outcome",
+    "ttf_at_declare",
 )
 
 

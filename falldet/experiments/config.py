@@ -19,7 +19,15 @@ from enum import StrEnum
 
 from falldet.data.faults import DatasetConfig
 from falldet.data.variability import VariabilityConfig
-from falldet.learn.config import EvalConfig, FeaturesConfig, MulticlassConfig, SVMConfig, ThresholdConfig, WardConfig
+from falldet.learn.config import (
+    EvalConfig,
+    FeaturesConfig,
+    MulticlassConfig,
+    SVMConfig,
+    ThresholdConfig,
+    TTFConfig,
+    WardConfig,
+)
 from falldet.parallel import ParallelConfig
 from falldet.sim.scenario import ScenarioConfig
 from falldet.viz.config import VizConfig
@@ -77,6 +85,7 @@ class RunConfig(ScenarioConfig):
     animate: AnimateConfig = field(default_factory=AnimateConfig)
     viz: VizConfig = field(default_factory=VizConfig)
     parallel: ParallelConfig = field(default_factory=ParallelConfig)  # every fan-out (falldet/parallel.py)
+    ttf: TTFConfig = field(default_factory=TTFConfig)  # the time-to-fall regressor (eval.ttf=true)
 
     def scenario(self) -> ScenarioConfig:
         """The scenario part alone: what each trajectory is simulated with."""

@@ -66,6 +66,9 @@ class EvalConfig:
     #: Fit on every train_stride-th window of each training trajectory (1: all, the paper's method; scoring
     #: (validation, test) always uses every window). 2 halves the fits' cost with the same rates (docs/results.md).
     train_stride: int = 2
+    #: Also fit the time-to-fall regressor (``ttf.*``) per fold and score it at each detector's declarations
+    #: (falldet/learn/ttf_metrics.py; docs/results.md "Time to fall"). Off: the outputs are as before.
+    ttf: bool = False
 
     def __post_init__(self) -> None:
         try:
@@ -161,6 +164,27 @@ class ThresholdConfig:
 
 
 @dataclass
+class TTFConfig:
+    """The ``ttf`` group: :class:`~falldet.learn.ttf.TimeToFallRegressor`'s settings (used with ``eval.ttf=true``)."""
+
+    #: s: targets clipped there (the fall taken as not yet decided further out; docs/results.md "Time to fall")
+    horizon: float = 2.5
+    max_iter: int = 300
+    learning_rate: float = 0.1
+    max_depth: int = 8
+    max_leaf_nodes: int = 31
+    bin_width: float = 0.1  # s of remaining time per row of the rest-of-the-fall table
+
+    def __post_init__(self) -> None:
+        bounds = {"horizon": self.horizon > 0, "max_iter": self.max_iter >= 1, "learning_rate": self.learning_rate > 0,
+                  "max_depth": self.max_depth >= 1, "max_leaf_nodes": self.max_leaf_nodes >= 2,
+                  "bin_width": self.bin_width > 0}
+        for name, ok in bounds.items():
+            if not ok:
+                raise ConfigError(f"ttf.{name} out of range: {getattr(self, name)}")
+
+
+@dataclass
 class MulticlassConfig:
     """``+experiment=multiclass``: the fault-type identifier and the features of each model (Section IV)."""
 
@@ -179,6 +203,7 @@ __all__ = [
     "SFSConfig",
     "SVMConfig",
     "SearchStrategy",
+    "TTFConfig",
     "ThresholdConfig",
     "WardConfig",
     "paper_features",

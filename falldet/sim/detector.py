@@ -13,8 +13,10 @@ Every ``period`` s from ``t_start`` on (the offline selection's first kept sampl
 transient cut, or an incipient push's onset) it feeds one feature sample to the stream
 at the logger's sample times, and records ``t``, the features, the decision value and
 the latched declaration. Outputs: ``decision`` (the last window's decision value, NaN
-before the first full window; <= 0 means faulty) and ``declared`` (1 once a fall is
-declared, latched).
+before the first full window; <= 0 means faulty), ``declared`` (1 once a fall is
+declared, latched) and ``time_to_fall`` (the stream's ``last_ttf``, the predicted time to
+fall in s of the last window, when the stream has a time-to-fall regressor; NaN before the
+first full window and for a stream without one).
 """
 
 from __future__ import annotations
@@ -43,7 +45,10 @@ class StateEstimator(Protocol):
 
 
 class StreamingDetector(Protocol):
-    """One feature sample in, a latched declaration out (what :class:`OnlineDetector` provides)."""
+    """One feature sample in, a latched declaration out (what :class:`OnlineDetector` provides).
+
+    A stream may also carry ``last_ttf`` (float, s): the predicted time to fall of its last full window.
+    """
 
     last_decision: float
 
@@ -60,16 +65,18 @@ class DetectorRecord:
     features: list[np.ndarray] = field(default_factory=list)
     decision: list[float] = field(default_factory=list)
     declared: list[bool] = field(default_factory=list)
+    ttf: list[float] = field(default_factory=list)
     t_declare: float = math.nan
 
     def table(self) -> dict[str, np.ndarray]:
-        """``t``, ``features`` (n, n_features), ``decision`` and ``declared`` as arrays."""
+        """``t``, ``features`` (n, n_features), ``decision``, ``declared`` and ``ttf`` as arrays."""
         n_features = self.features[0].size if self.features else 0
         return {
             "t": np.asarray(self.t, dtype=float),
             "features": np.vstack(self.features) if self.features else np.zeros((0, n_features)),
             "decision": np.asarray(self.decision, dtype=float),
             "declared": np.asarray(self.declared, dtype=bool),
+            "ttf": np.asarray(self.ttf, dtype=float),
         }
 
 
@@ -105,6 +112,7 @@ class FallDetector(System):
             self.mode_port = self.declare_input_port("contact_mode", 1)
         self.declare_output_port("decision", 1, self._calc_decision, feedthrough=False)
         self.declare_output_port("declared", 1, self._calc_declared, feedthrough=False)
+        self.declare_output_port("time_to_fall", 1, self._calc_time_to_fall, feedthrough=False)
         self.declare_periodic_event(self.period, self._sample)
 
     def initial_discrete_state(self) -> DetectorRecord:
@@ -133,10 +141,15 @@ class FallDetector(System):
         record.features.append(x)
         record.decision.append(record.stream.last_decision)
         record.declared.append(declared)
+        record.ttf.append(getattr(record.stream, "last_ttf", math.nan))
 
     def _calc_decision(self, ctx: Context, out: np.ndarray) -> None:
         record: DetectorRecord = ctx.discrete
         out[0] = record.decision[-1] if record.decision else math.nan
+
+    def _calc_time_to_fall(self, ctx: Context, out: np.ndarray) -> None:
+        record: DetectorRecord = ctx.discrete
+        out[0] = record.ttf[-1] if record.ttf else math.nan
 
     def _calc_declared(self, ctx: Context, out: np.ndarray) -> None:
         out[0] = 1.0 if math.isfinite(ctx.discrete.t_declare) else 0.0

@@ -29,17 +29,18 @@ def first_sample_time(ecfg: EvalConfig, fault_type: str, onset: float) -> float:
 
 
 def detector_block(model: Any, feature_names: Sequence[str], n_window: int, *, robot: Robot, period: float,
-                   t_start: float, n_monitor: int = 1, measured: bool = False) -> FallDetector:
+                   t_start: float, n_monitor: int = 1, measured: bool = False, ttf: Any = None) -> FallDetector:
     """A FallDetector running ``model`` (fitted on windows of ``n_window`` samples of ``feature_names``).
 
     ``measured`` (``sensors=realistic``): the block reads the Sensors block's measurements
     through a :class:`StreamingEstimator`, as the offline features of such a run do.
+    ``ttf``: a fitted time-to-fall regressor on the same windows, for the block's ``time_to_fall`` output.
     """
     names = tuple(feature_names)
-    OnlineDetector(model, n_window, len(names), n_monitor)  # checks the model's width now, not inside the simulation
+    OnlineDetector(model, n_window, len(names), n_monitor, ttf)  # checks the widths now, not inside the simulation
 
     def make_stream() -> OnlineDetector:
-        return OnlineDetector(model, n_window, len(names), n_monitor)
+        return OnlineDetector(model, n_window, len(names), n_monitor, ttf)
 
     def make_estimator() -> StreamingEstimator:
         return StreamingEstimator(robot)

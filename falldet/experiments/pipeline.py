@@ -20,7 +20,11 @@ directory then holds:
 - ``decisions_<detector>.png`` (the paper's Fig. 2) and ``lead_time_histogram.png``;
 - ``models/<detector>_fold<k>.skops`` (load with :func:`~falldet.experiments.artifacts.load_model`);
 - ``timings.json``: wall time of each stage and, per detector and fold, of the TLT search
-  (fits and scoring) and the test evaluation.
+  (fits and scoring) and the test evaluation;
+- with ``eval.ttf=true`` (:mod:`falldet.experiments.ttf_report`): ``results.json["ttf"][detector]``
+  (errors of the predicted time to fall at the declarations and after them), ``ttf_at_declare``
+  in predictions.parquet, ``ttf_windows.parquet``, ``ttf_<detector>.png``, ``models/ttf_fold<k>.skops``
+  and a "Time to fall" section in results.md.
 """
 
 from __future__ import annotations
@@ -46,6 +50,7 @@ from falldet.learn.estimation import estimate_states
 from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
 from falldet.learn.features import FEATURES_ALL, compute_features, feature_relevance
 from falldet.learn.splits import FoldSplit, split_folds
+from falldet.learn.ttf_metrics import TTFRun, evaluate_ttf
 from falldet.schema import MEASURED_COLUMNS
 
 log = logging.getLogger(__name__)
@@ -198,8 +203,12 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
             evaluations[name] = evaluate_detector(
                 name, make_detector(name, cfg), windows, run.trajectories, ecfg, folds=run.folds, progress=True
             )
+    ttf = None
+    if ecfg.ttf:
+        with timings.stage("ttf"):
+            ttf = evaluate_ttf(windows, run.trajectories, run.folds, cfg.ttf, ecfg.seed)
     with timings.stage("write"):
-        results = write_outputs(run, evaluations)
+        results = write_outputs(run, evaluations, ttf)
     finish_run(run, evaluations, len(windows))
     return results
 
@@ -252,10 +261,19 @@ def results_notes(cfg: RunConfig, dataset_dir: Path, trajectories: pd.DataFrame)
     )
 
 
-def write_outputs(run: Run, evaluations: dict[str, Evaluation]) -> dict[str, Any]:
-    """results.json, results.md, predictions / decisions / TLT-search tables, figures and models."""
+def write_outputs(run: Run, evaluations: dict[str, Evaluation], ttf: TTFRun | None = None) -> dict[str, Any]:
+    """results.json, results.md, predictions / decisions / TLT-search tables, figures and models (and, given
+    ``ttf``, the time-to-fall outputs)."""
+    from falldet.experiments.ttf_report import attach_all, write_ttf
+
     cfg, run_dir = run.cfg, run.run_dir
     results = results_dict(run, evaluations)
+    ttf_section = ""
+    if ttf is not None:
+        attach_all(evaluations, ttf)
+        results["ttf"], ttf_section = write_ttf(run_dir, evaluations, ttf)
+        results["ttf_regressor"] = asdict(cfg.ttf) | {
+            "fit_s": [f.fit_s for f in ttf.folds], "n_train_windows": [f.n_train for f in ttf.folds]}
     write_json(results, run_dir / "results.json")
     predictions, decisions = write_tables(run_dir, evaluations)
     figures = [plot_decisions(decisions, predictions, run_dir / f"decisions_{name}.png", detector=name,
@@ -272,6 +290,9 @@ def write_outputs(run: Run, evaluations: dict[str, Evaluation]) -> dict[str, Any
         figures=figures,
         bounds=results,
     )
+    if ttf_section:
+        with open(run_dir / "results.md", "a", encoding="utf-8") as md:
+            md.write("\n" + ttf_section)
     return results
 
 

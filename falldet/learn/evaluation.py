@@ -239,7 +239,8 @@ def evaluate_detector(
                         name, r.fold, r.training_lead_time)
         log.info("%s fold %d: TLT %.2f s, fpr %.3f, fnr %.3f, lead %.3f s (%.1f s)", name, r.fold,
                  r.training_lead_time, r.metrics.fpr, r.metrics.fnr, r.metrics.mean_lead_time, r.timing.total_s)
-    pred = pd.concat([r.outcomes for r in fold_results], ignore_index=True)[list(PREDICTION_COLUMNS)]
+    pred = pd.concat([r.outcomes for r in fold_results], ignore_index=True)
+    pred = pred.assign(ttf_at_declare=np.nan)[list(PREDICTION_COLUMNS)]  # filled by learn.ttf_metrics (eval.ttf)
     return Evaluation(
         detector=name,
         folds=fold_results,

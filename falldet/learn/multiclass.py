@@ -117,7 +117,8 @@ def evaluate_multiclass(
     jobs = [delayed(_evaluate_fold)(name, make_detector, make_identifier, windows, trajectories, split, cfg,
                                     per_fold[split.fold], period) for split in folds]
     results = list(run_jobs(jobs)) if len(jobs) > 1 else [job[0](*job[1], **job[2]) for job in jobs]
-    pred = pd.concat([r.outcomes for r in results], ignore_index=True)[list(PREDICTION_COLUMNS)]
+    pred = pd.concat([r.outcomes for r in results], ignore_index=True)
+    pred = pred.assign(ttf_at_declare=np.nan)[list(PREDICTION_COLUMNS)]  # filled by learn.ttf_metrics (eval.ttf)
     return Evaluation(detector=name, folds=list(results), predictions=pred, summary=summarize(results, pred),
                       config=cfg, feature_names=windows.feature_names, n_window=windows.n_window)
 

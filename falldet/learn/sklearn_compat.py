@@ -6,16 +6,16 @@ that its own estimators use, a fitted SVC's resolved RBF width (``_gamma``), and
 histogram gradient boosting model's trees (``_predictors``, ``_baseline_prediction``). The
 detectors declare their ``_parameter_constraints`` with them, the experiments check a
 config's detector settings with the validation ``fit`` runs (without fitting), and the SVM
-scores windows with the width; the time-to-fall regressor walks the trees online. A scikit-learn release that moves any of these breaks here,
-and only here.
+scores windows with the width; the time-to-fall regressor walks the trees online. A
+scikit-learn release that moves any of these breaks here, and only here.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from sklearn.base import BaseEstimator
-from sklearn.ensemble import HistGradientBoostingRegressor
 from sklearn.base import _fit_context as fit_context
+from sklearn.ensemble import HistGradientBoostingRegressor
 from sklearn.svm import SVC
 from sklearn.utils._param_validation import Interval, InvalidParameterError, StrOptions
 

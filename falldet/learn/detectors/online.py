@@ -6,6 +6,9 @@ copy, no allocation per sample beyond the detector's own arithmetic. A window is
 when its decision value is <= 0 (the sign convention of both detectors); the
 declaration latches after ``n_monitor`` consecutive faulty windows, until :meth:`reset`.
 This reproduces the offline path (:func:`falldet.learn.metrics.declaration_index`) exactly.
+With a time-to-fall regressor (``ttf``, e.g. :class:`falldet.learn.ttf.TimeToFallRegressor`)
+each full window's prediction is ``last_ttf`` (s; NaN before the first full window), the
+value the regressor's ``predict`` gives offline.
 """
 
 from __future__ import annotations
@@ -26,6 +29,21 @@ def make_scorer(detector, n_window: int, n_features: int) -> Callable[[np.ndarra
         return float(detector.decision_function(window.reshape(1, n_window * n_features))[0])
 
     return score
+
+
+def make_ttf_predictor(regressor, n_window: int, n_features: int) -> Callable[[np.ndarray], float]:
+    """``window (n_window, n_features) -> predicted time to fall``: the regressor's fast path if it has one."""
+    expected = getattr(regressor, "n_features_in_", n_window * n_features)
+    if expected != n_window * n_features:
+        raise ConfigError(f"the time-to-fall regressor was fitted on {expected} columns, not n_window * n_features "
+                          f"= {n_window * n_features}")
+    if hasattr(regressor, "online_predictor"):
+        return regressor.online_predictor()
+
+    def predict(window: np.ndarray) -> float:
+        return float(regressor.predict(window.reshape(1, n_window * n_features))[0])
+
+    return predict
 
 
 class SlidingWindow:
@@ -85,9 +103,10 @@ class StreamingDeclarations:
     :meth:`reset` and the read-outs are the same for all.
     """
 
-    def _init_stream(self, n_window: int, n_features: int, n_monitor: int) -> None:
+    def _init_stream(self, n_window: int, n_features: int, n_monitor: int, ttf=None) -> None:
         self._window = SlidingWindow(n_window, n_features)
         self._latch = DeclarationLatch(n_monitor)
+        self._ttf = make_ttf_predictor(ttf, n_window, n_features) if ttf is not None else None
         self.reset()
 
     def _decision(self, window: np.ndarray, index: int) -> float:
@@ -98,6 +117,7 @@ class StreamingDeclarations:
         self._window.reset()
         self._latch.reset()
         self.last_decision = float("nan")
+        self.last_ttf = float("nan")
 
     @property
     def n_seen(self) -> int:
@@ -119,14 +139,19 @@ class StreamingDeclarations:
         if window is None:
             return self._latch.declared
         index = self._window.n_seen - 1
+        if self._ttf is not None:
+            self.last_ttf = self._ttf(window)
         self.last_decision = value = self._decision(window, index)
         return self._latch.observe(value, index)
 
 
 class OnlineDetector(StreamingDeclarations):
-    """Feed samples with :meth:`update`; it returns True once a fall is declared (latched)."""
+    """Feed samples with :meth:`update`; it returns True once a fall is declared (latched).
 
-    def __init__(self, detector, n_window: int, n_features: int, n_monitor: int = 1) -> None:
+    ``ttf``: an optional fitted time-to-fall regressor on the same windows (``last_ttf``).
+    """
+
+    def __init__(self, detector, n_window: int, n_features: int, n_monitor: int = 1, ttf=None) -> None:
         if n_window < 1 or n_features < 1 or n_monitor < 1:
             raise ConfigError(f"need n_window, n_features, n_monitor >= 1, got {n_window}, {n_features}, {n_monitor}")
         expected = getattr(detector, "n_features_in_", n_window * n_features)
@@ -139,7 +164,7 @@ class OnlineDetector(StreamingDeclarations):
         self.n_features = n_features
         self.n_monitor = n_monitor
         self._score = make_scorer(detector, n_window, n_features)
-        self._init_stream(n_window, n_features, n_monitor)
+        self._init_stream(n_window, n_features, n_monitor, ttf)
 
     def _decision(self, window: np.ndarray, index: int) -> float:
         return self._score(window)

@@ -5,7 +5,10 @@ What is shown: ``animate.trajectory_id=N`` re-simulates trajectory N of the data
 the push of ``fault.*``. ``animate.model=RUN_DIR`` names an experiment run
 (``abrupt``, ``incipient``, ``both``); its ``models/<animate.detector>_fold<animate.fold>.skops``
 runs in the loop through the :class:`~falldet.sim.detector.FallDetector` block, with the
-run's own features, window and selection settings (read from ``RUN_DIR/.hydra/config.yaml``).
+run's own features, window and selection settings (read from ``RUN_DIR/.hydra/config.yaml``);
+when the run saved a time-to-fall regressor of that fold (``eval.ttf=true``:
+``models/ttf_fold<k>.skops``) the block predicts the time to fall too and the view shows it
+as a countdown beside the decision bar.
 Without a model only the fall is shown. Prints the declaration time, the fall time and
 the lead time; writes ``animation.html`` (self-contained, plays offline) into the run
 directory; ``viz.live=true`` serves the scene on 127.0.0.1, prints the URL and waits for
@@ -46,6 +49,7 @@ class SavedDetector:
     feature_names: tuple[str, ...]
     n_window: int
     eval: EvalConfig
+    ttf: Any = None  # the fold's time-to-fall regressor, when the run saved one
 
 
 def load_saved_detector(cfg: RunConfig) -> SavedDetector:
@@ -77,7 +81,9 @@ def load_saved_detector(cfg: RunConfig) -> SavedDetector:
     if width != n_window * len(names):
         raise ConfigError(f"animate.model={a.model}: {path.name} was fitted on {width} columns, not "
                           f"n_window * features = {n_window} * {len(names)}: trained on other features")
-    return SavedDetector(model, path, names, n_window, ecfg)
+    ttf_path = run_dir / "models" / f"ttf_fold{a.fold}.skops"
+    ttf = load_model(ttf_path) if ttf_path.is_file() else None
+    return SavedDetector(model, path, names, n_window, ecfg, ttf)
 
 
 def scenario_to_show(cfg: RunConfig, config_yaml: str) -> tuple[ScenarioConfig, str]:
@@ -124,28 +130,36 @@ def recording(traj: Trajectory, title: str, detector_record=None) -> Recording:
     samples = traj.samples
     t = samples["t"].to_numpy(dtype=float)
     decision = np.full(len(t), np.nan)
+    ttf = np.full(len(t), np.nan)
     t_declare = math.nan
     if detector_record is not None:
         table = detector_record.table()
         index = np.searchsorted(t, table["t"])
         decision[index] = table["decision"]
+        ttf[index] = table["ttf"]
         t_declare = detector_record.t_declare
     q_end = traj.simulator.contexts["plant"].eval_output("state")[: len(Q_NAMES)].copy()
     return Recording(t=t, q=samples[list(Q_NAMES)].to_numpy(dtype=float), push_x=samples["f_ext_x"].to_numpy(float),
                      decision=decision, t_declare=t_declare, t_fall=traj.t_fall if traj.fell else math.nan,
-                     q_end=q_end, title=title)
+                     q_end=q_end, title=title, ttf=ttf)
 
 
 def summary(rec: Recording, detector: str) -> list[str]:
-    """The declaration time, the fall time and the lead time, one line each."""
+    """The declaration time, the fall time and the lead time, one line each (and the predicted time to fall at the
+    declaration, when there is one)."""
     declared = f"{rec.t_declare:.3f} s" if math.isfinite(rec.t_declare) else "never"
     fell = f"{rec.t_fall:.3f} s" if math.isfinite(rec.t_fall) else "never (no fall)"
     if math.isfinite(rec.t_declare) and math.isfinite(rec.t_fall):
         lead = f"{rec.t_fall - rec.t_declare:.3f} s" + ("" if rec.t_declare < rec.t_fall else " (declared too late)")
     else:
         lead = "-"
-    return [f"declared: {declared}" + (f" ({detector})" if detector else " (no model: animate.model=RUN_DIR)"),
-            f"fell: {fell}", f"lead time: {lead}"]
+    lines = [f"declared: {declared}" + (f" ({detector})" if detector else " (no model: animate.model=RUN_DIR)"),
+             f"fell: {fell}", f"lead time: {lead}"]
+    if math.isfinite(rec.t_declare) and rec.ttf is not None:
+        k = int(np.argmin(np.abs(rec.t - rec.t_declare)))
+        if math.isfinite(rec.ttf[k]):
+            lines.append(f"predicted time to fall at the declaration: {rec.ttf[k]:.3f} s")
+    return lines
 
 
 def wait_for_enter(hold_s: float) -> None:
@@ -178,7 +192,7 @@ def run_animate(cfg: RunConfig, run_dir: Path, config_yaml: str) -> Recording:
         block = detector_block(saved.model, saved.feature_names, saved.n_window, robot=robot,
                                period=scenario.sim.record_period, n_monitor=saved.eval.n_monitor,
                                t_start=first_sample_time(saved.eval, scenario.fault.type, scenario.fault.onset),
-                               measured=scenario.sensors.kind == "realistic")
+                               measured=scenario.sensors.kind == "realistic", ttf=saved.ttf)
     plant_scenario, plant_robot, q0 = robot_to_show(cfg, scenario, robot)  # the detector keeps the nominal robot
     traj = simulate(plant_scenario, plant_robot, detector=block, q0=q0, controller_robot=robot)
     rec = recording(traj, title, traj.simulator.contexts["detector"].discrete if block is not None else None)

@@ -10,7 +10,9 @@ tracks on transforms and on ``visible`` work.) The push is an arrow made of two
 cylinders (shaft and cone), shown while the force acts; text labels (a ``_text``
 texture on a plane, which meshcat's viewer draws) name the push, and appear at the
 declaration (with the decision value) and at the fall; a bar scaled by a ``scale`` track
-shows each sample's decision value. Clip time is simulation time (the viewer's time
+shows each sample's decision value. With a predicted time to fall, a countdown under that bar:
+a magenta bar whose length is the prediction, and its value to 0.1 s as text (one label per
+value, switched by ``visible`` tracks). Clip time is simulation time (the viewer's time
 scrubber); a changing text overlay is beyond meshcat's tracks (transforms, scale,
 visibility).
 """
@@ -36,6 +38,10 @@ ARROW_RGB = 0x10A010
 COPIES = ("normal", "declared", "fallen")
 #: Half length (m) of the decision-value gauge.
 GAUGE_HALF = 0.3
+#: Colour of the countdown bar (the predicted time to fall).
+COUNTDOWN_RGB = 0xD000D0
+#: Length (m) of the countdown bar at the largest prediction shown.
+COUNTDOWN_LENGTH = 0.6
 #: Seconds the last pose is held at the end of the clip.
 HOLD_END_S = 1.0
 
@@ -44,7 +50,8 @@ HOLD_END_S = 1.0
 class Recording:
     """What the animation shows: sample times ``t`` (from 0, one period apart), poses ``q`` (n, nq),
     the horizontal push ``push_x`` (N) per sample, the decision value per sample (NaN: none),
-    ``t_declare`` and ``t_fall`` (NaN: never), and ``q_end`` the pose at the end of the simulation."""
+    ``t_declare`` and ``t_fall`` (NaN: never), ``q_end`` the pose at the end of the simulation, and ``ttf`` the
+    predicted time to fall (s) per sample (NaN: none; None: no regressor)."""
 
     t: np.ndarray
     q: np.ndarray
@@ -54,6 +61,7 @@ class Recording:
     t_fall: float
     q_end: np.ndarray
     title: str = ""
+    ttf: np.ndarray | None = None
 
 
 class _Plane(mg.Geometry):
@@ -162,7 +170,40 @@ class FallAnimation:
                     pushing_before = pushing
         self._switches(anim, rec, period)
         self._gauge(anim, rec, period)
+        self._countdown(anim, rec, period)
         return anim
+
+    @staticmethod
+    def _countdown_labels(rec: Recording) -> list[int]:
+        """The predictions shown, in tenths of a second (one text label each)."""
+        if rec.ttf is None or not np.isfinite(rec.ttf).any():
+            return []
+        return sorted({int(round(v * 10)) for v in rec.ttf[np.isfinite(rec.ttf)]})
+
+    def _countdown(self, anim, rec: Recording, period: float) -> None:
+        """The predicted time to fall: the bar's length and the label of its value, per sample."""
+        tenths = self._countdown_labels(rec)
+        if not tenths:
+            return
+        full = float(np.nanmax(rec.ttf)) or 1.0
+        shown_bar, shown_label = None, None
+        for k, (ti, value) in enumerate(zip(rec.t, rec.ttf, strict=True)):
+            finite = bool(np.isfinite(value))
+            label = int(round(value * 10)) if finite else None
+            with anim.at_frame(self.vis, _frame_of(float(ti), period)) as f:
+                if finite != shown_bar:
+                    f["countdown/bar"].set_property("visible", "boolean", finite)
+                    shown_bar = finite
+                if finite or k == 0:
+                    length = max(float(value) / full, 1e-3) * COUNTDOWN_LENGTH if finite else 1e-3
+                    f["countdown/bar"].set_transform(_translation(length / 2, 0.0, 0.0))
+                    f["countdown/bar"].set_property("scale", "vector3", [length, 1.0, 1.0])
+                if label != shown_label:
+                    if shown_label is not None:
+                        f[f"labels/ttf_{shown_label}"].set_property("visible", "boolean", False)
+                    if label is not None:
+                        f[f"labels/ttf_{label}"].set_property("visible", "boolean", True)
+                    shown_label = label
 
     def _gauge(self, anim, rec: Recording, period: float) -> None:
         """A bar for the decision value: right of the zero tick is safe, left is faulty (scale: the largest |value|)."""
@@ -218,6 +259,14 @@ class FallAnimation:
             self.vis["gauge/bar"].set_property("visible", False)
             self.vis["gauge/zero"].set_object(mg.Box([0.008, 0.01, 0.12]), mg.MeshBasicMaterial(color=0x000000))
             self._label("gauge_caption", "faulty < decision > safe", -0.7, 1.4, True)
+        tenths = self._countdown_labels(rec)
+        if tenths:
+            # The countdown: a unit box scaled along x from the gauge's zero, and one text label per value.
+            self.vis["countdown"].set_transform(_translation(-0.7, -0.3, 1.2))
+            self.vis["countdown/bar"].set_object(mg.Box([1.0, 0.01, 0.05]), mg.MeshBasicMaterial(color=COUNTDOWN_RGB))
+            self.vis["countdown/bar"].set_property("visible", False)
+            for tenth in tenths:
+                self._label(f"ttf_{tenth}", f"falls in {tenth / 10:.1f} s", -0.7, 1.05, False)
         self.vis.set_animation(self.animation(rec, period), play=play, repetitions=1)
 
 

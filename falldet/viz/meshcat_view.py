@@ -181,7 +181,11 @@ class FallAnimation:
         return sorted({int(round(v * 10)) for v in rec.ttf[np.isfinite(rec.ttf)]})
 
     def _countdown(self, anim, rec: Recording, period: float) -> None:
-        """The predicted time to fall: the bar's length and the label of its value, per sample."""
+        """The predicted time to fall: the bar's length and the label of its value, per sample.
+
+        Every label gets a key at the first frame and at the clip's last: three.js holds a track's
+        first value before its first key, and a finished clip drops its track's value.
+        """
         tenths = self._countdown_labels(rec)
         if not tenths:
             return
@@ -191,6 +195,9 @@ class FallAnimation:
             finite = bool(np.isfinite(value))
             label = int(round(value * 10)) if finite else None
             with anim.at_frame(self.vis, _frame_of(float(ti), period)) as f:
+                if k == 0:
+                    for tenth in tenths:
+                        f[f"labels/ttf_{tenth}"].set_property("visible", "boolean", False)
                 if finite != shown_bar:
                     f["countdown/bar"].set_property("visible", "boolean", finite)
                     shown_bar = finite
@@ -204,6 +211,11 @@ class FallAnimation:
                     if label is not None:
                         f[f"labels/ttf_{label}"].set_property("visible", "boolean", True)
                     shown_label = label
+        t_end = float(rec.t_fall) if math.isfinite(rec.t_fall) else float(rec.t[-1])
+        with anim.at_frame(self.vis, _frame_of(max(t_end, float(rec.t[-1])) + HOLD_END_S, period)) as f:
+            f["countdown/bar"].set_property("visible", "boolean", bool(shown_bar))
+            for tenth in tenths:
+                f[f"labels/ttf_{tenth}"].set_property("visible", "boolean", tenth == shown_label)
 
     def _gauge(self, anim, rec: Recording, period: float) -> None:
         """A bar for the decision value: right of the zero tick is safe, left is faulty (scale: the largest |value|)."""

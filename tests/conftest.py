@@ -108,3 +108,19 @@ def small_run(workdir, shared_datasets) -> dict:
         info = json.loads(marker.read_text())
     run_dir = Path(info["dir"])
     return {"dir": run_dir, "stdout": info["stdout"], "results": strict_json(run_dir / "results.json")}
+
+
+@pytest.fixture(scope="session")
+def ttf_run(workdir, shared_datasets) -> dict:
+    """``+experiment=both eval.ttf=true`` in the small configuration, once per session (as :func:`small_run`)."""
+    with dataset_lock(workdir, "ttf_run"):
+        marker = workdir / "ttf_run.json"
+        if not marker.exists():
+            result = run_app(workdir, "+experiment=both", "eval.ttf=true", *SMALL, f"dataset.root={shared_datasets}")
+            assert result.returncode == 0, result.stderr[-3000:]
+            match = re.search(r"^run dir: (.+)$", result.stdout, re.MULTILINE)
+            assert match, result.stdout
+            marker.write_text(json.dumps({"dir": match.group(1), "stdout": result.stdout}))
+        info = json.loads(marker.read_text())
+    run_dir = Path(info["dir"])
+    return {"dir": run_dir, "stdout": info["stdout"], "results": strict_json(run_dir / "results.json")}

@@ -111,3 +111,36 @@ def test_block_outputs_and_bad_model(small, robot):
     assert math.isnan(ctx.eval_output("decision")[0]) and ctx.eval_output("declared")[0] == 0.0
     with pytest.raises(ConfigError, match="fitted on 70 columns"):
         detector_block(models["svm"], FEATURES_MAIN[:3], N_WINDOW, robot=robot, period=0.03, t_start=0.0)
+
+
+def test_block_time_to_fall_matches_the_regressor_offline(small, robot):
+    """The block's time_to_fall, sample for sample, is the regressor's offline prediction of the same windows."""
+    from falldet.learn.ttf import TimeToFallRegressor, time_to_fall, training_rows
+
+    scenario, dataset, held_out, samples, models = small
+    trajectories, _ = read_dataset(generate_dataset(scenario, dataset, progress=False))  # cached: all of them
+    windows = prepare_windows(compute_features(samples, robot), trajectories, ECFG, feature_names=FEATURES_MAIN,
+                              n_window=N_WINDOW)
+    train = training_rows(windows, trajectories, trajectories["trajectory_id"].to_numpy()[::2])
+    regressor = TimeToFallRegressor(max_iter=80).fit(windows.X[train], time_to_fall(windows, trajectories)[train])
+    n_compared = 0
+    for row in held_out.itertuples():
+        draw = FaultDraw(int(row.trajectory_id), row.fault_type, row.magnitude, row.onset, row.duration,
+                         row.prepush_magnitude)
+        cfg = draw_scenario(scenario, dataset, draw)
+        block = detector_block(models["svm"], FEATURES_MAIN, N_WINDOW, robot=robot, period=cfg.sim.record_period,
+                               t_start=first_sample_time(ECFG, row.fault_type, row.onset), ttf=regressor)
+        traj = simulate(cfg, robot, detector=block)
+        record = traj.simulator.contexts["detector"].discrete.table()
+        offline = prepare_windows(compute_features(traj.samples.assign(trajectory_id=row.trajectory_id), robot),
+                                  trajectories, ECFG, feature_names=FEATURES_MAIN, n_window=N_WINDOW)
+        n = len(offline) + N_WINDOW - 1
+        assert np.isnan(record["ttf"][: N_WINDOW - 1]).all()
+        np.testing.assert_allclose(record["ttf"][N_WINDOW - 1: n], regressor.predict(offline.X), rtol=0, atol=1e-12)
+        ctx = traj.simulator.contexts["detector"]
+        assert ctx.eval_output("time_to_fall")[0] == record["ttf"][-1]
+        n_compared += len(offline)
+    assert n_compared > 100
+    narrow = TimeToFallRegressor(max_iter=2).fit(windows.X[train][:, :7], time_to_fall(windows, trajectories)[train])
+    with pytest.raises(ConfigError, match="time-to-fall regressor was fitted on 7 columns"):
+        detector_block(models["svm"], FEATURES_MAIN, N_WINDOW, robot=robot, period=0.03, t_start=0.0, ttf=narrow)

@@ -1,0 +1,135 @@
+"""Time to fall: the regressor, and ``eval.ttf=true`` as a user runs it, every figure recomputed from the run's tables.
+
+The run (the session's ``ttf_run``: ``+experiment=both eval.ttf=true``, 40 + 40 trajectories,
+2 folds) is checked with code of the test's own: the errors at the declarations from
+predictions.parquet, the errors after them from ttf_windows.parquet, and ``ttf_at_declare``
+from the saved regressors on windows rebuilt from the data set.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from omegaconf import OmegaConf
+
+from falldet.data.store import read_dataset
+from falldet.errors import ConfigError
+from falldet.experiments.artifacts import load_model
+from falldet.learn.config import EvalConfig, TTFConfig
+from falldet.learn.evaluation import prepare_windows
+from falldet.learn.features import compute_features
+from falldet.learn.ttf import TimeToFallRegressor
+from falldet.schema import PREDICTION_COLUMNS
+
+
+def test_regressor_clips_at_the_horizon_and_walks_its_trees_online() -> None:
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(600, 12))
+    y = 1.5 + X[:, 0] + 0.5 * X[:, 1] * X[:, 2]  # some above the horizon, some below 0 before the clip
+    y = np.maximum(y, 0.0)
+    model = TimeToFallRegressor(horizon=2.0, max_iter=60, random_state=0).fit(X, y)
+    pred = model.predict(X)
+    assert pred.min() >= 0.0 and pred.max() <= 2.0 and pred.max() > 1.9  # the clipped targets are learnt
+    assert np.corrcoef(pred, np.minimum(y, 2.0))[0, 1] > 0.9
+    online = model.online_predictor()
+    Xt = rng.normal(size=(200, 12)) * 1.5
+    np.testing.assert_allclose([online(x.reshape(3, 4)) for x in Xt], model.predict(Xt), rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match=">= 0"):
+        TimeToFallRegressor().fit(X, y - 5.0)
+    with pytest.raises(ValueError, match="features"):
+        model.predict(X[:, :5])
+    with pytest.raises(ValueError, match="horizon"):
+        TimeToFallRegressor(horizon=0.0).fit(X, y)
+
+
+def test_ttf_settings_are_checked() -> None:
+    with pytest.raises(ConfigError, match="ttf.horizon"):
+        TTFConfig(horizon=-1.0)
+    with pytest.raises(ConfigError, match="ttf.bin_width"):
+        TTFConfig(bin_width=0.0)
+
+
+def _own_stats(err: np.ndarray) -> dict[str, float]:
+    return {"n": len(err), "mean_error": err.mean(), "mean_abs_error": np.abs(err).mean(),
+            "median_abs_error": np.median(np.abs(err)), "max_abs_error": np.abs(err).max()}
+
+
+def test_declaration_errors_recomputed_from_predictions(ttf_run) -> None:
+    r, d = ttf_run["results"], ttf_run["dir"]
+    pred = pd.read_parquet(d / "predictions.parquet")
+    assert list(pred.columns) == list(PREDICTION_COLUMNS)
+    tp = pred["outcome"] == "TP"
+    assert pred.loc[tp, "ttf_at_declare"].notna().all() and pred.loc[~tp, "ttf_at_declare"].isna().all()
+    assert set(r["ttf"]) == set(r["detectors"]) == {"svm", "ward", "threshold"}
+    for name, entry in r["ttf"].items():
+        rows = pred[(pred["detector"] == name) & tp]
+        assert len(rows) > 10
+        fold_mae, fold_lead = [], []
+        for fold_entry in entry["folds"]:
+            fold = rows[rows["fold"] == fold_entry["fold"]]
+            for kind in ("all", "abrupt", "incipient"):
+                part = fold if kind == "all" else fold[fold["fault_type"] == kind]
+                err = (part["ttf_at_declare"] - (part["t_fall"] - part["t_declare"])).to_numpy()
+                for key, value in _own_stats(err).items():
+                    assert fold_entry[kind][key] == pytest.approx(value, abs=1e-12), (name, kind, key)
+                lead = part["ttf_at_declare"].mean() - (part["t_fall"] - part["t_declare"]).mean()
+                assert fold_entry[kind]["mean_predicted"] - fold_entry[kind]["mean_actual"] == pytest.approx(lead)
+            fold_mae.append(fold_entry["all"]["mean_abs_error"])
+            fold_lead.append(abs(fold_entry["all"]["mean_error"]))
+        assert entry["summary"]["mean_abs_error"] == pytest.approx(np.mean(fold_mae), abs=1e-12)
+        assert entry["summary"]["lead_error"] == pytest.approx(np.mean(fold_lead), abs=1e-12)
+        pooled = (rows["ttf_at_declare"] - (rows["t_fall"] - rows["t_declare"])).abs()
+        assert entry["pooled"]["all"]["mean_abs_error"] == pytest.approx(pooled.mean(), abs=1e-12)
+    assert "Time to fall" in (d / "results.md").read_text()
+    for name in r["ttf"]:
+        assert (d / f"ttf_{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_rest_of_the_fall_recomputed_from_the_window_table(ttf_run) -> None:
+    r, d = ttf_run["results"], ttf_run["dir"]
+    pred = pd.read_parquet(d / "predictions.parquet")
+    windows = pd.read_parquet(d / "ttf_windows.parquet")
+    for name, entry in r["ttf"].items():
+        tp = pred[(pred["detector"] == name) & (pred["outcome"] == "TP")]
+        rows = windows.merge(tp[["fold", "trajectory_id", "t_declare"]], on=["fold", "trajectory_id"])
+        rows = rows[rows["t_end"] >= rows["t_declare"]]
+        table = pd.DataFrame(entry["rest_of_fall"])
+        mine = table[table["fault_type"] == "incipient"].set_index("ttf_from")
+        part = rows[rows["fault_type"] == "incipient"]
+        for start in (0.0, 0.5, 1.0):
+            cell = part[(part["ttf_true"] >= start - 1e-9) & (part["ttf_true"] < start + 0.1 - 1e-9)]
+            err = (cell["ttf_pred"] - cell["ttf_true"]).to_numpy()
+            for key, value in _own_stats(err).items():
+                assert mine.at[start, key] == pytest.approx(value, abs=1e-12), (name, start, key)
+        assert table.loc[table["fault_type"] == "all", "n"].sum() == len(rows)
+
+
+def test_ttf_at_declare_is_the_saved_regressor_on_the_declaring_window(ttf_run) -> None:
+    d = ttf_run["dir"]
+    run_cfg = OmegaConf.load(d / ".hydra" / "config.yaml")
+    trajectories, samples = read_dataset(Path(ttf_run["results"]["dataset"]))
+    trajectories = trajectories[trajectories["fault_type"].isin(["abrupt", "incipient"])]
+    from falldet.model import Robot
+
+    feats = compute_features(samples, Robot.from_urdf())
+    windows = prepare_windows(feats, trajectories, EvalConfig(), feature_names=list(run_cfg.features.names),
+                              n_window=int(run_cfg.features.n_window))
+    pred = pd.read_parquet(d / "predictions.parquet")
+    tp = pred[(pred["detector"] == "svm") & (pred["outcome"] == "TP")]
+    for fold, rows in tp.groupby("fold"):
+        model = load_model(d / "models" / f"ttf_fold{fold}.skops")
+        assert isinstance(model, TimeToFallRegressor) and model.horizon == run_cfg.ttf.horizon
+        for row in rows.itertuples():
+            k = np.flatnonzero((windows.trajectory_id == row.trajectory_id) & (windows.t_end == row.t_declare))
+            assert k.size == 1
+            assert model.predict(windows.X[k])[0] == pytest.approx(row.ttf_at_declare, abs=1e-12)
+
+
+def test_without_eval_ttf_nothing_changes(small_run) -> None:
+    pred = pd.read_parquet(small_run["dir"] / "predictions.parquet")
+    assert pred["ttf_at_declare"].isna().all()
+    assert "ttf" not in small_run["results"] and not (small_run["dir"] / "ttf_windows.parquet").exists()
+    assert not list((small_run["dir"] / "models").glob("ttf_*"))

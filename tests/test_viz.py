@@ -226,3 +226,32 @@ def test_a_reduced_robot_is_drawn_standing_and_then_fallen(run_config, tmp_path,
     standing, fallen = colour_counts(images["standing"]), colour_counts(images["fallen"])
     assert standing["robot"] > 1000 and standing["blue"] > 200 and standing["red"] < 50, standing  # iCub: 1978, 473
     assert fallen["red"] > 1000 and fallen["blue"] < 30, fallen  # iCub: 1902 red
+
+
+def countdown_pixels(image: np.ndarray) -> tuple[int, int]:
+    """Pixels of the countdown's magenta bar, and dark text pixels where its label is drawn (under the gauge)."""
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    magenta = int(((r > 150) & (b > 150) & (g < 80)).sum())
+    text = int((image[243:275, 120:290].max(axis=2) < 80).sum())
+    return magenta, text
+
+
+def test_the_predicted_time_to_fall_counts_down_beside_the_decision_bar(ttf_run, tmp_path) -> None:
+    """A run with ``eval.ttf=true``: the view shows a countdown (a magenta bar and 'falls in X s'), absent before the
+    detector's first window, shrinking as the fall approaches."""
+    result = run_app(tmp_path, "+experiment=animate", *PUSH, f"animate.model={ttf_run['dir']}",
+                     "animate.detector=svm", timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    declared, fell, _ = parse_times(result.stdout)
+    predicted = float(re.search(r"^predicted time to fall at the declaration: ([\d.]+) s", result.stdout,
+                                re.MULTILINE).group(1))
+    assert 0 < predicted <= OmegaConf.load(ttf_run["dir"] / ".hydra" / "config.yaml").ttf.horizon
+    html = Path(re.search(r"^animation: (.+)$", result.stdout, re.MULTILINE).group(1))
+    with chromium() as page:  # between samples: a label switches exactly at a sample time
+        images = screenshots(page, html.as_uri(), {"start": 1.015, "declared": declared + 0.015,
+                                                   "late": fell - 0.285}, tmp_path)
+    (start_bar, start_text), (bar, text), (late_bar, late_text) = (countdown_pixels(images[k])
+                                                                   for k in ("start", "declared", "late"))
+    assert start_bar < 10 and start_text < 10, (start_bar, start_text)  # no window yet: no countdown
+    assert bar > 200 and text > 100, (bar, text)
+    assert 0 < late_bar < bar and late_text > 100, (late_bar, bar, late_text)

@@ -6,7 +6,9 @@ under outputs/datasets; else a small abrupt + incipient one simulated into a tem
 directory), then streams every test window's samples through ``OnlineDetector`` with and
 without the regressor and prints the median time per sample of each, their difference (the
 TTF's cost; target: at most 0.1 ms), the predictor alone, and the largest difference between
-the streamed and the offline (``predict``) times to fall.
+the streamed and the offline (``predict``) times to fall. Times are the thread's CPU time
+(``time.thread_time``: what a sample costs on a core of its own, whatever else the machine
+runs) and, beside them, wall time.
 
     python benchmarks/bench_online.py [--dataset DIR] [--n 30] [--repeats 5]
 """
@@ -46,15 +48,15 @@ def load(dataset: Path | None, n: int):
         return read_dataset(generate_dataset(ScenarioConfig(), cfg, progress=False))
 
 
-def stream(detector: OnlineDetector, samples: list[np.ndarray]) -> tuple[float, list[float]]:
-    """Seconds per sample of one trajectory's samples streamed, and the streamed times to fall."""
+def stream(detector: OnlineDetector, samples: list[np.ndarray]) -> tuple[float, float, list[float]]:
+    """CPU and wall seconds per sample of one trajectory's samples streamed, and the streamed times to fall."""
     detector.reset()
     out = []
-    start = time.perf_counter()
+    cpu, wall = time.thread_time(), time.perf_counter()
     for x in samples:
         detector.update(x)
         out.append(detector.last_ttf)
-    return (time.perf_counter() - start) / len(samples), out
+    return (time.thread_time() - cpu) / len(samples), (time.perf_counter() - wall) / len(samples), out
 
 
 def main() -> None:
@@ -85,29 +87,31 @@ def main() -> None:
         per_trajectory.append((w, [*first, *w.X[1:, -len(FEATURES_MAIN):]]))
     plain = OnlineDetector(svm, N_WINDOW, len(FEATURES_MAIN))
     with_ttf = OnlineDetector(svm, N_WINDOW, len(FEATURES_MAIN), ttf=regressor)
-    times = {"svm": [], "svm + ttf": []}
+    times = {"svm": ([], []), "svm + ttf": ([], [])}
     worst = 0.0
     for _ in range(args.repeats):
         for w, feed in per_trajectory:  # interleaved: the machine's noise hits both alike
-            times["svm"].append(stream(plain, feed)[0])
-            per_sample, streamed = stream(with_ttf, feed)
-            times["svm + ttf"].append(per_sample)
+            for name, detector in (("svm", plain), ("svm + ttf", with_ttf)):
+                cpu, wall, streamed = stream(detector, feed)
+                times[name][0].append(cpu)
+                times[name][1].append(wall)
             worst = max(worst, float(np.abs(np.asarray(streamed[N_WINDOW - 1:]) - regressor.predict(w.X)).max()))
     predictor = regressor.online_predictor()
     sample_windows = test.X[:2000].reshape(-1, N_WINDOW, len(FEATURES_MAIN))
-    start = time.perf_counter()
+    start = time.thread_time()
     for x in sample_windows:
         predictor(x)
-    alone = (time.perf_counter() - start) / len(sample_windows)
+    alone = (time.thread_time() - start) / len(sample_windows)
 
     n_nodes = sum(len(p[0].nodes) for p in regressor.model_._predictors)
     print(f"regressor: {regressor.n_iter_} trees, {n_nodes} nodes, fitted on {int(rows.sum())} windows in "
           f"{fit_s:.1f} s; {len(per_trajectory)} falling test trajectories, {args.repeats} repeats")
-    medians = {k: statistics.median(v) * 1e6 for k, v in times.items()}
-    for name, value in medians.items():
-        print(f"{name:<12}{value:>9.1f} us / sample")
-    print(f"TTF in the stream: {medians['svm + ttf'] - medians['svm']:.1f} us / sample (target <= 100); "
-          f"the predictor alone {alone * 1e6:.1f} us / window")
+    cpu = {k: statistics.median(v[0]) * 1e6 for k, v in times.items()}
+    wall = {k: statistics.median(v[1]) * 1e6 for k, v in times.items()}
+    for name in times:
+        print(f"{name:<12}{cpu[name]:>9.1f} us CPU / sample{wall[name]:>10.1f} us wall")
+    print(f"TTF in the stream: {cpu['svm + ttf'] - cpu['svm']:.1f} us CPU / sample (target <= 100), "
+          f"{wall['svm + ttf'] - wall['svm']:.1f} us wall; the predictor alone {alone * 1e6:.1f} us CPU / window")
     print(f"online = offline: largest |streamed - predict| = {worst:.2e} s")
 
 

@@ -83,9 +83,12 @@ LOG_OUTCOME_COLUMNS: tuple[str, ...] = OUTCOME_COLUMNS
 #: detector: the decision value (NaN until the first full window; <= 0 faulty), the latched declaration, and the
 #: trajectory's declaration time (NaN: never), repeated on each of its rows.
 DECLARATION_COLUMNS: tuple[str, ...] = ("trajectory_id", "t", "decision", "declared", "t_declare")
-#: ``predictions.parquet`` of a run directory: one row per detector, fold and test trajectory.
+#: ``predictions.parquet`` of a run directory: one row per detector, fold and test trajectory. ``ttf_at_declare``
+#: is the predicted time to fall (s) at the declaration, with ``eval.ttf=true``, of the falling trajectories declared
+#: in time (TP); NaN elsewhere and without ``eval.ttf``.
 PREDICTION_COLUMNS: tuple[str, ...] = (
     "detector", "fold", "trajectory_id", "fault_type", "fell", "onset", "t_fall", "t_declare", "outcome",
+    "ttf_at_declare",
 )
 
 

@@ -19,7 +19,15 @@ from enum import StrEnum
 
 from falldet.data.faults import DatasetConfig
 from falldet.data.variability import VariabilityConfig
-from falldet.learn.config import EvalConfig, FeaturesConfig, MulticlassConfig, SVMConfig, ThresholdConfig, WardConfig
+from falldet.learn.config import (
+    EvalConfig,
+    FeaturesConfig,
+    MulticlassConfig,
+    SVMConfig,
+    ThresholdConfig,
+    TTFConfig,
+    WardConfig,
+)
 from falldet.mujoco.config import MujocoConfig
 from falldet.parallel import ParallelConfig
 from falldet.sim.scenario import ScenarioConfig
@@ -104,6 +112,7 @@ class RunConfig(ScenarioConfig):
     detect: DetectConfig = field(default_factory=DetectConfig)  # +experiment=detect
     logs: LogsConfig = field(default_factory=LogsConfig)  # +experiment=logs
     mujoco: MujocoConfig = field(default_factory=MujocoConfig)  # +experiment=mujoco_logs|mujoco_calibrate
+    ttf: TTFConfig = field(default_factory=TTFConfig)  # the time-to-fall regressor (eval.ttf=true)
 
     def scenario(self) -> ScenarioConfig:
         """The scenario part alone: what each trajectory is simulated with."""

@@ -26,7 +26,8 @@ log = logging.getLogger(__name__)
 TRUSTED_MODEL_TYPES: frozenset[str] = frozenset(
     {"falldet.learn.detectors.svm.SVMDetector", "falldet.learn.detectors.ward.WardEffortDetector",
      "falldet.learn.detectors.threshold.ThresholdDetector",
-     "falldet.learn.identifier.FaultTypeIdentifier"}
+     "falldet.learn.identifier.FaultTypeIdentifier",
+     "falldet.learn.detectors.cnn.CNNDetector", "falldet.learn.detectors.cnn.CNNRegressor"}
 )
 
 

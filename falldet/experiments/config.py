@@ -19,7 +19,15 @@ from enum import StrEnum
 
 from falldet.data.faults import DatasetConfig
 from falldet.data.variability import VariabilityConfig
-from falldet.learn.config import EvalConfig, FeaturesConfig, MulticlassConfig, SVMConfig, ThresholdConfig, WardConfig
+from falldet.learn.config import (
+    CNNConfig,
+    EvalConfig,
+    FeaturesConfig,
+    MulticlassConfig,
+    SVMConfig,
+    ThresholdConfig,
+    WardConfig,
+)
 from falldet.parallel import ParallelConfig
 from falldet.sim.scenario import ScenarioConfig
 from falldet.viz.config import VizConfig
@@ -30,6 +38,7 @@ class DetectorName(StrEnum):
 
     svm = "svm"
     ward = "ward"
+    cnn = "cnn"
 
 
 @dataclass
@@ -77,6 +86,7 @@ class RunConfig(ScenarioConfig):
     animate: AnimateConfig = field(default_factory=AnimateConfig)
     viz: VizConfig = field(default_factory=VizConfig)
     parallel: ParallelConfig = field(default_factory=ParallelConfig)  # every fan-out (falldet/parallel.py)
+    cnn: CNNConfig = field(default_factory=CNNConfig)  # detectors=[..., cnn] (docs/cnn.md)
 
     def scenario(self) -> ScenarioConfig:
         """The scenario part alone: what each trajectory is simulated with."""

@@ -26,7 +26,7 @@ from falldet.errors import ConfigError
 from falldet.experiments.artifacts import save_model, to_jsonable, write_json
 from falldet.experiments.config import RunConfig
 from falldet.experiments.pipeline import Run, finish_run, start_run, write_outputs
-from falldet.experiments.registry import make_detector
+from falldet.experiments.registry import SIGNAL_DETECTORS, make_detector
 from falldet.experiments.report import multiclass_markdown
 from falldet.learn.config import FeatureSelection
 from falldet.learn.detectors import WardEffortDetector
@@ -164,6 +164,10 @@ def write_multiclass_outputs(run: Run, evaluations: dict[str, Evaluation],
 
 def run_multiclass(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str, Any]:
     """Binary and multi-class detectors on the same folds; writes the run directory, returns results.json's dict."""
+    raw = sorted(SIGNAL_DETECTORS & set(cfg.detectors))
+    if raw:
+        raise ConfigError(f"+experiment=multiclass runs feature detectors only; detectors={list(cfg.detectors)} "
+                          f"lists the raw-signal detectors {raw}")
     binary_features = tuple(cfg.features.names)
     features = multiclass_features(cfg)
     run = start_run(cfg, run_dir, config_yaml)

@@ -19,6 +19,10 @@ directory then holds:
   remaining lead time (falling trajectories, after the transient);
 - ``decisions_<detector>.png`` (the paper's Fig. 2) and ``lead_time_histogram.png``;
 - ``models/<detector>_fold<k>.skops`` (load with :func:`~falldet.experiments.artifacts.load_model`);
+
+A raw-signal detector (``detectors=[..., cnn]``, :data:`~falldet.experiments.registry.SIGNAL_DETECTORS`)
+gets windows of the samples' raw signals (:mod:`falldet.learn.signals`) on the same rows, folds and
+selection as the feature windows of the others (:func:`detector_windows`).
 - ``timings.json``: wall time of each stage and, per detector and fold, of the TLT search
   (fits and scoring) and the test evaluation.
 """
@@ -39,13 +43,22 @@ from tqdm import tqdm
 from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.artifacts import Timings, save_model, write_json
 from falldet.experiments.config import RunConfig
-from falldet.experiments.registry import BASELINE, DETECTORS, make_detector, validate_detector
+from falldet.experiments.registry import (
+    BASELINE,
+    DETECTORS,
+    SIGNAL_DETECTORS,
+    input_names,
+    make_detector,
+    validate_detector,
+)
 from falldet.experiments.report import plot_decisions, plot_lead_time_histogram, write_results_md
 from falldet.learn.bounds import beats, oracle_lead_times, oracle_summary
 from falldet.learn.estimation import estimate_states
 from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
 from falldet.learn.features import FEATURES_ALL, compute_features, feature_relevance
+from falldet.learn.signals import raw_signals
 from falldet.learn.splits import FoldSplit, split_folds
+from falldet.learn.windows import Windows
 from falldet.schema import MEASURED_COLUMNS
 
 log = logging.getLogger(__name__)
@@ -118,6 +131,8 @@ class Run:
     features: pd.DataFrame = field(repr=False)  # per sample, of the trajectories of cfg.fault_types
     folds: list[FoldSplit] = field(repr=False)
     oracle: dict[str, Any] = field(repr=False)  # oracle_summary over the folds
+    #: per sample, the raw signals of cfg.sensors.kind (falldet.learn.signals), when a detector reads them
+    signals: pd.DataFrame | None = field(default=None, repr=False)
 
 
 def start_run(cfg: RunConfig, run_dir: Path, config_yaml: str) -> Run:
@@ -134,10 +149,11 @@ def start_run(cfg: RunConfig, run_dir: Path, config_yaml: str) -> Run:
     log.info("data set %s: %s", directory, {k: f"{r['sum']}/{r['size']} fell" for k, r in counts.iterrows()})
     with timings.stage("features"):
         features_df = sample_features(cfg, samples, directory)
+        signals = raw_signals(samples, cfg.sensors.kind) if SIGNAL_DETECTORS & set(cfg.detectors) else None
     ecfg = cfg.eval
     folds = split_folds(trajectories, ecfg.n_folds, val_fraction=ecfg.val_fraction, seed=ecfg.seed)
     oracle = oracle_summary(oracle_lead_times(features_df, trajectories), folds)
-    return Run(cfg, run_dir, started, timings, directory, trajectories, features_df, folds, oracle)
+    return Run(cfg, run_dir, started, timings, directory, trajectories, features_df, folds, oracle, signals)
 
 
 def finish_run(run: Run, evaluations: dict[str, Evaluation], n_windows: int, extra_lines: Sequence[str] = ()) -> None:
@@ -178,6 +194,24 @@ def relevance_table(
     return table.assign(in_detectors=table["feature"].isin(selected), n_samples=len(rows), n_samples_total=n_total)
 
 
+def detector_windows(run: Run) -> dict[str, Windows]:
+    """The windows of each detector of the run: of ``features.names``, or of the raw signals for
+    :data:`SIGNAL_DETECTORS`; both made once, by the same sample selection (same rows and window ends)."""
+    cfg = run.cfg
+    made: dict[tuple[str, ...], Windows] = {}
+    out: dict[str, Windows] = {}
+    for name in cfg.detectors:
+        names = input_names(name, cfg)
+        if names not in made:
+            table = run.signals if name in SIGNAL_DETECTORS else run.features
+            made[names] = prepare_windows(table, run.trajectories, cfg.eval, feature_names=names,
+                                          n_window=cfg.features.n_window)
+            log.info("%d windows of %d samples x %d columns", len(made[names]), made[names].n_window,
+                     made[names].n_features)
+        out[name] = made[names]
+    return out
+
+
 def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str, Any]:
     """Run one experiment (``cfg.job``) and write its results into ``run_dir``; returns the results dict."""
     run = start_run(cfg, run_dir, config_yaml)
@@ -187,20 +221,18 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
                                     seed=ecfg.seed)
         relevance.to_csv(run.run_dir / "feature_relevance.csv", index=False)
     with timings.stage("windows"):
-        windows = prepare_windows(run.features, run.trajectories, ecfg, feature_names=features,
-                                  n_window=cfg.features.n_window)
-    log.info("%d windows of %d samples x %d features", len(windows), windows.n_window, windows.n_features)
+        windows = detector_windows(run)
 
     evaluations: dict[str, Evaluation] = {}
     for name in tqdm(list(cfg.detectors), desc="detectors", unit="detector"):
         log.info("evaluating %s on %d folds", name, len(run.folds))
         with timings.stage(f"evaluate_{name}"):
             evaluations[name] = evaluate_detector(
-                name, make_detector(name, cfg), windows, run.trajectories, ecfg, folds=run.folds, progress=True
+                name, make_detector(name, cfg), windows[name], run.trajectories, ecfg, folds=run.folds, progress=True
             )
     with timings.stage("write"):
         results = write_outputs(run, evaluations)
-    finish_run(run, evaluations, len(windows))
+    finish_run(run, evaluations, len(next(iter(windows.values()))))
     return results
 
 
@@ -220,6 +252,8 @@ def results_dict(run: Run, evaluations: dict[str, Evaluation]) -> dict[str, Any]
         "ward": asdict(cfg.ward),
         "threshold": asdict(cfg.threshold),
     }
+    if "cnn" in evaluations:
+        results["cnn"] = asdict(cfg.cnn)
     if BASELINE in evaluations:
         baseline = evaluations[BASELINE].summary.to_dict()
         results["baseline"] = {"detector": BASELINE, "beaten_by": {
@@ -304,6 +338,7 @@ __all__ = [
     "MAX_RELEVANCE_SAMPLES",
     "Run",
     "check_config",
+    "detector_windows",
     "finish_run",
     "honest_bounds",
     "load_dataset",

@@ -25,9 +25,9 @@ from tqdm import tqdm
 from falldet.errors import ConfigError
 from falldet.experiments.artifacts import write_json
 from falldet.experiments.config import RunConfig
-from falldet.experiments.pipeline import start_run
+from falldet.experiments.pipeline import detector_windows, start_run
 from falldet.experiments.registry import make_detector
-from falldet.learn.evaluation import evaluate_detector, prepare_windows
+from falldet.learn.evaluation import evaluate_detector
 
 log = logging.getLogger(__name__)
 
@@ -43,13 +43,13 @@ def run_tradeoff(cfg: RunConfig, run_dir: Path, config_yaml: str) -> pd.DataFram
         raise ConfigError(f"tradeoff.max_fpr must be a non-empty list of rates in [0, 1], got {bounds}")
     run = start_run(cfg, run_dir, config_yaml)
     trajectories, folds, oracle = run.trajectories, run.folds, run.oracle
-    windows = prepare_windows(run.features, trajectories, cfg.eval, feature_names=tuple(cfg.features.names),
-                              n_window=cfg.features.n_window)
+    windows = detector_windows(run)
     rows: list[dict[str, Any]] = []
     for bound in tqdm(bounds, desc="FPR bounds", unit="bound"):
         ecfg = dataclasses.replace(cfg.eval, max_fpr=bound)
         for name in cfg.detectors:
-            evaluation = evaluate_detector(name, make_detector(name, cfg), windows, trajectories, ecfg, folds=folds)
+            evaluation = evaluate_detector(name, make_detector(name, cfg), windows[name], trajectories, ecfg,
+                                           folds=folds)
             summary = evaluation.summary
             rows.append({"detector": name, "max_fpr": bound, "fpr": summary.fpr, "fnr": summary.fnr,
                          "mean_lead_time": summary.mean_lead_time, "training_lead_time": summary.training_lead_time,

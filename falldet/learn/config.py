@@ -1,7 +1,7 @@
 """The learning layer's settings: the evaluation, the features and each detector's, as the app's config nodes.
 
 :class:`EvalConfig` (``eval``), :class:`FeaturesConfig` (``features``, with the forward selection
-of ``features=sfs``), :class:`SVMConfig`, :class:`WardConfig`, :class:`ThresholdConfig` (the
+of ``features=sfs``), :class:`SVMConfig`, :class:`WardConfig`, :class:`ThresholdConfig`, :class:`CNNConfig` (the
 detectors' groups) and :class:`MulticlassConfig` (``multiclass``) are the Hydra structured
 configs of :class:`falldet.experiments.config.RunConfig`, defined here with what they configure.
 
@@ -161,6 +161,21 @@ class ThresholdConfig:
 
 
 @dataclass
+class CNNConfig:
+    """The ``cnn`` group: :class:`~falldet.learn.detectors.cnn.CNNDetector`'s network and training (docs/cnn.md)."""
+
+    n_conv: int = 2  # conv1d + ReLU layers
+    n_filters: int = 16  # filters per conv layer
+    kernel_size: int = 3  # samples per kernel
+    hidden: int = 16  # units of the dense layer after the global average pooling
+    n_epochs: int = 20
+    batch_size: int = 512
+    learning_rate: float = 3e-3  # Adam's step
+    alpha: float = 1e-4  # L2 penalty on the weights
+    class_weight: str | None = None  # None or "balanced"
+
+
+@dataclass
 class MulticlassConfig:
     """``+experiment=multiclass``: the fault-type identifier and the features of each model (Section IV)."""
 
@@ -172,6 +187,7 @@ class MulticlassConfig:
 
 
 __all__ = [
+    "CNNConfig",
     "EvalConfig",
     "FeatureSelection",
     "FeaturesConfig",

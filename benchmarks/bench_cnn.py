@@ -5,7 +5,9 @@ Hydra overrides appended, e.g. ``sensors=realistic variability=randomized``) fro
 directory, so the data set cache under ``outputs/datasets`` is reused when present; or, with
 ``--run-dir``, reads a finished run. Prints
 
-- the command's wall time against the 15 min budget (2 cores: ``parallel.n_jobs=2``, the default);
+- the command's wall time against the 15 min budget (2 cores: ``parallel.n_jobs=2``, the default), and
+  the CPU time of its process tree (user + system: on a machine shared with other jobs the wall
+  time overstates the cost; half the CPU time is what 2 idle cores would need at least);
 - each detector's fold means (FPR, FNR, lead time, its fraction of the oracle's, TLT) and
   evaluation wall time, then the stage table of ``timings.json``;
 - the CNN's online cost: the fold-1 model streamed through
@@ -29,6 +31,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import resource
 import sys
 import time
 from pathlib import Path
@@ -143,9 +146,13 @@ def main() -> None:
     if args.run_dir is not None:
         run_dir = args.run_dir
     else:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         run_dir, wall = run("both", [DETECTORS, *args.overrides])
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
         print(f"wall time {wall:.1f} s ({wall / 60:.1f} min), budget {BUDGET_S:.0f} s: "
-              f"{'ok' if wall <= BUDGET_S else 'OVER'}")
+              f"{'ok' if wall <= BUDGET_S else 'OVER'}; CPU time {cpu:.1f} s (process tree), "
+              f"{cpu / 2:.1f} s on 2 cores at best")
     print(f"run: {run_dir}")
     fmt = {"float_format": lambda v: f"{v:.3f}", "index": False}
     print(summary_table(run_dir).to_string(**fmt))

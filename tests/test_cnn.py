@@ -9,8 +9,6 @@ import pytest
 from sklearn.linear_model import Ridge
 from sklearn.utils.estimator_checks import check_param_validation, parametrize_with_checks
 
-from falldet.data.faults import DatasetConfig, FaultDraw
-from falldet.data.generate import draw_scenario, generate_dataset
 from falldet.data.store import read_dataset
 from falldet.errors import ConfigError
 from falldet.experiments.artifacts import load_model, save_model
@@ -24,8 +22,8 @@ from falldet.learn.evaluation import prepare_windows
 from falldet.learn.labels import window_labels
 from falldet.learn.metrics import declaration_index, faulty_from_decision
 from falldet.learn.signals import SignalSelector, raw_signals
-from falldet.schema import LOG_TRUE_STATE_COLUMNS, MEASURED_COLUMNS, Q_NAMES
-from falldet.sim.scenario import ScenarioConfig, simulate
+from falldet.schema import LOG_TRUE_STATE_COLUMNS, MEASURED_COLUMNS
+from falldet.sim.scenario import simulate
 from falldet.sim.sensors import SensorsConfig
 
 N_WINDOW = 10
@@ -77,7 +75,7 @@ def test_kernels_are_clipped_to_the_window():
 
 # --------------------------------------------------------------------------- fitting
 def toy_windows(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Noise windows of 3 channels; faulty (-1) ones have channel 0 ramping up by 3 to 6 sd over their last 4 samples (separable)."""
+    """Noise windows of 3 channels; faulty (-1) ones have channel 0 up by 3 to 6 sd over their last 4 samples."""
     rng = np.random.default_rng(seed)
     x = rng.normal(size=(n, N_WINDOW, 3))
     y = np.where(rng.random(n) < 0.3, -1, 1)
@@ -175,3 +173,96 @@ def test_signals_by_sensing():
     assert list(SignalSelector(["meas_hip", "meas_ankle"], "realistic")(row)) == [2.0, 0.0]
     with pytest.raises(ConfigError, match="not among"):
         SignalSelector(["foot_x"], "realistic")
+
+
+# --------------------------------------------------------------------------- online = offline, in the simulated loop
+PUSHES = ((750.0, True), (250.0, False))  # (N, falls?) abrupt pushes at 2.5 s
+
+
+def pushed(make_cfg, magnitude: float, sensing: str):
+    cfg = make_cfg(**{"fault.type": "abrupt", "fault.magnitude": magnitude, "fault.onset": 2.5,
+                      "prepush.magnitude": 100.0, "sim.t_final": 5.0})
+    cfg.sensors = SensorsConfig(kind=sensing, seed=[3, int(magnitude), 2])
+    return cfg
+
+
+def outcomes(trajectories: list) -> pd.DataFrame:
+    return pd.DataFrame({"trajectory_id": range(len(trajectories)), "fault_type": "abrupt", "onset": 2.5,
+                         "fell": [t.fell for t in trajectories], "t_fall": [t.t_fall for t in trajectories]})
+
+
+def signal_windows(trajectories: list, table: pd.DataFrame, sensing: str):
+    samples = pd.concat([t.samples.assign(trajectory_id=i) for i, t in enumerate(trajectories)], ignore_index=True)
+    signals = raw_signals(samples, sensing)
+    return prepare_windows(signals, table, ECFG, feature_names=tuple(signals.columns[2:]), n_window=N_WINDOW)
+
+
+@pytest.mark.parametrize("sensing", ["ideal", "realistic"])
+def test_block_runs_the_cnn_as_offline(make_cfg, robot, sensing):
+    """A CNN fitted on the raw-signal windows of two pushes (one falls) runs in the FallDetector block of a new
+    simulation of each: the block's inputs, decision values and declaration equal the offline chain's on the
+    logged samples of that same run (true states and forces, or with realistic sensing the measurements)."""
+    first = [simulate(pushed(make_cfg, m, sensing), robot) for m, _ in PUSHES]
+    table = outcomes(first)
+    assert list(table["fell"]) == [fell for _, fell in PUSHES]
+    windows = signal_windows(first, table, sensing)
+    assert windows.feature_names == (LOG_TRUE_STATE_COLUMNS if sensing == "ideal" else MEASURED_COLUMNS)
+    model = CNNDetector(N_WINDOW, n_epochs=30, batch_size=32, random_state=0).fit(
+        windows.X, window_labels(windows, table, 0.6))
+    for i, (magnitude, _) in enumerate(PUSHES):
+        cfg = pushed(make_cfg, magnitude, sensing)
+        block = signal_detector_block(model, windows.feature_names, N_WINDOW, period=cfg.sim.record_period,
+                                      t_start=first_sample_time(ECFG, "abrupt", 2.5), measured=sensing == "realistic")
+        traj = simulate(cfg, robot, detector=block)
+        record = traj.simulator.contexts["detector"].discrete
+        online = record.table()
+        offline = signal_windows([traj], outcomes([traj]), sensing)
+        n = len(offline) + N_WINDOW - 1
+        kept = np.r_[offline.X[0].reshape(N_WINDOW, -1), offline.X[1:, -len(offline.feature_names):]]
+        np.testing.assert_array_equal(online["t"][N_WINDOW - 1: n], offline.t_end)
+        np.testing.assert_array_equal(online["features"][:n], kept)
+        decision = model.decision_function(offline.X)
+        np.testing.assert_allclose(online["decision"][N_WINDOW - 1: n], decision, rtol=1e-10, atol=1e-10)
+        idx = declaration_index(faulty_from_decision(decision))
+        assert (idx >= 0) == PUSHES[i][1]  # the falling push is declared, the safe one is not
+        if idx >= 0:
+            assert record.t_declare == offline.t_end[idx] < traj.t_fall
+        else:
+            assert not online["declared"][:n].any()
+
+
+def test_signal_block_refuses_a_model_of_other_width(make_cfg):
+    X, y = toy_windows(200, 6)
+    model = CNNDetector(N_WINDOW, n_epochs=1, random_state=0).fit(X, y)  # 3 channels
+    with pytest.raises(ConfigError, match="fitted on 30 columns"):
+        signal_detector_block(model, LOG_TRUE_STATE_COLUMNS, N_WINDOW, period=0.03, t_start=2.0)
+
+
+# --------------------------------------------------------------------------- the both run
+def test_both_run_with_the_cnn_end_to_end(run_config, tmp_path):
+    """+experiment=both detectors=[threshold,cnn] on a tiny data set: the CNN reads the raw signals, is searched,
+    scored, saved and reloaded; the threshold baseline still reads its features, on the same windows' ends."""
+    cfg = run_config("+experiment=both", "dataset.n_per_fault=12", "dataset.chunk_size=12", "dataset.t_final=6.0",
+                     "eval.n_folds=2", "eval.val_fraction=0.4", "eval.tlt_step=0.5", "detectors=[threshold,cnn]",
+                     "cnn.n_epochs=3")
+    results = run_experiment(cfg, tmp_path / "run", "")
+    cnn, threshold = results["detectors"]["cnn"], results["detectors"]["threshold"]
+    assert cnn["config"]["features"] == list(LOG_TRUE_STATE_COLUMNS)
+    assert threshold["config"]["features"] == list(cfg.features.names)
+    assert results["cnn"]["n_epochs"] == 3 and len(cnn["folds"]) == 2
+    assert all(0.0 <= f["fpr"] <= 1.0 and 0.0 <= f["fnr"] <= 1.0 for f in cnn["folds"])
+    decisions = pd.read_parquet(tmp_path / "run" / "decisions.parquet")
+    by = {name: d.sort_values(["fold", "trajectory_id", "t_end"]) for name, d in decisions.groupby("detector")}
+    np.testing.assert_array_equal(by["cnn"]["t_end"], by["threshold"]["t_end"])  # same selection, same windows
+    trajectories, samples = read_dataset(results["dataset"])
+    trajectories = trajectories[trajectories["fault_type"].isin(["abrupt", "incipient"])]
+    windows = prepare_windows(raw_signals(samples, "ideal"), trajectories, cfg.eval,
+                              feature_names=LOG_TRUE_STATE_COLUMNS, n_window=N_WINDOW)
+    for fold in (1, 2):
+        path = tmp_path / "run" / "models" / f"cnn_fold{fold}.skops"
+        if not path.exists():
+            continue  # a fold whose TLT labels one class only has no model
+        model = load_model(path)
+        d = by["cnn"][by["cnn"]["fold"] == fold]
+        test = windows.for_trajectories(d["trajectory_id"].unique())
+        np.testing.assert_allclose(np.sort(model.decision_function(test.X)), np.sort(d["decision"]), rtol=1e-12)

@@ -11,8 +11,11 @@ import both) injects a fitted detector wrapped in
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 from typing import Any
+
+import numpy as np
 
 from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import OnlineDetector
@@ -21,7 +24,8 @@ from falldet.learn.features import SampleFeatures
 from falldet.learn.signals import SignalSelector
 from falldet.model import Robot
 from falldet.schema import Q_NAMES, FaultType
-from falldet.sim.detector import FallDetector
+from falldet.sim.detector import DetectorRecord, FallDetector
+from falldet.sim.framework import Context
 
 
 def first_sample_time(ecfg: EvalConfig, fault_type: str, onset: float) -> float:
@@ -51,9 +55,49 @@ def detector_block(model: Any, feature_names: Sequence[str], n_window: int, *, r
                         make_estimator=make_estimator if measured else None)
 
 
+class SignalFallDetector(FallDetector):
+    """The FallDetector block fed raw signals: ``select(row)`` of the plant's ``[state, contact_forces]`` (the order of
+    :data:`~falldet.schema.LOG_TRUE_STATE_COLUMNS`) or, ``measured``, of the Sensors block's measurements.
+
+    No features and no state estimator. It is a subclass here rather than a mode of
+    :class:`~falldet.sim.detector.FallDetector` because every file under ``falldet/sim`` is hashed
+    into the data set key (``data/generate.py`` ``SIMULATOR_SOURCES``): editing the block there
+    would orphan every cached data set. The ports are the parent's; only what is fed differs.
+    """
+
+    def __init__(self, select: SignalSelector, make_stream: Callable[[], OnlineDetector], *, period: float,
+                 t_start: float, measured: bool) -> None:
+        # The parent declares the measurements port when given an estimator factory; this one makes none.
+        super().__init__(select, make_stream, len(Q_NAMES), period=period, t_start=t_start,
+                         make_estimator=_no_estimator if measured else None)
+        self.select = select
+
+    def _sample(self, ctx: Context) -> None:
+        if ctx.time < self.t_start:  # the offline selection's rule, on the logger's sample times
+            return
+        if self.measured:
+            row = self.measurements_port.value(ctx)
+        else:
+            row = np.concatenate([self.state_port.value(ctx), self.forces_port.value(ctx)])
+        record: DetectorRecord = ctx.discrete
+        x = self.select(row)
+        declared = record.stream.update(x)
+        if declared and not math.isfinite(record.t_declare):
+            record.t_declare = ctx.time
+        record.t.append(ctx.time)
+        record.features.append(x)
+        record.decision.append(record.stream.last_decision)
+        record.declared.append(declared)
+
+
+def _no_estimator() -> None:
+    """The raw-signal block's 'estimator': none (the record's estimator stays None)."""
+    return None
+
+
 def signal_detector_block(model: Any, signal_names: Sequence[str], n_window: int, *, period: float, t_start: float,
-                          n_monitor: int = 1, measured: bool = False) -> FallDetector:
-    """A FallDetector running a raw-signal ``model`` (fitted on windows of ``n_window`` samples of ``signal_names``).
+                          n_monitor: int = 1, measured: bool = False) -> SignalFallDetector:
+    """A block running a raw-signal ``model`` (fitted on windows of ``n_window`` samples of ``signal_names``).
 
     The block reads the plant's state and contact forces, or with ``measured`` (``sensors=realistic``)
     the Sensors block's measurements, with no estimator: the columns the offline windows were made of.
@@ -65,6 +109,4 @@ def signal_detector_block(model: Any, signal_names: Sequence[str], n_window: int
     def make_stream() -> OnlineDetector:
         return OnlineDetector(model, n_window, len(names), n_monitor)
 
-    return FallDetector(select, make_stream, len(Q_NAMES), period=period, t_start=t_start,
-                        raw="measurements" if measured else "plant")
-
+    return SignalFallDetector(select, make_stream, period=period, t_start=t_start, measured=measured)

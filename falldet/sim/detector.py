@@ -15,11 +15,6 @@ at the logger's sample times, and records ``t``, the features, the decision valu
 the latched declaration. Outputs: ``decision`` (the last window's decision value, NaN
 before the first full window; <= 0 means faulty) and ``declared`` (1 once a fall is
 declared, latched).
-
-A raw-signal detector (the 1D CNN) takes ``raw="plant"`` or ``raw="measurements"``: the block
-then calls ``features(row)`` on the raw input row, ``[state, contact_forces]``
-(:data:`~falldet.schema.LOG_TRUE_STATE_COLUMNS`' order) or the Sensors block's measurements
-(:data:`~falldet.schema.MEASURED_COLUMNS`), with no estimator in between.
 """
 
 from __future__ import annotations
@@ -87,25 +82,21 @@ class FallDetector(System):
     odometry needs the whole history), the detector from ``t_start`` on.
     """
 
-    def __init__(self, features: FeatureFunction | Callable[[np.ndarray], np.ndarray],
-                 make_stream: Callable[[], StreamingDetector], nq: int,
+    def __init__(self, features: FeatureFunction, make_stream: Callable[[], StreamingDetector], nq: int,
                  period: float = 0.03, t_start: float = 0.0, name: str = "detector",
-                 make_estimator: Callable[[], StateEstimator] | None = None, raw: str | None = None) -> None:
+                 make_estimator: Callable[[], StateEstimator] | None = None) -> None:
         super().__init__(name)
         if not period > 0:
             raise ConfigError(f"sim.record_period must be > 0, got {period}")
         if t_start < 0:
             raise ConfigError(f"the detector's t_start must be >= 0, got {t_start}")
-        if raw not in (None, "plant", "measurements") or (raw is not None and make_estimator is not None):
-            raise ConfigError(f"raw must be None, 'plant' or 'measurements' (no estimator), got {raw!r}")
-        self.raw = raw
         self.features = features
         self.make_stream = make_stream
         self.nq = int(nq)
         self.period = float(period)
         self.t_start = float(t_start)
         self.make_estimator = make_estimator
-        self.measured = make_estimator is not None or raw == "measurements"
+        self.measured = make_estimator is not None
         if self.measured:
             self.measurements_port = self.declare_input_port("measurements", len(MEASURED_COLUMNS))
         else:
@@ -120,19 +111,8 @@ class FallDetector(System):
         estimator = self.make_estimator() if self.make_estimator is not None else None
         return DetectorRecord(stream=self.make_stream(), estimator=estimator)
 
-    def _raw_sample(self, ctx: Context) -> np.ndarray:
-        """The raw input row of a raw-signal detector (see the module doc)."""
-        if self.measured:
-            return self.measurements_port.value(ctx)
-        return np.concatenate([self.state_port.value(ctx), self.forces_port.value(ctx)])
-
     def _sample(self, ctx: Context) -> None:
         record: DetectorRecord = ctx.discrete
-        if self.raw is not None:
-            if ctx.time < self.t_start:
-                return
-            self._feed(ctx, record, self.features(self._raw_sample(ctx)))
-            return
         if record.estimator is not None:
             estimate = record.estimator.update(self.measurements_port.value(ctx))  # every sample: odometry
             if estimate is None:
@@ -145,10 +125,7 @@ class FallDetector(System):
             mode = int(self.mode_port.value(ctx)[0])
         if ctx.time < self.t_start:  # the offline selection's rule (t >= t_transient), on the same sample times
             return
-        self._feed(ctx, record, self.features(state, heel_z, toe_z, mode))
-
-    def _feed(self, ctx: Context, record: DetectorRecord, x: np.ndarray) -> None:
-        """One input sample to the stream, and what it said recorded."""
+        x = self.features(state, heel_z, toe_z, mode)
         declared = record.stream.update(x)
         if declared and not math.isfinite(record.t_declare):
             record.t_declare = ctx.time

@@ -33,6 +33,8 @@ from falldet.learn.windows import Windows
 
 #: Windows scored per forward pass (bounds the memory of the conv patches).
 SCORE_BLOCK = 8192
+#: Batches per epoch at least (``batch_size`` shrinks on small training sets, which would otherwise get few steps).
+MIN_BATCHES = 10
 
 _CONSTRAINTS: dict = {
     "n_window": [Interval(Integral, 1, None, closed="left"), None],
@@ -89,8 +91,9 @@ class _WindowCNN(BaseEstimator):
         rng = np.random.default_rng(check_random_state(self.random_state).randint(2**31))
         self.kernels_ = layer_kernels(self.n_window_, self.n_conv, self.kernel_size)
         self.coefs_, self.intercepts_ = init_params(rng, self.n_channels_, self.kernels_, self.n_filters, self.hidden)
+        self.batch_size_ = min(self.batch_size, -(-X.shape[0] // MIN_BATCHES))
         self.loss_curve_ = train((self.coefs_, self.intercepts_), self._scaled(X), target, weight, loss=self._loss,
-                                 alpha=self.alpha, n_epochs=self.n_epochs, batch_size=self.batch_size,
+                                 alpha=self.alpha, n_epochs=self.n_epochs, batch_size=self.batch_size_,
                                  learning_rate=self.learning_rate, rng=rng)
         self.n_iter_ = self.n_epochs
 
@@ -132,14 +135,15 @@ class CNNDetector(ClassifierMixin, _WindowCNN):
     hidden : int, default=16
         Units of the dense layer after the global average pooling.
     n_epochs, batch_size, learning_rate, alpha : default=20, 512, 3e-3, 1e-4
-        Adam's epochs, minibatch size and step; the L2 penalty on the weights.
-    class_weight : {"balanced"} or None, default=None
-        Weigh each class inversely to its frequency in the training windows.
+        Adam's epochs, minibatch size (at most: an epoch has at least :data:`MIN_BATCHES` batches,
+        ``batch_size_``) and step; the L2 penalty on the weights.
+    class_weight : {"balanced"}, dict or None, default=None
+        Weigh each class inversely to its frequency in the training windows, or by ``{label: weight}``.
     random_state : int, RandomState or None
         Seed of the initial weights and of the minibatch shuffles.
     """
 
-    _parameter_constraints: dict = _CONSTRAINTS | {"class_weight": [StrOptions({"balanced"}), None]}
+    _parameter_constraints: dict = _CONSTRAINTS | {"class_weight": [StrOptions({"balanced"}), dict, None]}
 
     def __init__(self, n_window: int | None = None, *, n_conv: int = 2, n_filters: int = 16, kernel_size: int = 3,
                  hidden: int = 16, n_epochs: int = 20, batch_size: int = 512, learning_rate: float = 3e-3,
@@ -159,6 +163,9 @@ class CNNDetector(ClassifierMixin, _WindowCNN):
         if self.class_weight == "balanced":
             n_safe = safe.sum()
             weight = np.where(safe, len(y) / (2.0 * n_safe), len(y) / (2.0 * (len(y) - n_safe)))
+        elif isinstance(self.class_weight, dict):
+            faulty_w, safe_w = (float(self.class_weight.get(c, 1.0)) for c in self.classes_)
+            weight = np.where(safe, safe_w, faulty_w)
         self._fit_network(X, target, weight)
         return self
 
@@ -168,6 +175,7 @@ class CNNDetector(ClassifierMixin, _WindowCNN):
 
     def predict(self, X) -> np.ndarray:
         """``classes_[1]`` (safe) where the decision is positive, else ``classes_[0]``."""
+        check_is_fitted(self)
         return self.classes_[(self.decision_function(X) > 0).astype(int)]
 
     def __sklearn_tags__(self):
@@ -203,6 +211,13 @@ class CNNRegressor(RegressorMixin, _WindowCNN):
         mean, scale = self.y_mean_, self.y_scale_
         return lambda z: z * scale + mean
 
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        # With n_window=None a row is a window of one channel, and global pooling over it is blind to which
+        # column holds what: the checks' tabular regression (one informative column) is not a time series.
+        tags.regressor_tags.poor_score = True
+        return tags
+
 
 def time_to_fall_target(windows: Windows, trajectories: pd.DataFrame, *, clip: float) -> tuple[np.ndarray, np.ndarray]:
     """``(rows, target)``: the windows of falling trajectories that end at or after the fault's onset, and their
@@ -215,4 +230,4 @@ def time_to_fall_target(windows: Windows, trajectories: pd.DataFrame, *, clip: f
     return rows, np.minimum(t_fall[rows] - windows.t_end[rows], clip)
 
 
-__all__ = ["SCORE_BLOCK", "CNNDetector", "CNNRegressor", "time_to_fall_target"]
+__all__ = ["MIN_BATCHES", "SCORE_BLOCK", "CNNDetector", "CNNRegressor", "time_to_fall_target"]

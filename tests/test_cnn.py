@@ -6,11 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from omegaconf import OmegaConf
 from sklearn.linear_model import Ridge
 from sklearn.utils.estimator_checks import check_param_validation, parametrize_with_checks
 
 from falldet.data.store import read_dataset
 from falldet.errors import ConfigError
+from falldet.experiments.animate import run_animate
 from falldet.experiments.artifacts import load_model, save_model
 from falldet.experiments.online import first_sample_time, signal_detector_block
 from falldet.experiments.pipeline import run_experiment
@@ -266,3 +268,14 @@ def test_both_run_with_the_cnn_end_to_end(run_config, tmp_path):
         d = by["cnn"][by["cnn"]["fold"] == fold]
         test = windows.for_trajectories(d["trajectory_id"].unique())
         np.testing.assert_allclose(np.sort(model.decision_function(test.X)), np.sort(d["decision"]), rtol=1e-12)
+    # +experiment=animate runs the saved CNN in the loop on a push (the run's own sensing), and refuses another.
+    (tmp_path / "run" / ".hydra").mkdir()
+    OmegaConf.save(OmegaConf.structured(cfg), tmp_path / "run" / ".hydra" / "config.yaml")
+    fold = min(int(p.stem[-1]) for p in (tmp_path / "run" / "models").glob("cnn_fold*.skops"))
+    show = ("+experiment=animate", f"animate.model={tmp_path / 'run'}", "animate.detector=cnn", f"animate.fold={fold}",
+            "viz.html=false", "fault.type=abrupt", "fault.magnitude=750", "fault.onset=2.5", "sim.t_final=4.0")
+    rec = run_animate(run_config(*show), tmp_path / "animate", "")
+    assert np.isfinite(rec.decision[rec.t >= 2.0 + (N_WINDOW - 1) * 0.03 - 1e-9]).all()
+    assert np.isnan(rec.decision[rec.t < 2.0]).all()
+    with pytest.raises(ConfigError, match="trained on sensors=ideal"):
+        run_animate(run_config(*show, "sensors=realistic"), tmp_path / "animate2", "")

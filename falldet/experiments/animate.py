@@ -28,8 +28,10 @@ from omegaconf import OmegaConf
 from falldet.data.faults import FaultDraw
 from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.config import RunConfig
-from falldet.experiments.online import detector_block, first_sample_time
+from falldet.experiments.online import detector_block, first_sample_time, signal_detector_block
+from falldet.experiments.registry import SIGNAL_DETECTORS
 from falldet.learn.config import EvalConfig
+from falldet.learn.signals import signal_columns
 from falldet.model import Robot
 from falldet.schema import Q_NAMES, FaultType
 from falldet.sim.scenario import ScenarioConfig, Trajectory, simulate
@@ -46,6 +48,7 @@ class SavedDetector:
     feature_names: tuple[str, ...]
     n_window: int
     eval: EvalConfig
+    raw: bool = False  # a raw-signal detector (the CNN): feature_names are its signals
 
 
 def load_saved_detector(cfg: RunConfig) -> SavedDetector:
@@ -65,8 +68,14 @@ def load_saved_detector(cfg: RunConfig) -> SavedDetector:
         raise ConfigError(f"animate.model={a.model}: no model {path.name} (animate.detector={a.detector}, "
                           f"animate.fold={a.fold}); saved: {saved or 'none'}")
     run = OmegaConf.load(run_config)
+    raw = str(a.detector) in SIGNAL_DETECTORS
     names, n_window = tuple(run.features.names), int(run.features.n_window)
-    if names != tuple(cfg.features.names) or n_window != cfg.features.n_window:
+    if raw:
+        if run.sensors.kind != cfg.sensors.kind:
+            raise ConfigError(f"animate.model={a.model}: {a.detector} was trained on sensors={run.sensors.kind} "
+                              f"signals, not sensors={cfg.sensors.kind}; set sensors={run.sensors.kind}")
+        names = signal_columns(run.sensors.kind)
+    elif names != tuple(cfg.features.names) or n_window != cfg.features.n_window:
         raise ConfigError(
             f"animate.model={a.model}: the model was trained on features {list(names)} with n_window={n_window}, "
             f"not features.names={list(cfg.features.names)} with features.n_window={cfg.features.n_window}; "
@@ -77,7 +86,7 @@ def load_saved_detector(cfg: RunConfig) -> SavedDetector:
     if width != n_window * len(names):
         raise ConfigError(f"animate.model={a.model}: {path.name} was fitted on {width} columns, not "
                           f"n_window * features = {n_window} * {len(names)}: trained on other features")
-    return SavedDetector(model, path, names, n_window, ecfg)
+    return SavedDetector(model, path, names, n_window, ecfg, raw)
 
 
 def scenario_to_show(cfg: RunConfig, config_yaml: str) -> tuple[ScenarioConfig, str]:
@@ -175,10 +184,11 @@ def run_animate(cfg: RunConfig, run_dir: Path, config_yaml: str) -> Recording:
     robot = scenario.robot.load()
     block = None
     if saved is not None:
-        block = detector_block(saved.model, saved.feature_names, saved.n_window, robot=robot,
-                               period=scenario.sim.record_period, n_monitor=saved.eval.n_monitor,
-                               t_start=first_sample_time(saved.eval, scenario.fault.type, scenario.fault.onset),
-                               measured=scenario.sensors.kind == "realistic")
+        common = {"period": scenario.sim.record_period, "n_monitor": saved.eval.n_monitor,
+                  "t_start": first_sample_time(saved.eval, scenario.fault.type, scenario.fault.onset),
+                  "measured": scenario.sensors.kind == "realistic"}
+        block = (signal_detector_block(saved.model, saved.feature_names, saved.n_window, **common) if saved.raw
+                 else detector_block(saved.model, saved.feature_names, saved.n_window, robot=robot, **common))
     plant_scenario, plant_robot, q0 = robot_to_show(cfg, scenario, robot)  # the detector keeps the nominal robot
     traj = simulate(plant_scenario, plant_robot, detector=block, q0=q0, controller_robot=robot)
     rec = recording(traj, title, traj.simulator.contexts["detector"].discrete if block is not None else None)

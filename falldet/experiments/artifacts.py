@@ -27,7 +27,8 @@ TRUSTED_MODEL_TYPES: frozenset[str] = frozenset(
     {"falldet.learn.detectors.svm.SVMDetector", "falldet.learn.detectors.ward.WardEffortDetector",
      "falldet.learn.detectors.threshold.ThresholdDetector",
      "falldet.learn.identifier.FaultTypeIdentifier",
-     "falldet.learn.ttf.TimeToFallRegressor", "sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor"}
+     "falldet.learn.ttf.TimeToFallRegressor", "sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor",
+     "falldet.learn.detectors.cnn.CNNDetector", "falldet.learn.detectors.cnn.CNNRegressor"}
 )
 
 

@@ -20,6 +20,7 @@ from enum import StrEnum
 from falldet.data.faults import DatasetConfig
 from falldet.data.variability import VariabilityConfig
 from falldet.learn.config import (
+    CNNConfig,
     EvalConfig,
     FeaturesConfig,
     MulticlassConfig,
@@ -39,6 +40,7 @@ class DetectorName(StrEnum):
 
     svm = "svm"
     ward = "ward"
+    cnn = "cnn"
 
 
 @dataclass
@@ -113,6 +115,7 @@ class RunConfig(ScenarioConfig):
     logs: LogsConfig = field(default_factory=LogsConfig)  # +experiment=logs
     mujoco: MujocoConfig = field(default_factory=MujocoConfig)  # +experiment=mujoco_logs|mujoco_calibrate
     ttf: TTFConfig = field(default_factory=TTFConfig)  # the time-to-fall regressor (eval.ttf=true)
+    cnn: CNNConfig = field(default_factory=CNNConfig)  # detectors=[..., cnn] (docs/cnn.md)
 
     def scenario(self) -> ScenarioConfig:
         """The scenario part alone: what each trajectory is simulated with."""

@@ -30,6 +30,7 @@ from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.config import RunConfig
 from falldet.experiments.online import detector_block, first_sample_time
 from falldet.learn.config import EvalConfig
+from falldet.learn.scaling import RobotScale
 from falldet.model import Robot
 from falldet.schema import Q_NAMES, FaultType
 from falldet.sim.scenario import ScenarioConfig, Trajectory, simulate
@@ -66,6 +67,10 @@ def load_saved_detector(cfg: RunConfig) -> SavedDetector:
                           f"animate.fold={a.fold}); saved: {saved or 'none'}")
     run = OmegaConf.load(run_config)
     names, n_window = tuple(run.features.names), int(run.features.n_window)
+    scaled = bool(run.features.get("dimensionless", False))
+    if scaled != cfg.features.dimensionless:
+        raise ConfigError(f"animate.model={a.model}: the model was trained with features.dimensionless={scaled}, "
+                          f"not {cfg.features.dimensionless}; set the same features.* as that run")
     if names != tuple(cfg.features.names) or n_window != cfg.features.n_window:
         raise ConfigError(
             f"animate.model={a.model}: the model was trained on features {list(names)} with n_window={n_window}, "
@@ -175,10 +180,12 @@ def run_animate(cfg: RunConfig, run_dir: Path, config_yaml: str) -> Recording:
     robot = scenario.robot.load()
     block = None
     if saved is not None:
+        scale = RobotScale.standing(robot, cfg.controller.q_ref) if cfg.features.dimensionless else None
         block = detector_block(saved.model, saved.feature_names, saved.n_window, robot=robot,
                                period=scenario.sim.record_period, n_monitor=saved.eval.n_monitor,
                                t_start=first_sample_time(saved.eval, scenario.fault.type, scenario.fault.onset),
-                               measured=scenario.sensors.kind == "realistic")
+                               measured=scenario.sensors.kind == "realistic",
+                               scale=scale)
     plant_scenario, plant_robot, q0 = robot_to_show(cfg, scenario, robot)  # the detector keeps the nominal robot
     traj = simulate(plant_scenario, plant_robot, detector=block, q0=q0, controller_robot=robot)
     rec = recording(traj, title, traj.simulator.contexts["detector"].discrete if block is not None else None)

@@ -3,7 +3,7 @@
 It assembles each layer's own dataclasses (the scenario's from :mod:`falldet.sim`, the data
 set's from :mod:`falldet.data`, the learning settings from :mod:`falldet.learn.config`, the
 view's from :mod:`falldet.viz`) and adds the experiment-only ones (which job, ``animate``,
-``tradeoff``, ``reduce``).
+``tradeoff``, ``reduce``, ``transfer``).
 
 The YAML files under conf/ pick values; these dataclasses fix the keys and types, so
 a mistyped override is an error rather than a silently ignored setting. Choices are
@@ -57,6 +57,22 @@ class ReduceConfig:
     output: str = ""  # directory for <source>.urdf; "": the checked-in urdf/reduced/
 
 
+class FeatureScaling(StrEnum):
+    """``transfer.scalings``: the features as they are, or each over its robot's scale (``features.dimensionless``)."""
+
+    raw = "raw"
+    dimensionless = "dimensionless"
+
+
+@dataclass
+class TransferConfig:
+    """``+experiment=transfer``: detectors trained on one packaged robot's data set, tested on another's."""
+
+    train_robot: str = "biped4"  # a robot of conf/robot/ whose push ranges are calibrated (conf/dataset/NAME.yaml)
+    test_robot: str = "talos"
+    scalings: list[FeatureScaling] = field(default_factory=lambda: [FeatureScaling.raw, FeatureScaling.dimensionless])
+
+
 @dataclass
 class RunConfig(ScenarioConfig):
     """The whole app config: the scenario, data set, learning settings, and which job to run."""
@@ -77,6 +93,7 @@ class RunConfig(ScenarioConfig):
     animate: AnimateConfig = field(default_factory=AnimateConfig)
     viz: VizConfig = field(default_factory=VizConfig)
     parallel: ParallelConfig = field(default_factory=ParallelConfig)  # every fan-out (falldet/parallel.py)
+    transfer: TransferConfig = field(default_factory=TransferConfig)
 
     def scenario(self) -> ScenarioConfig:
         """The scenario part alone: what each trajectory is simulated with."""
@@ -90,4 +107,13 @@ def register_configs() -> None:
     ConfigStore.instance().store(name="falldet_schema", node=RunConfig)
 
 
-__all__ = ["AnimateConfig", "DetectorName", "ReduceConfig", "RunConfig", "TradeoffConfig", "register_configs"]
+__all__ = [
+    "AnimateConfig",
+    "DetectorName",
+    "FeatureScaling",
+    "ReduceConfig",
+    "RunConfig",
+    "TradeoffConfig",
+    "TransferConfig",
+    "register_configs",
+]

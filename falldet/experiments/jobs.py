@@ -109,6 +109,17 @@ def job_reduce(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     print(f"{reduction.summary()}; written to {target.resolve()} and {robot_file.resolve()}")
 
 
+def job_transfer(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """Detectors trained on ``transfer.train_robot``'s data set, tested on ``transfer.test_robot``'s, beside the
+    test robot's in-domain figures; each robot's config composed from this run's command-line overrides."""
+    from hydra.core.hydra_config import HydraConfig
+
+    from falldet.experiments.transfer import run_transfer
+
+    overrides = list(HydraConfig.get().overrides.task) if HydraConfig.initialized() else []
+    run_transfer(cfg, run_dir, config_yaml, overrides)
+
+
 def run_job(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     """Run ``cfg.job`` inside the ``parallel.*`` back end, entered once for every fan-out of the job."""
     from falldet.parallel import parallel_backend
@@ -130,4 +141,5 @@ JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
     "animate": job_animate,
     "multiclass": job_multiclass,
     "reduce": job_reduce,
+    "transfer": job_transfer,
 }

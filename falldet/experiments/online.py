@@ -16,6 +16,7 @@ from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import OnlineDetector
 from falldet.learn.estimation import StreamingEstimator
 from falldet.learn.features import SampleFeatures
+from falldet.learn.scaling import RobotScale
 from falldet.model import Robot
 from falldet.schema import FaultType
 from falldet.sim.detector import FallDetector
@@ -29,8 +30,10 @@ def first_sample_time(ecfg: EvalConfig, fault_type: str, onset: float) -> float:
 
 
 def detector_block(model: Any, feature_names: Sequence[str], n_window: int, *, robot: Robot, period: float,
-                   t_start: float, n_monitor: int = 1, measured: bool = False) -> FallDetector:
-    """A FallDetector running ``model`` (fitted on windows of ``n_window`` samples of ``feature_names``).
+                   t_start: float, n_monitor: int = 1, measured: bool = False,
+                   scale: RobotScale | None = None) -> FallDetector:
+    """A FallDetector running ``model`` (fitted on windows of ``n_window`` samples of ``feature_names``; with
+    ``scale``, of dimensionless features).
 
     ``measured`` (``sensors=realistic``): the block reads the Sensors block's measurements
     through a :class:`StreamingEstimator`, as the offline features of such a run do.
@@ -44,5 +47,5 @@ def detector_block(model: Any, feature_names: Sequence[str], n_window: int, *, r
     def make_estimator() -> StreamingEstimator:
         return StreamingEstimator(robot)
 
-    return FallDetector(SampleFeatures(names, robot), make_stream, robot.model.nq, period=period, t_start=t_start,
-                        make_estimator=make_estimator if measured else None)
+    return FallDetector(SampleFeatures(names, robot, scale=scale), make_stream, robot.model.nq, period=period,
+                        t_start=t_start, make_estimator=make_estimator if measured else None)

@@ -45,6 +45,7 @@ from falldet.learn.bounds import beats, oracle_lead_times, oracle_summary
 from falldet.learn.estimation import estimate_states
 from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
 from falldet.learn.features import FEATURES_ALL, compute_features, feature_relevance
+from falldet.learn.scaling import RobotScale, dimensionless
 from falldet.learn.splits import FoldSplit, split_folds
 from falldet.schema import MEASURED_COLUMNS
 
@@ -90,8 +91,14 @@ def load_dataset(cfg: RunConfig, config_yaml: str) -> tuple[Path, pd.DataFrame, 
     return directory, trajectories, samples
 
 
+def robot_scale(cfg: RunConfig) -> RobotScale:
+    """The run's robot's scales (standing CoM height at ``controller.q_ref``, mass, gravity) of its nominal model."""
+    return RobotScale.standing(cfg.robot.load(), cfg.controller.q_ref)
+
+
 def sample_features(cfg: RunConfig, samples: pd.DataFrame, directory: Path) -> pd.DataFrame:
-    """The per-sample features; with ``sensors=realistic`` of the state estimate (measured columns only).
+    """The per-sample features; with ``sensors=realistic`` of the state estimate (measured columns only); with
+    ``features.dimensionless`` each over its robot's scale (:func:`robot_scale`).
 
     Labels and outcomes still come from the true trajectories table.
     """
@@ -102,7 +109,8 @@ def sample_features(cfg: RunConfig, samples: pd.DataFrame, directory: Path) -> p
             raise DatasetError(f"sensors=realistic computes the features from measured signals, but the data set "
                                f"{directory} has no measured columns {missing} (it was made with ideal sensors)")
         samples = estimate_states(samples, robot)
-    return compute_features(samples, robot)
+    features_df = compute_features(samples, robot)
+    return dimensionless(features_df, robot_scale(cfg)) if cfg.features.dimensionless else features_df
 
 
 @dataclass
@@ -310,6 +318,7 @@ __all__ = [
     "relevance_table",
     "results_dict",
     "results_notes",
+    "robot_scale",
     "run_experiment",
     "sample_features",
     "start_run",

@@ -131,6 +131,9 @@ class FeaturesConfig:
     names: list[str] = field(default_factory=paper_features)
     selection: FeatureSelection = FeatureSelection.none
     sfs: SFSConfig = field(default_factory=SFSConfig)
+    #: Divide every feature by its robot's scale of its unit (falldet/learn/scaling.py: lengths over the standing
+    #: CoM height, velocities over sqrt(g l), ...), so that robots of other sizes share units (+experiment=transfer).
+    dimensionless: bool = False
 
 
 @dataclass

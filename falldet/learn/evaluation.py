@@ -275,17 +275,10 @@ def _evaluate_fold(
         model = new_detector(make_detector).fit(train.X, y) if feasible else None
         search_s, n_fits, fit_s, score_s = 0.0, int(feasible), time.perf_counter() - start, 0.0
     tested = time.perf_counter()
-    test = windows.for_trajectories(split.test)
-    decision = model.decision_function(test.X) if model is not None else np.full(len(test), np.nan)
-    outcomes = trajectory_outcomes(test, faulty_from_decision(decision), trajectories, split.test,
-                                   n_monitor=cfg.n_monitor)
+    outcomes, decisions = _score_test(name, model, windows, trajectories, split, cfg.n_monitor)
     test_s = time.perf_counter() - tested
     timing = FoldTiming(fold=split.fold, search_s=search_s, n_fits=n_fits, fit_s=fit_s, score_s=score_s,
                         n_train_windows=len(train), test_s=test_s, total_s=time.perf_counter() - start)
-    decisions = pd.DataFrame(
-        {"detector": name, "fold": split.fold, "trajectory_id": test.trajectory_id, "t_end": test.t_end,
-         "decision": decision}
-    )
     return FoldResult(
         fold=split.fold,
         training_lead_time=tlt,
@@ -299,12 +292,67 @@ def _evaluate_fold(
     )
 
 
+def _score_test(name: str, model: Any, windows: Windows, trajectories: pd.DataFrame, split: FoldSplit,
+                n_monitor: int) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The outcomes of the fold's test trajectories and the decision value of each of their windows (``model``
+    None: NaN, never declared)."""
+    test = windows.for_trajectories(split.test)
+    decision = model.decision_function(test.X) if model is not None else np.full(len(test), np.nan)
+    outcomes = trajectory_outcomes(test, faulty_from_decision(decision), trajectories, split.test,
+                                   n_monitor=n_monitor)
+    decisions = pd.DataFrame(
+        {"detector": name, "fold": split.fold, "trajectory_id": test.trajectory_id, "t_end": test.t_end,
+         "decision": decision}
+    )
+    return outcomes, decisions
+
+
+def evaluate_transfer(
+    trained: Evaluation,
+    windows: Windows,
+    trajectories: pd.DataFrame,
+    folds: Sequence[FoldSplit],
+) -> Evaluation:
+    """Each fold's model of ``trained`` (fitted, TLT chosen, on another data set) scored on the test part of the
+    fold of the same number of ``folds``, the split of this data set.
+
+    Tested on the trajectories of this data set's own evaluation, fold by fold, so the rates and lead
+    times read beside its in-domain ones (same test sets, same oracle). The windows must have the
+    trained detector's features and length. Fold timings hold the test scoring only.
+    """
+    check_trajectories(trajectories)
+    if windows.feature_names != trained.feature_names or windows.n_window != trained.n_window:
+        raise ConfigError(f"the windows ({list(windows.feature_names)}, n_window={windows.n_window}) differ from "
+                          f"those {trained.detector} was trained on ({list(trained.feature_names)}, "
+                          f"n_window={trained.n_window})")
+    by_fold = {f.fold: f for f in trained.folds}
+    missing = [s.fold for s in folds if s.fold not in by_fold]
+    if missing:
+        raise ConfigError(f"{trained.detector} has no trained fold {missing} (trained on folds {sorted(by_fold)})")
+    results = []
+    for split in folds:
+        source, start = by_fold[split.fold], time.perf_counter()
+        outcomes, decisions = _score_test(trained.detector, source.model, windows, trajectories, split,
+                                          trained.config.n_monitor)
+        test_s = time.perf_counter() - start
+        timing = FoldTiming(fold=split.fold, search_s=0.0, n_fits=0, fit_s=0.0, score_s=0.0,
+                            n_train_windows=source.timing.n_train_windows, test_s=test_s, total_s=test_s)
+        results.append(FoldResult(fold=split.fold, training_lead_time=source.training_lead_time,
+                                  tlt_feasible=source.tlt_feasible, metrics=outcome_metrics(outcomes),
+                                  outcomes=outcomes.assign(detector=trained.detector, fold=split.fold),
+                                  decisions=decisions, search=None, model=source.model, timing=timing))
+    pred = pd.concat([r.outcomes for r in results], ignore_index=True)[list(PREDICTION_COLUMNS)]
+    return Evaluation(detector=trained.detector, folds=results, predictions=pred, summary=summarize(results, pred),
+                      config=trained.config, feature_names=trained.feature_names, n_window=trained.n_window)
+
+
 __all__ = [
     "Evaluation",
     "FoldResult",
     "FoldTiming",
     "Summary",
     "evaluate_detector",
+    "evaluate_transfer",
     "prepare_windows",
     "summarize",
 ]

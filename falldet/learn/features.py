@@ -20,6 +20,7 @@ import pandas as pd
 import pinocchio as pin
 
 from falldet.errors import DatasetError
+from falldet.learn.scaling import RobotScale, feature_scales
 from falldet.model import Robot, center_of_pressure
 from falldet.schema import Q_NAMES, V_NAMES, ContactMode
 
@@ -221,11 +222,13 @@ class SampleFeatures:
 
     Call it with the state ``[q, v]`` (12), the heel's and toe's vertical ground forces and
     the contact mode; it returns the features in the order of ``names``, equal to the
-    row :func:`compute_features` gives for the same sample. The robot's Pinocchio data
+    row :func:`compute_features` gives for the same sample (with ``scale``, the row of
+    :func:`~falldet.learn.scaling.dimensionless` of it). The robot's Pinocchio data
     is its work space (nothing carries over between calls).
     """
 
-    def __init__(self, names: Sequence[str], robot: Robot | None = None, *, min_load: float = 1e-6) -> None:
+    def __init__(self, names: Sequence[str], robot: Robot | None = None, *, min_load: float = 1e-6,
+                 scale: RobotScale | None = None) -> None:
         self.names = tuple(names)
         unknown = [n for n in self.names if n not in FEATURES_ALL]
         if unknown or not self.names:
@@ -233,13 +236,15 @@ class SampleFeatures:
         self.robot = robot if robot is not None else Robot.from_urdf()
         self.min_load = float(min_load)
         self._nq = len(Q_NAMES)
+        self._divisor = feature_scales(self.names, scale) if scale is not None else None
 
     def __call__(self, state: np.ndarray, f_heel_z: float, f_toe_z: float, mode: int) -> np.ndarray:
         q = state[None, : self._nq]
         v = state[None, self._nq :]
         columns = feature_columns(q, v, np.array([f_heel_z], dtype=float), np.array([f_toe_z], dtype=float),
                                   np.array([mode]), self.robot, min_load=self.min_load)
-        return np.array([columns[name][0] for name in self.names])
+        row = np.array([columns[name][0] for name in self.names])
+        return row / self._divisor if self._divisor is not None else row
 
 
 def lead_time_samples(features_df: pd.DataFrame, trajectories: pd.DataFrame) -> pd.DataFrame:

@@ -131,9 +131,8 @@ def compose_robot(name: str, overrides: list[str]) -> tuple[RunConfig, str]:
     return cfg, OmegaConf.to_yaml(composed)
 
 
-def load_robot(name: str, overrides: list[str], timings: Timings) -> RobotData:
-    """Compose the robot's config, load (or generate) its data set, its raw features, folds, oracle and scales."""
-    cfg, config_yaml = compose_robot(name, overrides)
+def load_robot(name: str, cfg: RunConfig, config_yaml: str, timings: Timings) -> RobotData:
+    """The robot's data set (loaded or generated), its raw features, folds, oracle and scales."""
     with timings.stage(f"dataset_{name}"):
         directory, trajectories, samples = load_dataset(cfg, config_yaml)
     with timings.stage(f"features_{name}"):
@@ -211,7 +210,8 @@ def run_transfer(cfg: RunConfig, run_dir: Path, config_yaml: str, overrides: lis
     timings = Timings()
     t = cfg.transfer
     overrides = [o for o in overrides if not o.startswith("hydra.")]
-    train, test = (load_robot(name, overrides, timings) for name in (t.train_robot, t.test_robot))
+    composed = {name: compose_robot(name, overrides) for name in (t.train_robot, t.test_robot)}  # both checked first
+    train, test = (load_robot(name, *composed[name], timings) for name in (t.train_robot, t.test_robot))
     scalings = [FeatureScaling(s) for s in t.scalings]
     results = {str(s): evaluate_pair(cfg, train, test, s, timings) for s in scalings}
     with timings.stage("write"):

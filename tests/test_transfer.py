@@ -23,12 +23,13 @@ from omegaconf import OmegaConf
 
 from falldet import CONF_DIR, DEFAULT_URDF
 from falldet.errors import ConfigError
-from falldet.experiments.transfer import compose_robot
+from falldet.experiments.registry import DETECTOR_CLASSES, DETECTORS
+from falldet.experiments.transfer import SCALE_INVARIANT, compose_robot
 from falldet.learn.config import EvalConfig
-from falldet.learn.detectors import SVMDetector
+from falldet.learn.detectors import SVMDetector, ThresholdDetector, WardEffortDetector
 from falldet.learn.evaluation import evaluate_detector, evaluate_transfer, prepare_windows
 from falldet.learn.features import FEATURES_ALL, SampleFeatures, compute_features
-from falldet.learn.scaling import FEATURE_UNITS, RobotScale, dimensionless
+from falldet.learn.scaling import FEATURE_UNITS, RobotScale, dimensionless, in_units_of
 from falldet.learn.splits import split_folds
 from falldet.model import Robot
 from falldet.schema import Q_NAMES, V_NAMES
@@ -163,6 +164,62 @@ def test_transfer_onto_its_own_data_is_the_in_domain_evaluation() -> None:
         evaluate_transfer(trained, narrow, other_trajectories, other_folds)
 
 
+def test_in_units_of_by_hand() -> None:
+    """A 0.81 m robot's features in the units of a 0.2025 m one (a quarter the length, 1/8 the mass)."""
+    table = pd.DataFrame({"trajectory_id": [1], "t": [2.0], "p_com_x": [0.405], "v_com_x": [2.7], "L_com": [109.35],
+                          "v_hip": [10 / 3], "hip": [0.3]})
+    big, small = RobotScale(0.81, 50.0, 9.0), RobotScale(0.2025, 6.25, 9.0)
+    out = in_units_of(table, big, small)
+    assert np.allclose(out[["p_com_x", "v_com_x", "L_com", "v_hip", "hip"]].to_numpy()[0],
+                       [0.405 / 4, 2.7 / 2, 109.35 / 8 / 4 / 2, 20 / 3, 0.3], rtol=1e-12)
+
+
+def detector_settings(name: str) -> dict:
+    return {"svm": {"C": 10.0}, "ward": {"n_window": 5}, "threshold": {"n_window": 5}}[name]
+
+
+@pytest.mark.parametrize("name", DETECTORS)
+def test_detectors_do_not_depend_on_a_features_units(name) -> None:
+    """Every detector of the registry, fitted on each feature times a positive constant, decides as before: what
+    lets a transfer run score dimensionless features with the raw-trained detectors (SCALE_INVARIANT)."""
+    assert name in SCALE_INVARIANT
+    cfg = EvalConfig(n_folds=2, training_lead_time=0.6)
+    features, trajectories = make_dataset(16, seed=5)
+    factors = np.array([0.37, 2.9, 1.0e3, 0.011])
+    scaled = features.assign(**{f: features[f] * c for f, c in zip(FEATURES, factors, strict=True)})
+    decisions = []
+    for table in (features, scaled):
+        windows = prepare_windows(table, trajectories, cfg, feature_names=FEATURES, n_window=5)
+        ev = evaluate_detector(name, DETECTOR_CLASSES[name](**detector_settings(name)), windows, trajectories, cfg)
+        decisions.append(ev.decisions["decision"].to_numpy())
+    assert np.array_equal(decisions[0] <= 0, decisions[1] <= 0)
+    assert (decisions[0] <= 0).any() and (decisions[0] > 0).any()
+
+
+def test_dimensionless_transfer_without_refitting_is_the_refitted_one() -> None:
+    """Fitting and testing on dimensionless features = the raw detector scoring the other robot in its units."""
+    cfg = EvalConfig(n_folds=2, tlt_step=0.15)
+    a_raw, a_trajectories = make_dataset(20, seed=6)
+    b_raw, b_trajectories = make_dataset(20, seed=7)
+    a_scale, b_scale = RobotScale(1.0, 75.0, 9.81), RobotScale(0.6, 30.0, 9.81)
+    folds = {k: split_folds(t, 2, val_fraction=cfg.val_fraction, seed=0)
+             for k, t in (("a", a_trajectories), ("b", b_trajectories))}
+
+    def windows(table, trajectories):
+        return prepare_windows(table, trajectories, cfg, feature_names=FEATURES, n_window=5)
+
+    for detector in (SVMDetector(C=10.0), WardEffortDetector(n_window=5), ThresholdDetector(n_window=5)):
+        refit = evaluate_detector("d", detector, windows(dimensionless(a_raw, a_scale), a_trajectories), a_trajectories,
+                                  cfg, folds=folds["a"])
+        moved = evaluate_transfer(refit, windows(dimensionless(b_raw, b_scale), b_trajectories), b_trajectories,
+                                  folds["b"])
+        raw = evaluate_detector("d", detector, windows(a_raw, a_trajectories), a_trajectories, cfg, folds=folds["a"])
+        shortcut = evaluate_transfer(raw, windows(in_units_of(b_raw, b_scale, a_scale), b_trajectories),
+                                     b_trajectories, folds["b"])
+        assert refit.summary == raw.summary  # in-domain: the same TLTs, rates and leads
+        pd.testing.assert_frame_equal(shortcut.predictions, moved.predictions)
+
+
 def test_each_robot_is_composed_with_its_own_files() -> None:
     """robot=icub's controller and push ranges, from its YAML files; the run's own overrides kept."""
     cfg, config_yaml = compose_robot("icub", ["+experiment=transfer", "dataset.n_per_fault=3"])
@@ -177,7 +234,7 @@ def test_each_robot_is_composed_with_its_own_files() -> None:
 
 
 # ----------------------------------------------------------------------------- the job
-TINY_TRANSFER = ("+experiment=transfer", "transfer.train_robot=biped4", "transfer.test_robot=icub",
+TINY_TRANSFER = ("+experiment=transfer", "transfer.train_robots=[biped4]", "transfer.test_robots=[icub]",
                  "dataset.n_per_fault=16", "dataset.chunk_size=16", "eval.n_folds=2", "eval.tlt_step=0.3",
                  "parallel.n_jobs=1")
 
@@ -206,11 +263,12 @@ def test_transfer_job_writes_its_outputs(transfer_run) -> None:
     run_dir, results = transfer_run["dir"], transfer_run["results"]
     for name in ("results.json", "results.md", "predictions.parquet", "feature_ranges.csv", "timings.json"):
         assert (run_dir / name).is_file(), name
-    assert results["train_robot"] == "biped4" and results["test_robot"] == "icub"
-    assert set(results["scalings"]) == {"raw", "dimensionless"}
-    assert set(results["scalings"]["raw"]) == {"svm", "ward", "threshold"}
+    assert [(p["train_robot"], p["test_robot"]) for p in results["pairs"]] == [("biped4", "icub")]
+    assert set(results["pairs"][0]["scalings"]) == {"raw", "dimensionless"}
+    assert set(results["pairs"][0]["scalings"]["raw"]) == {"svm", "ward", "threshold"}
+    assert set(results["robots"]) == {"biped4", "icub"}
     md = (run_dir / "results.md").read_text()
-    assert "# Transfer: biped4 -> icub" in md and "| raw | svm | **biped4** | icub |" in md
+    assert "# Transfer across robots" in md and "| biped4 -> icub | svm |" in md
     assert "biped4 -> icub" in transfer_run["stdout"]
 
 
@@ -226,39 +284,48 @@ def test_each_robot_simulates_its_own_ranges(transfer_run) -> None:
     assert icub["length"] < 0.6 < biped4["length"]
 
 
+def check_rates(rows: pd.DataFrame, entry: dict) -> None:
+    """Each fold's FPR and FNR of results.json recomputed from its predictions, and their fold means."""
+    folds = entry["folds"]
+    assert sorted(rows["fold"].unique()) == [f["fold"] for f in folds]
+    for fold in folds:
+        fpr, fnr = rates(rows[rows["fold"] == fold["fold"]])
+        assert fpr == pytest.approx(fold["fpr"], abs=1e-12)
+        assert fnr == pytest.approx(fold["fnr"], abs=1e-12)
+    assert entry["summary"]["fpr"] == pytest.approx(np.mean([f["fpr"] for f in folds]), abs=1e-12)
+    assert entry["summary"]["fnr"] == pytest.approx(np.mean([f["fnr"] for f in folds]), abs=1e-12)
+
+
 def test_rates_recomputed_from_predictions(transfer_run) -> None:
     predictions, results = transfer_run["predictions"], transfer_run["results"]
-    roles = {"train": ("biped4", "biped4"), "test": ("icub", "icub"), "transfer": ("biped4", "icub")}
-    for scaling, detectors in results["scalings"].items():
+
+    def rows(scaling: str, detector: str, trained: str, tested: str) -> pd.DataFrame:
+        p = predictions
+        return p[(p["scaling"] == scaling) & (p["detector"] == detector) & (p["trained_on"] == trained)
+                 & (p["tested_on"] == tested)]
+
+    for name, robot in results["robots"].items():
+        for detector, entry in robot["in_domain"].items():
+            check_rates(rows("raw", detector, name, name), entry)
+    pair = results["pairs"][0]
+    for scaling, detectors in pair["scalings"].items():
         for detector, entry in detectors.items():
-            for role, (trained, tested) in roles.items():
-                rows = predictions[(predictions["scaling"] == scaling) & (predictions["detector"] == detector)
-                                   & (predictions["trained_on"] == trained) & (predictions["tested_on"] == tested)]
-                folds = entry[role]["folds"]
-                assert sorted(rows["fold"].unique()) == [f["fold"] for f in folds]
-                for fold in folds:
-                    fpr, fnr = rates(rows[rows["fold"] == fold["fold"]])
-                    assert fpr == pytest.approx(fold["fpr"], abs=1e-12)
-                    assert fnr == pytest.approx(fold["fnr"], abs=1e-12)
-                summary = entry[role]["summary"]
-                assert summary["fpr"] == pytest.approx(np.mean([f["fpr"] for f in folds]), abs=1e-12)
-                assert summary["fnr"] == pytest.approx(np.mean([f["fnr"] for f in folds]), abs=1e-12)
+            moved = rows(scaling, detector, "biped4", "icub")
+            check_rates(moved, entry)
             # the transfer is tested on the very trajectories of the test robot's in-domain folds
-            on_b = predictions[(predictions["tested_on"] == "icub") & (predictions["detector"] == detector)
-                               & (predictions["scaling"] == scaling)]
-            by_source = {t: g.sort_values("trajectory_id")[["fold", "trajectory_id"]].to_numpy()
-                         for t, g in on_b.groupby("trained_on")}
-            assert np.array_equal(by_source["biped4"], by_source["icub"])
+            own = rows("raw", detector, "icub", "icub")
+            assert np.array_equal(moved.sort_values("trajectory_id")[["fold", "trajectory_id"]].to_numpy(),
+                                  own.sort_values("trajectory_id")[["fold", "trajectory_id"]].to_numpy())
 
 
 @pytest.mark.parametrize(("overrides", "message"), [
-    (("transfer.test_robot=biped4",), "both 'biped4': nothing to transfer"),
-    (("transfer.test_robot=hrp2",), "transfer.test_robot must be one of the packaged robots"),
+    (("transfer.test_robots=[biped4]",), "make no pair of distinct robots: nothing to transfer"),
+    (("transfer.test_robots=[hrp2]",), "transfer.test_robots must be a non-empty list of distinct packaged robots"),
     (("features.dimensionless=true",), "leave features.dimensionless false"),
     (("controller.kp=[1,2,3]",), "controller.kp=[1,2,3]: a transfer run takes each robot's"),
 ])
 def test_bad_transfer_settings_are_one_line(monkeypatch, capsys, tmp_path, overrides, message) -> None:
-    status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=transfer", "transfer.train_robot=biped4",
+    status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=transfer", "transfer.train_robots=[biped4]",
                               *overrides)
     assert status == 2
     assert err.count("\n") == 1 and message in err, err
@@ -266,6 +333,6 @@ def test_bad_transfer_settings_are_one_line(monkeypatch, capsys, tmp_path, overr
 
 @pytest.mark.skipif((CONF_DIR / "dataset" / "g1.yaml").is_file(), reason="G1 has calibrated ranges now")
 def test_a_robot_without_ranges_is_refused(monkeypatch, capsys, tmp_path) -> None:
-    status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=transfer", "transfer.test_robot=g1")
+    status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=transfer", "transfer.test_robots=[g1]")
     assert status == 2
     assert "robot 'g1' has no calibrated push ranges" in err and err.count("\n") == 1, err

@@ -66,10 +66,14 @@ class FeatureScaling(StrEnum):
 
 @dataclass
 class TransferConfig:
-    """``+experiment=transfer``: detectors trained on one packaged robot's data set, tested on another's."""
+    """``+experiment=transfer``: detectors trained on packaged robots' data sets, each tested on the others'.
 
-    train_robot: str = "biped4"  # a robot of conf/robot/ whose push ranges are calibrated (conf/dataset/NAME.yaml)
-    test_robot: str = "talos"
+    Every pair (train, test) of distinct robots of the two lists runs; each robot is evaluated in-domain once.
+    """
+
+    #: robots of conf/robot/ whose push ranges are calibrated (conf/dataset/NAME.yaml; biped4's are the default's)
+    train_robots: list[str] = field(default_factory=lambda: ["biped4"])
+    test_robots: list[str] = field(default_factory=lambda: ["talos"])
     scalings: list[FeatureScaling] = field(default_factory=lambda: [FeatureScaling.raw, FeatureScaling.dimensionless])
 
 

@@ -55,32 +55,43 @@ def _cell(value: Any, digits: int = 3) -> str:
     return "-" if value is None or not np.isfinite(value) else f"{value:.{digits}f}"
 
 
+def _rates(entry: dict[str, Any], fraction: bool = True) -> str:
+    """``FPR / FNR / lead (s)`` (and ``/ of the oracle``) of one evaluation entry."""
+    s = entry["summary"]
+    cells = [_cell(s["fpr"]), _cell(s["fnr"]), _cell(s["mean_lead_time"])]
+    return " / ".join(cells + ([_cell(entry["lead_fraction"], 2)] if fraction else []))
+
+
 def evaluation_rows(summary: dict[str, Any]) -> list[str]:
-    """The main table: per scaling and detector, B in-domain beside A -> B (and A in-domain on A's own data)."""
-    a, b = summary["train_robot"], summary["test_robot"]
-    lines = ["| features | detector | trained on | tested on | FPR | FNR | early | lead (s) | of the tested robot's "
-             "oracle | TLT (s) |", "|---|---|---|---|---|---|---|---|---|---|"]
-    for scaling, detectors in summary["scalings"].items():
-        for name, entry in detectors.items():
-            for role, (trained, tested) in (("test", (b, b)), ("transfer", (a, b)), ("train", (a, a))):
-                s, mark = entry[role]["summary"], "**" if role == "transfer" else ""
-                lines.append(f"| {scaling} | {name} | {mark}{trained}{mark} | {tested} | {_cell(s['fpr'])} | "
-                             f"{_cell(s['fnr'])} | {_cell(s['early_alarm_rate'])} | {_cell(s['mean_lead_time'])} | "
-                             f"{_cell(entry[role]['lead_fraction'], 2)} | {_cell(s['training_lead_time'], 2)} |")
+    """The main table: per pair and detector, the tested robot in-domain beside the transfer in each scaling."""
+    scalings = summary["scalings"]
+    lines = ["| train -> test | detector | test robot in-domain: FPR / FNR / lead (s) / of its oracle | "
+             + " | ".join(f"{s}: FPR / FNR / lead (s) / of the oracle" for s in scalings) + " |",
+             "|---|---|---|" + "---|" * len(scalings)]
+    for pair in summary["pairs"]:
+        a, b = pair["train_robot"], pair["test_robot"]
+        for name, own in summary["robots"][b]["in_domain"].items():
+            cells = [_rates(pair["scalings"][s][name]) for s in scalings]
+            lines.append(f"| {a} -> {b} | {name} | {_rates(own)} | " + " | ".join(cells) + " |")
     return lines
 
 
 def robot_rows(summary: dict[str, Any]) -> list[str]:
-    """Each robot's data and scales."""
+    """Each robot's data, scales and in-domain leads."""
+    detectors = list(next(iter(summary["robots"].values()))["in_domain"])
     lines = ["| robot | trajectories (fell) | fell abrupt / incipient | onset-to-fall median abrupt / incipient (s) | "
-             "length l (m) | mass (kg) | time sqrt(l/g) (s) | oracle (s) |", "|---|---|---|---|---|---|---|---|"]
+             "length l (m) | mass (kg) | time sqrt(l/g) (s) | oracle (s) | "
+             + " | ".join(f"{d} in-domain lead (s), TLT (s)" for d in detectors) + " |",
+             "|---|---|---|---|---|---|---|---|" + "---|" * len(detectors)]
     for name, r in summary["robots"].items():
         fell, fall = r["fell_fraction"], r["onset_to_fall_median"]
+        leads = [f"{_cell(e['summary']['mean_lead_time'])}, {_cell(e['summary']['training_lead_time'], 2)}"
+                 for e in r["in_domain"].values()]
         lines.append(f"| {name} | {r['n_trajectories']} ({r['n_fell']}) | "
                      f"{' / '.join(_cell(fell.get(k), 2) for k in ('abrupt', 'incipient'))} | "
                      f"{' / '.join(_cell(fall.get(k), 2) for k in ('abrupt', 'incipient'))} | "
                      f"{r['scale']['length']:.3f} | {r['scale']['mass']:.2f} | {r['scale']['time']:.3f} | "
-                     f"{_cell(r['oracle_lead_time'])} |")
+                     f"{_cell(r['oracle_lead_time'])} | " + " | ".join(leads) + " |")
     return lines
 
 
@@ -97,35 +108,36 @@ def range_rows(ranges: pd.DataFrame) -> list[str]:
 
 
 def rule_rows(summary: dict[str, Any]) -> list[str]:
-    """The threshold baseline's rule (feature and threshold on its change, fold median) per robot and scaling."""
-    lines = ["| features | trained on | feature (folds) | threshold on the change over the span (median) |",
-             "|---|---|---|---|"]
-    for scaling, detectors in summary["scalings"].items():
-        entry = detectors.get("threshold")
-        for role, robot in (("train", summary["train_robot"]), ("test", summary["test_robot"])):
-            rules = entry[role].get("rules", []) if entry else []
-            if rules:
-                features = pd.Series([r["feature"] for r in rules]).value_counts()
-                named = ", ".join(f"{f} ({n})" for f, n in features.items())
-                median = float(np.median([r["sign"] * r["threshold"] for r in rules]))
-                lines.append(f"| {scaling} | {robot} | {named} | {median:.4g} |")
+    """The threshold baseline's in-domain rule per robot: feature and threshold on its change (fold medians)."""
+    lines = ["| robot | feature (folds) | threshold on the change over the span, median: raw / dimensionless |",
+             "|---|---|---|"]
+    for name, r in summary["robots"].items():
+        rules = r["in_domain"].get("threshold", {}).get("rules", [])
+        if rules:
+            features = pd.Series([x["feature"] for x in rules]).value_counts()
+            named = ", ".join(f"{f} ({n})" for f, n in features.items())
+            raw = float(np.median([x["sign"] * x["threshold"] for x in rules]))
+            scaled = float(np.median([x["sign"] * x["threshold_dimensionless"] for x in rules]))
+            lines.append(f"| {name} | {named} | {raw:.4g} / {scaled:.4g} |")
     return lines if len(lines) > 2 else []
 
 
 def write_transfer_md(path: Path, summary: dict[str, Any], cfg: RunConfig, ranges: pd.DataFrame) -> Path:
     """results.md of a transfer run: the evaluations, the robots, the feature ranges, the threshold rules."""
-    a, b, e = summary["train_robot"], summary["test_robot"], cfg.eval
+    e = cfg.eval
+    pairs = ", ".join(f"{p['train_robot']} -> {p['test_robot']}" for p in summary["pairs"])
     notes = (
-        f"Detectors trained on **{a}**, tested on **{b}**: fault types {list(cfg.fault_types)}, {e.n_folds} folds. "
-        f"Fold k's model is fitted on {a}'s fold-k training part, its training lead time searched on {a}'s "
-        f"training + validation parts (bounds FPR <= {e.max_fpr}, FNR <= {e.max_fnr}), and scores {b}'s fold-k test "
-        f"part, the test sets of {b}'s own in-domain evaluation; fold means. `dimensionless`: each feature over its "
-        "robot's scale of its unit (lengths over the standing CoM height l, velocities over sqrt(g l), angular "
-        "rates times sqrt(l/g), angular momenta over m l sqrt(g l); falldet/learn/scaling.py)."
+        f"Detectors trained on one robot, tested on another ({pairs}): fault types {list(cfg.fault_types)}, "
+        f"{e.n_folds} folds. Fold k's model is fitted on the training robot's fold-k training part, its training "
+        f"lead time searched on its training + validation parts (bounds FPR <= {e.max_fpr}, FNR <= {e.max_fnr}), "
+        "and scores the test robot's fold-k test part, the test sets of the test robot's own in-domain evaluation; "
+        "fold means. `dimensionless`: each feature over its robot's scale of its unit (lengths over the standing CoM "
+        "height l, velocities over sqrt(g l), angular rates times sqrt(l/g), angular momenta over m l sqrt(g l); "
+        "falldet/learn/scaling.py); the detectors are invariant to each feature's units, so their in-domain figures "
+        "are the same with either scaling."
     )
-    text = [f"# Transfer: {a} -> {b}", "", notes, "", *evaluation_rows(summary), "",
-            f"Oracle on {b}: {summary['oracle']['mean_lead_time']:.3f} s.", "", "## Robots", "", *robot_rows(summary),
-            "", "## Feature ranges", "", *range_rows(ranges)]
+    text = ["# Transfer across robots", "", notes, "", *evaluation_rows(summary), "", "## Robots", "",
+            *robot_rows(summary), "", "## Feature ranges", "", *range_rows(ranges)]
     rules = rule_rows(summary)
     if rules:
         text += ["", "## The threshold baseline's rule", "", *rules]
@@ -134,5 +146,21 @@ def write_transfer_md(path: Path, summary: dict[str, Any], cfg: RunConfig, range
     return path
 
 
+def summary_lines(summary: dict[str, Any]) -> list[str]:
+    """One line per pair, scaling and detector: FPR, FNR, lead and its fraction of the oracle, beside in-domain."""
+    lines = [f"{'pair':<18}{'features':<14}{'detector':<10}{'FPR':>7}{'FNR':>7}{'lead (s)':>10}{'/oracle':>9}"
+             f"{'  in-domain lead':>17}"]
+    for pair in summary["pairs"]:
+        label = f"{pair['train_robot']} -> {pair['test_robot']}"
+        own = summary["robots"][pair["test_robot"]]["in_domain"]
+        for scaling, detectors in pair["scalings"].items():
+            for name, entry in detectors.items():
+                s = entry["summary"]
+                lines.append(f"{label:<18}{scaling:<14}{name:<10}{s['fpr']:>7.3f}{s['fnr']:>7.3f}"
+                             f"{_cell(s['mean_lead_time']):>10}{_cell(entry['lead_fraction'], 2):>9}"
+                             f"{_cell(own[name]['summary']['mean_lead_time']):>17}")
+    return lines
+
+
 __all__ = ["QUANTILES", "evaluation_rows", "feature_ranges", "range_rows", "robot_rows", "robot_summary",
-           "rule_rows", "write_transfer_md"]
+           "rule_rows", "summary_lines", "write_transfer_md"]

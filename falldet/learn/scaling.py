@@ -126,4 +126,15 @@ def dimensionless(features_df: pd.DataFrame, scale: RobotScale) -> pd.DataFrame:
     return out
 
 
-__all__ = ["FEATURE_UNITS", "UNIT_DIMENSIONS", "RobotScale", "dimensionless", "feature_scales"]
+def in_units_of(features_df: pd.DataFrame, scale: RobotScale, target: RobotScale) -> pd.DataFrame:
+    """A copy of a features table of the robot of ``scale`` with every feature in the units of the robot of
+    ``target``: its dimensionless value times the target's scale (what a similar robot of the target's size
+    would show)."""
+    names = [c for c in features_df.columns if c in FEATURE_UNITS]
+    out = features_df.copy()
+    ratio = feature_scales(names, target) / feature_scales(names, scale)
+    out[names] = features_df[names].to_numpy(dtype=float) * ratio
+    return out
+
+
+__all__ = ["FEATURE_UNITS", "UNIT_DIMENSIONS", "RobotScale", "dimensionless", "feature_scales", "in_units_of"]

@@ -34,6 +34,7 @@ from falldet.experiments.config import RunConfig
 from falldet.experiments.online import detector_block, first_sample_time, signal_detector_block
 from falldet.experiments.registry import SIGNAL_DETECTORS
 from falldet.learn.config import EvalConfig
+from falldet.learn.scaling import RobotScale
 from falldet.learn.signals import signal_columns
 from falldet.model import Robot
 from falldet.schema import Q_NAMES, FaultType
@@ -74,6 +75,10 @@ def load_saved_detector(cfg: RunConfig) -> SavedDetector:
     run = OmegaConf.load(run_config)
     raw = str(a.detector) in SIGNAL_DETECTORS
     names, n_window = tuple(run.features.names), int(run.features.n_window)
+    scaled = bool(run.features.get("dimensionless", False))
+    if scaled != cfg.features.dimensionless:
+        raise ConfigError(f"animate.model={a.model}: the model was trained with features.dimensionless={scaled}, "
+                          f"not {cfg.features.dimensionless}; set the same features.* as that run")
     if raw:
         if run.sensors.kind != cfg.sensors.kind:
             raise ConfigError(f"animate.model={a.model}: {a.detector} was trained on sensors={run.sensors.kind} "
@@ -198,13 +203,14 @@ def run_animate(cfg: RunConfig, run_dir: Path, config_yaml: str) -> Recording:
     robot = scenario.robot.load()
     block = None
     if saved is not None:
+        scale = RobotScale.standing(robot, cfg.controller.q_ref) if cfg.features.dimensionless else None
         common = {"period": scenario.sim.record_period, "n_monitor": saved.eval.n_monitor,
                   "t_start": first_sample_time(saved.eval, scenario.fault.type, scenario.fault.onset),
                   "measured": scenario.sensors.kind == "realistic"}
         # the time-to-fall regressor reads feature windows: a raw-signal detector's block has no countdown
         block = (signal_detector_block(saved.model, saved.feature_names, saved.n_window, **common) if saved.raw
                  else detector_block(saved.model, saved.feature_names, saved.n_window, robot=robot, ttf=saved.ttf,
-                                     **common))
+                                     scale=scale, **common))
     plant_scenario, plant_robot, q0 = robot_to_show(cfg, scenario, robot)  # the detector keeps the nominal robot
     traj = simulate(plant_scenario, plant_robot, detector=block, q0=q0, controller_robot=robot)
     rec = recording(traj, title, traj.simulator.contexts["detector"].discrete if block is not None else None)

@@ -3,7 +3,8 @@
 It assembles each layer's own dataclasses (the scenario's from :mod:`falldet.sim`, the data
 set's from :mod:`falldet.data`, the learning settings from :mod:`falldet.learn.config`, the
 view's from :mod:`falldet.viz`, the MuJoCo source's from :mod:`falldet.mujoco.config`) and adds the
-experiment-only ones (which job, ``animate``, ``tradeoff``, ``reduce``, ``detect``, ``logs``).
+experiment-only ones (which job, ``animate``, ``tradeoff``, ``reduce``, ``detect``, ``logs``,
+``transfer``).
 
 The YAML files under conf/ pick values; these dataclasses fix the keys and types, so
 a mistyped override is an error rather than a silently ignored setting. Choices are
@@ -68,6 +69,26 @@ class ReduceConfig:
     output: str = ""  # directory for <source>.urdf; "": the checked-in urdf/reduced/
 
 
+class FeatureScaling(StrEnum):
+    """``transfer.scalings``: the features as they are, or each over its robot's scale (``features.dimensionless``)."""
+
+    raw = "raw"
+    dimensionless = "dimensionless"
+
+
+@dataclass
+class TransferConfig:
+    """``+experiment=transfer``: detectors trained on packaged robots' data sets, each tested on the others'.
+
+    Every pair (train, test) of distinct robots of the two lists runs; each robot is evaluated in-domain once.
+    """
+
+    #: robots of conf/robot/ whose push ranges are calibrated (conf/dataset/NAME.yaml; biped4's are the default's)
+    train_robots: list[str] = field(default_factory=lambda: ["biped4"])
+    test_robots: list[str] = field(default_factory=lambda: ["talos"])
+    scalings: list[FeatureScaling] = field(default_factory=lambda: [FeatureScaling.raw, FeatureScaling.dimensionless])
+
+
 @dataclass
 class DetectConfig:
     """``+experiment=detect``: a saved detector on logs (docs/logs.md)."""
@@ -116,6 +137,7 @@ class RunConfig(ScenarioConfig):
     mujoco: MujocoConfig = field(default_factory=MujocoConfig)  # +experiment=mujoco_logs|mujoco_calibrate
     ttf: TTFConfig = field(default_factory=TTFConfig)  # the time-to-fall regressor (eval.ttf=true)
     cnn: CNNConfig = field(default_factory=CNNConfig)  # detectors=[..., cnn] (docs/cnn.md)
+    transfer: TransferConfig = field(default_factory=TransferConfig)
 
     def scenario(self) -> ScenarioConfig:
         """The scenario part alone: what each trajectory is simulated with."""
@@ -133,9 +155,11 @@ __all__ = [
     "AnimateConfig",
     "DetectConfig",
     "DetectorName",
+    "FeatureScaling",
     "LogsConfig",
     "ReduceConfig",
     "RunConfig",
     "TradeoffConfig",
+    "TransferConfig",
     "register_configs",
 ]

@@ -122,6 +122,8 @@ def job_logs(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     from falldet.experiments.export_logs import run_export_logs
 
     run_export_logs(cfg, run_dir, config_yaml)
+
+
 def job_mujoco_logs(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     """The data set's draws simulated in MuJoCo, written as a log folder ``logs/`` in the run directory."""
     from falldet.mujoco.logs import generate_logs
@@ -160,6 +162,17 @@ def job_mujoco_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> Non
     print(f"written to {target.resolve()} ({wall:.0f} s)")
 
 
+def job_transfer(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """Detectors trained on ``transfer.train_robot``'s data set, tested on ``transfer.test_robot``'s, beside the
+    test robot's in-domain figures; each robot's config composed from this run's command-line overrides."""
+    from hydra.core.hydra_config import HydraConfig
+
+    from falldet.experiments.transfer import run_transfer
+
+    overrides = list(HydraConfig.get().overrides.task) if HydraConfig.initialized() else []
+    run_transfer(cfg, run_dir, config_yaml, overrides)
+
+
 def run_job(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     """Run ``cfg.job`` inside the ``parallel.*`` back end, entered once for every fan-out of the job."""
     from falldet.parallel import parallel_backend
@@ -185,4 +198,5 @@ JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
     "logs": job_logs,
     "mujoco_logs": job_mujoco_logs,
     "mujoco_calibrate": job_mujoco_calibrate,
+    "transfer": job_transfer,
 }

@@ -239,7 +239,9 @@ class BipedPlant(System):
         dyn = ctx.scratch.dyn
         again = current.event is not None and current.event[:2] == (ctx.time, name)
         before = current.event[2] if again else current.without_event()
-        impacted = not again and self.contact.touch_down(dyn, before, q, v)
+        # a point touching down, or a foot sliding into Painlevé's paradox (falldet.sim.painleve): an impact
+        impacted = not again and (self.contact.touch_down(dyn, before, q, v)
+                                  or self.contact.tangential_impact(dyn, before, q, v))
         tau = self._joint_torques(ctx, self.tau_port.value(ctx), q, v)
         chosen = self.contact.select_mode(dyn, before, q, v, tau, self.f_ext_port.value(ctx), name)
         chosen.event = (ctx.time, name, before)

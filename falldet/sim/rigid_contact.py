@@ -4,7 +4,9 @@
 solves a mode's accelerations and ground reactions (a sticking mode by Pinocchio's ``forwardDynamics``,
 a sliding one by an LU solve of its KKT system), gives the witnesses of its switches, and picks the
 consistent mode and the plastic impact at an event. The foot's terms come from
-:class:`~falldet.sim.foot.FootDynamics`.
+:class:`~falldet.sim.foot.FootDynamics`. Painlevé's paradox (a sliding mode whose normal response
+is not positive) is resolved by the rules of :mod:`falldet.sim.painleve`: such a sliding mode is
+never chosen, and a foot sliding into it stops by a tangential impact.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from scipy.linalg import lapack
 from falldet.errors import SimulationError
 from falldet.schema import CONTACT_FORCE_COLUMNS, ContactMode
 from falldet.sim.foot import HEEL, TOE, FootDynamics
+from falldet.sim.painleve import PAINLEVE, normal_response, response_margin
 
 __all__ = ["FRICTION_LIMIT", "RIGID_WITNESSES", "SLIP_STOP", "TOUCHDOWN", "UNLOAD", "RigidContact", "RigidMode"]
 
@@ -26,8 +29,9 @@ UNLOAD = ("heel_unload", "toe_unload")  # a held point's normal force falls to z
 TOUCHDOWN = ("heel_touchdown", "toe_touchdown")  # a lifted point reaches the ground
 FRICTION_LIMIT = "friction_limit"  # the tangential force of a sticking foot reaches the cone
 SLIP_STOP = "slip_stop"  # a sliding point stops
-#: The rigid contact's witnesses, in the order of :meth:`RigidContact.witness_values`.
-RIGID_WITNESSES = (*UNLOAD, *TOUCHDOWN, FRICTION_LIMIT, SLIP_STOP)
+#: The rigid contact's witnesses, in the order of :meth:`RigidContact.witness_values` (PAINLEVE: a sliding
+#: mode's normal response reaches zero, :mod:`falldet.sim.painleve`).
+RIGID_WITNESSES = (*UNLOAD, *TOUCHDOWN, FRICTION_LIMIT, SLIP_STOP, PAINLEVE)
 
 
 class RigidMode:
@@ -166,7 +170,29 @@ class RigidContact:
                 out[4] = self.friction * (forces[1] + forces[3]) - abs(forces[0] + forces[2])
             else:
                 out[5] = mode.slip * fd.vel[mode.tangent_rows[0]]
+                out[6] = self.normal_margin(fd, mode)
         return out
+
+    def normal_margin(self, fd: FootDynamics, mode: RigidMode) -> float:
+        """A sliding mode's normal-response margin (1/kg): positive while its forces are unique and consistent."""
+        return response_margin(normal_response(fd.M, fd.Jc, mode.normal_rows, mode.tangent_rows, self.friction,
+                                               mode.slip))
+
+    def tangential_impact(self, fd: FootDynamics, mode: RigidMode, q: np.ndarray, v: np.ndarray) -> bool:
+        """Impact without collision (v in place) when ``mode`` slides with a non-positive normal response.
+
+        ``mode`` is the mode before the event. The sliding points stop by :meth:`impact`'s sticking
+        impulse, compressive and inside the friction cone there (:mod:`falldet.sim.painleve`). True if
+        v changed; False when the mode is not sliding, its normal response is positive, or it is at rest.
+        """
+        if mode.slip == 0:
+            return False
+        fd.update(q, v)
+        if self.normal_margin(fd, mode) > 0.0 or abs(fd.vel[mode.tangent_rows[0]]) <= self.velocity_tol:
+            return False
+        self.impact(fd, self.touching(fd), v)
+        fd.update(q, v)
+        return True
 
     def impact(self, fd: FootDynamics, touching: tuple[bool, bool], v: np.ndarray) -> RigidMode:
         """Plastic impact of the touching points (v changed in place); returns the impact's mode.
@@ -307,7 +333,8 @@ class RigidContact:
                     touching: tuple[bool, bool]) -> bool:
         """A mode is consistent when its held points push on the ground, a touching point it lets go does not
         accelerate into the ground (unless it is clearly rising), a sticking foot is at rest with its force in the
-        friction cone, and a sliding foot slides (or starts to) the way its friction opposes."""
+        friction cone, and a sliding foot slides (or starts to) the way its friction opposes, with a positive normal
+        response (:mod:`falldet.sim.painleve`)."""
         eps, accel_tol, velocity_tol = 1e-9, self.accel_tol, self.velocity_tol
         for point, on in ((HEEL, mode.heel_on), (TOE, mode.toe_on)):
             if on and forces[2 * point + 1] < -eps:
@@ -323,7 +350,9 @@ class RigidContact:
             return (abs(fd.vel[row]) <= velocity_tol
                     and abs(forces[0] + forces[2]) <= self.friction * (forces[1] + forces[3]) + eps)
         accel_x = fd.Jc[row] @ qdd + fd.drift[row]
-        return mode.slip * fd.vel[row] > velocity_tol or mode.slip * accel_x >= -accel_tol
+        if not (mode.slip * fd.vel[row] > velocity_tol or mode.slip * accel_x >= -accel_tol):
+            return False
+        return self.normal_margin(fd, mode) > 0.0  # else Painlevé's paradox: no unique consistent sliding
 
 
 def _subsets(touching: tuple[bool, bool]) -> list[tuple[bool, bool]]:

@@ -4,14 +4,25 @@ For each fault type the fall threshold and the heel/toe-lift threshold are found
 bisection at several onsets and pre-push magnitudes. With a uniform magnitude range
 [a, b], half the trajectories fall when the fall threshold F sits mid-range, and half of
 the safe ones lift when the lift threshold L sits mid-way in [a, F]; so
-a = 2 L - F and b = 2 F - a. The pre-push range is chosen to cause no fall (and no
-lift) on its own: its maximum is a fraction of the abrupt lift threshold.
+a = 2 L - F and b = 2 F - a (L and F the medians over the cases). The pre-push range is
+chosen to cause no fall (and no lift) on its own: its maximum is a fraction of the abrupt
+lift threshold.
+
+Resolution: a threshold off by d moves the fall fraction by d / (b - a), and b - a = 4 (F - L).
+The bisections stop at 1 % of the search bound over 10 (5 N abrupt, 0.5 N incipient), enough
+where the range is wide (biped4, Talos: 570 and 325 N abrupt); where it is narrow (Romeo's 12 N,
+whose lift and fall thresholds are 2 % apart) a 5 N step puts the fall fraction anywhere in
+0.1-0.9. So the bisections of a fault type are run again, finer, until their tolerance is at most
+:data:`RESOLUTION` of the range they give (the fall bisection's midpoints are the same dyadic
+sequence, so a finer run refines the coarse one's bracket), and the range is rounded to a 200th of
+its width. Where the coarse tolerance is fine enough already nothing is run again.
 """
 
 from __future__ import annotations
 
 import copy
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,6 +35,10 @@ from falldet.parallel import run_jobs
 from falldet.sim.scenario import ScenarioConfig, simulate
 
 PAPER_RANGES = {"abrupt": 320.0, "incipient": 46.0, "prepush": 159.0}
+#: The bisections' tolerance as a fraction of the range they give (the fall fraction within 0.5 +- 0.025 by it).
+RESOLUTION = 1 / 40
+#: How many times a fault type's bisections are refined, at most (each round shrinks the tolerance to fit).
+MAX_REFINEMENTS = 3
 
 
 @dataclass
@@ -79,23 +94,49 @@ def calibrate(scenario: ScenarioConfig, dataset: DatasetConfig, *, prepush_fract
     abrupt_lift_at_rest = thresholds_at(scenario, "abrupt", 0.5, 0.0, dataset.abrupt.duration,
                                         upper["abrupt"], upper["abrupt"] * 1e-3).lift
     prepush_max = prepush_fraction * abrupt_lift_at_rest
-    jobs = []
+    cases = []  # (fault type, onset, pre-push, duration)
     for kind in ("abrupt", "incipient"):
         ranges = getattr(dataset, kind)
         onsets = np.linspace(ranges.onset[0], ranges.onset[1], 3)
-        for onset, prepush in itertools.product(onsets, (0.0, prepush_max)):
-            jobs.append(delayed(thresholds_at)(scenario, kind, float(onset), prepush, ranges.duration,
-                                               upper[kind], tol_fraction * upper[kind] / 10))
-    measured: list[Thresholds] = list(run_jobs(jobs))
+        cases += [(kind, float(onset), prepush, ranges.duration)
+                  for onset, prepush in itertools.product(onsets, (0.0, prepush_max))]
+    tolerance = {kind: tol_fraction * upper[kind] / 10 for kind in upper}
+    measured = _measure(scenario, cases, upper, tolerance)
+    for _ in range(MAX_REFINEMENTS):  # finer where the range is narrow for the tolerance (module docstring)
+        coarse = {kind for kind in upper if tolerance[kind] > RESOLUTION * _width(measured, kind)}
+        if not coarse:
+            break
+        tolerance.update({kind: max(RESOLUTION * _width(measured, kind), upper[kind] * 1e-7) for kind in coarse})
+        refined = iter(_measure(scenario, [c for c in cases if c[0] in coarse], upper, tolerance))
+        measured = [next(refined) if m.fault_type in coarse else m for m in measured]
     proposal = copy.deepcopy(dataset)
     proposal.prepush_magnitude = [0.0, round(prepush_max, 1)]
     for kind in ("abrupt", "incipient"):
-        rows = [m for m in measured if m.fault_type == kind]
-        fall = float(np.median([m.fall for m in rows]))
-        lift = float(np.median([m.lift for m in rows]))
-        low = max(0.0, 2 * lift - fall)
-        getattr(proposal, kind).magnitude = [round(low, 1), round(2 * fall - low, 1)]
+        low, high = _range(measured, kind)
+        digits = max(1, math.ceil(-math.log10(max(high - low, 1e-9) / 200)))
+        getattr(proposal, kind).magnitude = [round(low, digits), round(high, digits)]
     return proposal, measured
+
+
+def _measure(scenario: ScenarioConfig, cases: list[tuple[str, float, float, float]], upper: dict[str, float],
+             tolerance: dict[str, float]) -> list[Thresholds]:
+    """The thresholds of each case (fault type, onset, pre-push, duration), in their order, in parallel."""
+    return list(run_jobs([delayed(thresholds_at)(scenario, kind, onset, prepush, duration, upper[kind],
+                                                 tolerance[kind]) for kind, onset, prepush, duration in cases]))
+
+
+def _range(measured: list[Thresholds], kind: str) -> tuple[float, float]:
+    """The rule's magnitude range [a, b] of a fault type from the medians of its thresholds (module docstring)."""
+    rows = [m for m in measured if m.fault_type == kind]
+    fall = float(np.median([m.fall for m in rows]))
+    lift = float(np.median([m.lift for m in rows]))
+    low = max(0.0, 2 * lift - fall)
+    return low, 2 * fall - low
+
+
+def _width(measured: list[Thresholds], kind: str) -> float:
+    low, high = _range(measured, kind)
+    return high - low
 
 
 def calibration_yaml(proposal: DatasetConfig, measured: list[Thresholds]) -> str:

@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from test_contact_events import handle
 
 from falldet import packaged_urdf
 from falldet.model import LWA, Robot
@@ -21,6 +20,7 @@ from falldet.sim.painleve import PAINLEVE
 from falldet.sim.plant import BipedPlant
 from falldet.sim.rigid_contact import FRICTION_LIMIT, RigidContact, RigidMode
 from falldet.sim.scenario import simulate
+from falldet.sim.simulator import MAX_HANDLER_CALLS
 
 MU = 0.8
 #: G1 at t = 2.8967265 s of `+experiment=simulate robot=g1 fault.type=incipient fault.magnitude=125 fault.onset=2.5`
@@ -35,6 +35,14 @@ F_JAM = np.array([125.0, 0.0])
 @pytest.fixture(scope="module")
 def g1() -> Robot:
     return Robot.from_urdf(packaged_urdf("g1"))
+
+
+def handle(plant: BipedPlant, ctx, name: str) -> None:
+    """Run the plant's rigid-contact witness handler as the simulator does, until it settles."""
+    for _ in range(MAX_HANDLER_CALLS):
+        if not plant.witnesses[0].handler(ctx, name):
+            return
+    raise AssertionError(f"the handler of {name} did not settle in {MAX_HANDLER_CALLS} calls")
 
 
 def toe_rows(robot: Robot, q: np.ndarray) -> np.ndarray:

@@ -1,4 +1,6 @@
 # @package _global_
+defaults:
+  - override /dataset: g1  # its push ranges, conf/dataset/g1.yaml
 # robot=g1: urdf/reduced/g1.urdf (33.34 kg). Written by `python -m falldet.run +experiment=reduce reduce.source=g1`
 # (falldet/experiments/robot_config.py); do not edit by hand: rerun it.
 # q_ref 0: the URDF's q = 0 is its standing posture. kp, kd, d_com, k_foot, d_foot: biped4's tuned

@@ -1,8 +1,10 @@
 """The packaged robots through the ``robot`` config group: each reduced humanoid's file is what the reduce job
-writes, and each stands undisturbed for 10 s on both grounds with its own gains."""
+writes, each stands undisturbed for 10 s on both grounds with its own gains, and each lifts its heel between its
+calibrated lift and fall thresholds and falls above them, on both grounds."""
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -51,6 +53,38 @@ def test_each_robot_stands_ten_seconds(compose_config, name: str, contact: Conta
     assert not trajectory.fell and trajectory.samples["t"].iloc[-1] == pytest.approx(10.0, abs=0.03)
     deviation = np.abs(trajectory.samples[list(JOINT_NAMES)].to_numpy() - np.asarray(cfg.controller.q_ref)).max()
     assert deviation < STANDING_TOLERANCE[contact]
+
+
+def calibrated_thresholds(name: str) -> tuple[float, float]:
+    """The abrupt lift and fall thresholds (N) that ``+experiment=calibrate robot=NAME`` measured at onset 3 s
+    without pre-push, read from the comments of the robot's checked-in ranges (conf/dataset/NAME.yaml)."""
+    path = CONF_DIR / "dataset" / ("calibrated.yaml" if name == "biped4" else f"{name}.yaml")
+    found = re.search(r"^#\s+abrupt\s+3\.00 s\s+0\.0 ->\s+(\S+)\s+(\S+)$", path.read_text(), re.MULTILINE)
+    assert found, f"{path}: no abrupt 3.00 s 0.0 line"
+    return float(found[1]), float(found[2])
+
+
+@pytest.mark.parametrize("contact", list(ContactModel))
+@pytest.mark.parametrize("name", packaged_robots())
+def test_each_robot_lifts_its_heel_and_falls_at_its_thresholds(compose_config, name: str,
+                                                                contact: ContactModel) -> None:
+    """An abrupt push at 3 s a quarter of the way from the lift to the fall threshold lifts the heel, and on the rigid
+    ground, where the thresholds were bisected, without a fall; one half the gap above the fall threshold fells
+    the robot. The compliant ground's thresholds are within 11 % of the rigid ones (bisected, lift / fall:
+    biped4 +4 / 0 %, Talos -6 / -11 %, iCub -5 / -5 %, Romeo -3 / -3 %, G1 -2 / -4 %), closer than Romeo's gap
+    allows one push that lifts without a fall on both grounds, so there the lift push need not stay standing."""
+    lift, fall = calibrated_thresholds(name)
+    outcomes = []
+    for magnitude in (lift + 0.25 * (fall - lift), fall + 0.5 * (fall - lift)):
+        cfg = OmegaConf.to_object(compose_config(f"robot={name}", f"plant.contact={contact}", "fault.type=abrupt",
+                                                 "fault.onset=3.0", "prepush.magnitude=0", "sim.t_final=8"))
+        cfg = replace(cfg, fault=replace(cfg.fault, magnitude=magnitude))
+        trajectory = simulate(cfg.scenario())
+        outcomes.append((trajectory.heel_lift, trajectory.fell))
+    (lifted, fell_at_lift), (_, fell_at_fall) = outcomes
+    assert lifted and fell_at_fall
+    if contact == ContactModel.rigid:
+        assert not fell_at_lift
 
 
 def test_data_set_keys_name_the_robot(compose_config) -> None:

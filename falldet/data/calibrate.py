@@ -129,7 +129,8 @@ def _measure(scenario: ScenarioConfig, cases: list[tuple[str, float, float, floa
              tolerance: dict[str, float], simulator: Simulator = simulate) -> list[Thresholds]:
     """The thresholds of each case (fault type, onset, pre-push, duration), in their order, in parallel."""
     return list(run_jobs([delayed(thresholds_at)(scenario, kind, onset, prepush, duration, upper[kind],
-                                                 tolerance[kind], simulator) for kind, onset, prepush, duration in cases]))
+                                                 tolerance[kind], simulator)
+                          for kind, onset, prepush, duration in cases]))
 
 
 def _range(measured: list[Thresholds], kind: str) -> tuple[float, float]:

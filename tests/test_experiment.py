@@ -225,7 +225,7 @@ def test_results_md_has_the_paper_beside_ours(small_run) -> None:
 
 def test_bad_detector_name_is_a_clear_error(compose_config, tmp_path) -> None:
     cfg = compose_config("+experiment=abrupt", "detectors=[svm,knn]", f"dataset.root={tmp_path / 'datasets'}")
-    message = "detectors must be a non-empty list of ['svm', 'ward', 'threshold']"
+    message = "detectors must be a non-empty list of ['svm', 'ward', 'threshold', 'cnn']"
     with pytest.raises(ConfigError, match=re.escape(message)):
         JOBS[cfg.job](OmegaConf.to_object(cfg), OmegaConf.to_yaml(cfg), tmp_path / "run")
     assert not (tmp_path / "datasets").exists()  # refused before any simulation

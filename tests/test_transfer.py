@@ -23,7 +23,7 @@ from omegaconf import OmegaConf
 
 from falldet import CONF_DIR, DEFAULT_URDF
 from falldet.errors import ConfigError
-from falldet.experiments.registry import DETECTOR_CLASSES, DETECTORS
+from falldet.experiments.registry import DETECTOR_CLASSES, DETECTORS, SIGNAL_DETECTORS
 from falldet.experiments.transfer import SCALE_INVARIANT, compose_robot
 from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import SVMDetector, ThresholdDetector, WardEffortDetector
@@ -178,9 +178,10 @@ def detector_settings(name: str) -> dict:
     return {"svm": {"C": 10.0}, "ward": {"n_window": 5}, "threshold": {"n_window": 5}}[name]
 
 
-@pytest.mark.parametrize("name", DETECTORS)
+@pytest.mark.parametrize("name", [d for d in DETECTORS if d not in SIGNAL_DETECTORS])
 def test_detectors_do_not_depend_on_a_features_units(name) -> None:
-    """Every detector of the registry, fitted on each feature times a positive constant, decides as before: what
+    """Every feature detector of the registry (the CNN reads raw signals; transfer refuses it), fitted on each
+    feature times a positive constant, decides as before: what
     lets a transfer run score dimensionless features with the raw-trained detectors (SCALE_INVARIANT)."""
     assert name in SCALE_INVARIANT
     cfg = EvalConfig(n_folds=2, training_lead_time=0.6)

@@ -92,6 +92,7 @@ class SignalFallDetector(FallDetector):
         record.features.append(x)
         record.decision.append(record.stream.last_decision)
         record.declared.append(declared)
+        record.ttf.append(math.nan)  # no time-to-fall head on raw signals online
 
 
 def _no_estimator() -> None:

@@ -9,6 +9,8 @@ defaults:
   - sensors: ideal
   # after dataset: a robot's file may set its own push ranges (dataset.*), found by +experiment=calibrate
   - robot: biped4
+  # the topic map of ROS 2 bags (detect.logs=BAG, +experiment=export; docs/logs.md)
+  - ros: falldet
   - _self_
 
 hydra:

@@ -30,6 +30,7 @@ from falldet.learn.config import (
     TTFConfig,
     WardConfig,
 )
+from falldet.learn.rosmap import RosMapConfig
 from falldet.mujoco.config import MujocoConfig
 from falldet.parallel import ParallelConfig
 from falldet.sim.scenario import ScenarioConfig
@@ -112,6 +113,20 @@ class LogsConfig:
     drop_rates: bool = False  # leave out the measured joint rates (detect computes them from the encoders)
 
 
+class BagStorage(StrEnum):
+    """``export.storage``: the rosbag2 storage the bags are written in."""
+
+    sqlite3 = "sqlite3"
+    mcap = "mcap"
+
+
+@dataclass
+class ExportConfig:
+    """``+experiment=export``: the data set's trajectories as ROS 2 bags with the topics of ``ros=NAME``."""
+
+    storage: BagStorage = BagStorage.mcap
+
+
 @dataclass
 class RunConfig(ScenarioConfig):
     """The whole app config: the scenario, data set, learning settings, and which job to run."""
@@ -138,6 +153,8 @@ class RunConfig(ScenarioConfig):
     ttf: TTFConfig = field(default_factory=TTFConfig)  # the time-to-fall regressor (eval.ttf=true)
     cnn: CNNConfig = field(default_factory=CNNConfig)  # detectors=[..., cnn] (docs/cnn.md)
     transfer: TransferConfig = field(default_factory=TransferConfig)
+    ros: RosMapConfig = field(default_factory=RosMapConfig)  # group ros=NAME: the topic map of ROS 2 bags
+    export: ExportConfig = field(default_factory=ExportConfig)  # +experiment=export
 
     def scenario(self) -> ScenarioConfig:
         """The scenario part alone: what each trajectory is simulated with."""
@@ -153,8 +170,10 @@ def register_configs() -> None:
 
 __all__ = [
     "AnimateConfig",
+    "BagStorage",
     "DetectConfig",
     "DetectorName",
+    "ExportConfig",
     "FeatureScaling",
     "LogsConfig",
     "ReduceConfig",

@@ -36,6 +36,7 @@ from falldet.experiments.artifacts import Timings, to_jsonable
 from falldet.experiments.config import RunConfig
 from falldet.experiments.online import first_sample_time
 from falldet.experiments.saved_run import SavedRun, load_saved_run
+from falldet.learn.bags import bag_paths
 from falldet.learn.bounds import oracle_lead_times
 from falldet.learn.detectors.multiclass import MulticlassDetector
 from falldet.learn.features import compute_features
@@ -132,6 +133,7 @@ def score(saved: SavedRun, declared: pd.DataFrame, outcomes: pd.DataFrame, insta
     oracle on the model's instants, and the model's own in-domain fold beside them."""
     table = outcomes.merge(declared, on="trajectory_id", how="inner", validate="one_to_one")
     table["outcome"] = classify_outcomes(table)
+    table["ttf_at_declare"] = np.nan  # no time-to-fall regressor runs on logs (PREDICTION_COLUMNS has the column)
     predictions = table.assign(detector=saved.detector, fold=saved.fold)[list(PREDICTION_COLUMNS)]
     metrics = outcome_metrics(predictions)
     tp = predictions[predictions["outcome"] == "TP"]
@@ -167,11 +169,25 @@ def summary_lines(saved: SavedRun, n_logs: int, declared: pd.DataFrame, scores: 
 def check_detect_config(cfg: RunConfig) -> None:
     d = cfg.detect
     if not d.logs:
-        raise ConfigError("choose the logs: detect.logs=PATH (a Parquet or CSV log, or a folder of them)")
+        raise ConfigError("choose the logs: detect.logs=PATH (a Parquet or CSV log, a ROS 2 bag, or a folder of them)")
     if not d.model:
         raise ConfigError("choose the model: detect.model=RUN_DIR (a run of +experiment=abrupt|incipient|both|...)")
     if d.fold < 1:
         raise ConfigError(f"detect.fold must be >= 1 (folds are numbered from 1), got {d.fold}")
+
+
+def read_detect_logs(cfg: RunConfig, saved: SavedRun) -> LogSet:
+    """``detect.logs``: log tables (:func:`~falldet.learn.logs.read_logs`) or ROS 2 bags read through the topic map
+    ``ros=NAME`` (:func:`~falldet.learn.bags.read_bags`, the model's foot, period and window for its checks)."""
+    d = cfg.detect
+    bags = bag_paths(d.logs)
+    if bags is None:
+        return read_logs(d.logs, d.outcomes or None)
+    from falldet.learn.bags import read_bags
+
+    heel, toe = saved.load_robot().foot_points()
+    return read_bags(bags, cfg.ros, foot_points=(float(heel[0]), float(toe[0])), period=saved.period,
+                     n_window=saved.n_window, t_start=saved.eval.t_transient, outcomes=d.outcomes or None)
 
 
 def detect_logs(saved: SavedRun, logs: LogSet, from_onset: bool, timings: Timings
@@ -204,7 +220,7 @@ def run_detect(cfg: RunConfig, run_dir: Path, config_yaml: str = "") -> dict[str
     d = cfg.detect
     with timings.stage("read"):
         saved = load_saved_run(d.model, d.detector, d.fold)
-        logs = read_logs(d.logs, d.outcomes or None)
+        logs = read_detect_logs(cfg, saved)
         robot_name = check_robot(saved, logs, d.robot)
     resampled, kept, declarations = detect_logs(saved, logs, d.from_onset, timings)
     declared = per_trajectory(declarations)
@@ -248,6 +264,7 @@ __all__ = [
     "detect_logs",
     "fed_samples",
     "per_trajectory",
+    "read_detect_logs",
     "run_detect",
     "score",
     "start_times",

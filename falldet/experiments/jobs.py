@@ -124,6 +124,13 @@ def job_logs(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     run_export_logs(cfg, run_dir, config_yaml)
 
 
+def job_export(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
+    """The data set written as ROS 2 bags with the topics of ``ros=NAME`` (docs/logs.md, "ROS 2 bags")."""
+    from falldet.experiments.export_bags import run_export_bags
+
+    run_export_bags(cfg, run_dir, config_yaml)
+
+
 def job_mujoco_logs(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     """The data set's draws simulated in MuJoCo, written as a log folder ``logs/`` in the run directory."""
     from falldet.mujoco.logs import generate_logs
@@ -196,6 +203,7 @@ JOBS: dict[str, Callable[[RunConfig, str, Path], None]] = {
     "reduce": job_reduce,
     "detect": job_detect,
     "logs": job_logs,
+    "export": job_export,
     "mujoco_logs": job_mujoco_logs,
     "mujoco_calibrate": job_mujoco_calibrate,
     "transfer": job_transfer,

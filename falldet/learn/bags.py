@@ -409,12 +409,13 @@ def read_raw(bag: Path, cfg: RosMapConfig) -> dict[str, list[bytes]]:
         with rosbag2.Reader(bag) as reader:
             types = {c.topic: c.msgtype for c in reader.connections}
             for topic, (msgtype, key) in wanted.items():
+                if topic in types and types[topic] != msgtype:
+                    raise DatasetError(f"bag {bag.name}: topic {topic} carries {types[topic]}, a message type the "
+                                       f"map cannot read there ({key} must be a {msgtype} topic)")
+            for topic, (_, key) in wanted.items():
                 if topic not in types:
                     raise DatasetError(f"bag {bag.name}: no topic {topic} ({key}, ros={cfg.name}); the bag has "
                                        f"topics {sorted(types)}")
-                if types[topic] != msgtype:
-                    raise DatasetError(f"bag {bag.name}: topic {topic} carries {types[topic]}, a message type the "
-                                       f"map cannot read there ({key} must be a {msgtype} topic)")
             raws: dict[str, list[bytes]] = {topic: [] for topic in wanted}
             for connection, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic in wanted]):
                 raws[connection.topic].append(raw)

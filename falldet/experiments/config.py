@@ -94,7 +94,7 @@ class TransferConfig:
 class DetectConfig:
     """``+experiment=detect``: a saved detector on logs (docs/logs.md)."""
 
-    logs: str = ""  # a Parquet or CSV log, or a folder of them (with an optional outcomes.parquet / .csv)
+    logs: str = ""  # a Parquet or CSV log, a ROS 2 bag (ros=NAME), or a folder of them (+ outcomes.parquet / .csv)
     model: str = ""  # run directory of a training run (abrupt, incipient, both, intermittent, all, multiclass)
     detector: str = "svm"  # one the run trained: svm, ward, threshold, multiclass-svm, multiclass-ward
     fold: int = 1  # folds are numbered from 1 (models/<detector>_fold<k>.skops)

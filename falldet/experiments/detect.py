@@ -1,6 +1,7 @@
 """``+experiment=detect``: a saved detector run on logs (docs/logs.md); declarations out, and a score with outcomes.
 
-``detect.logs=PATH`` (a log table or a folder of them, :mod:`falldet.learn.logs`),
+``detect.logs=PATH`` (a log table or a folder of them, :mod:`falldet.learn.logs`; or ROS 2 bags read through the
+topic map ``ros=NAME``, :mod:`falldet.learn.bags`),
 ``detect.model=RUN_DIR`` (a finished training run, :mod:`falldet.experiments.saved_run`),
 ``detect.detector``, ``detect.fold``. The chain is the training run's own: every check of
 the logs first (nothing is written for a bad log), then each trajectory held at the

@@ -106,28 +106,50 @@ def test_exported_bags_read_back_as_the_parquet_logs(data, compose_config, tmp_p
     np.testing.assert_array_equal(single.samples["meas_knee"], got.loc[got["trajectory_id"] == ids[1], "meas_knee"])
 
 
-def test_fast_and_per_message_decoding_agree(data, compose_config, tmp_path) -> None:
+def rewrite(source: Path, target: Path, change, rename: dict[str, str] | None = None) -> Path:
+    """A copy of a bag with ``change(msgtype, k, message)`` applied to the k-th message of each topic (in place)
+    and topics renamed by ``rename``."""
+    ts = typestore()
+    rename = rename or {}
+    counts: dict[str, int] = {}
+    with Reader(source) as reader, Writer(target, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = {c.topic: writer.add_connection(rename.get(c.topic, c.topic), c.msgtype, typestore=ts)
+                 for c in reader.connections}
+        for conn, stamp, raw in reader.messages():
+            k = counts[conn.topic] = counts.get(conn.topic, -1) + 1
+            msg = ts.deserialize_cdr(raw, conn.msgtype)
+            if change(conn.msgtype, k, msg):
+                raw = ts.serialize_cdr(msg, conn.msgtype)
+            writer.write(conns[conn.topic], stamp, raw)
+    return target
+
+
+def test_fast_and_per_message_decoding_agree(data, compose_config, tmp_path, caplog) -> None:
     """A JointState topic whose name order changes from message to message is decoded message by message
-    through the typestore, the same topic in one layout with numpy at fixed offsets: the same log."""
+    through the typestore, the same topic in one layout with numpy at fixed offsets: the same log. A standing
+    first sample agrees with the map's IMU (no warning), and warns with a wrong IMU offset."""
     cfg = ros_map(compose_config)
     tid = int(data["trajectories"]["trajectory_id"].iloc[0])
     log = samples_to_logs(data["samples"][data["samples"]["trajectory_id"] == tid], "realistic")
     fixed = write_bag(tmp_path / "fixed_1", log, cfg, storage="mcap", foot_points=data["feet"])
-    ts = typestore()
-    shuffled = tmp_path / "shuffled_1"
-    with Writer(shuffled, version=9, storage_plugin=StoragePlugin.MCAP) as writer, Reader(fixed) as reader:
-        conns = {c.topic: writer.add_connection(c.topic, c.msgtype, typestore=ts) for c in reader.connections}
-        for k, (conn, stamp, raw) in enumerate(reader.messages()):
-            if conn.msgtype == JOINT_STATE_TYPE and k % 2:
-                msg = ts.deserialize_cdr(raw, JOINT_STATE_TYPE)
-                order = [2, 0, 1]
-                msg.name = [msg.name[i] for i in order]
-                msg.position, msg.velocity = msg.position[order], msg.velocity[order]
-                raw = ts.serialize_cdr(msg, JOINT_STATE_TYPE)
-            writer.write(conns[conn.topic], stamp, raw)
-    a = read([fixed], cfg, data["feet"]).samples
-    b = read([shuffled], cfg, data["feet"]).samples
+
+    def shuffle(msgtype: str, k: int, msg) -> bool:
+        if msgtype != JOINT_STATE_TYPE or k % 2 == 0:
+            return False
+        order = [2, 0, 1]
+        msg.name = [msg.name[i] for i in order]
+        msg.position, msg.velocity = msg.position[order], msg.velocity[order]
+        return True
+
+    shuffled = rewrite(fixed, tmp_path / "shuffled_1", shuffle)
+    with caplog.at_level("WARNING", logger="falldet.learn.bags"):
+        a = read([fixed], cfg, data["feet"]).samples
+        b = read([shuffled], cfg, data["feet"]).samples
+    assert not caplog.records
     pd.testing.assert_frame_equal(a.drop(columns="_file"), b.drop(columns="_file"))
+    with caplog.at_level("WARNING", logger="falldet.learn.bags"):
+        read([fixed], ros_map(compose_config, "falldet", "ros.imu.offset=0.3"), data["feet"])
+    assert "yet the IMU pitch and the joints put the foot at -0.3" in caplog.text and "ros.imu.axis" in caplog.text
 
 
 # ----------------------------------------------------------------------------- a 3D robot's bag
@@ -233,7 +255,7 @@ def talos_bag(path: Path, source: pd.DataFrame, feet: tuple[float, float], stora
 
 
 @pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
-def test_a_3d_robots_bag_maps_to_the_planar_signals(data, compose_config, tmp_path, storage) -> None:
+def test_a_3d_robots_bag_maps_to_the_planar_signals(data, compose_config, tmp_path, storage, caplog) -> None:
     """Talos's names, frames and rates (talos_bag) through ros=talos, held at the model's instants: each signal is
     the source's at its topic's last message at or before the instant (nothing later), so within the source's
     change over one interval of that topic; heel and toe normal forces and the total tangential force exact."""
@@ -243,7 +265,9 @@ def test_a_3d_robots_bag_maps_to_the_planar_signals(data, compose_config, tmp_pa
     tid = int(data["trajectories"]["trajectory_id"].iloc[-1])
     source = samples_to_logs(data["samples"][data["samples"]["trajectory_id"] == tid], "realistic")
     stamps = talos_bag(tmp_path / "talos_7", source, feet, storage)
-    logs = read([tmp_path / "talos_7"], cfg, feet)
+    with caplog.at_level("WARNING", logger="falldet.learn.bags"):
+        logs = read([tmp_path / "talos_7"], cfg, feet)
+    assert not caplog.records  # its standing first sample agrees with the map's IMU axis, sign and offset
     assert logs.robot == "talos" and logs.trajectory_ids.tolist() == [7]
     got = logs.samples
     assert got["t"].iloc[0] == pytest.approx(max(s[0] for s in stamps.values()), abs=1e-9)  # all have a value
@@ -366,25 +390,28 @@ def test_each_bad_bag_gives_its_one_line(data, compose_config, tmp_path) -> None
     backwards = tmp_path / "backwards"
     with pytest.raises(DatasetError):  # write_bag refuses it: times must increase
         write_bag(backwards, back, cfg, storage="mcap", foot_points=feet)
-    imu = ros_map(compose_config, "falldet", "ros.imu.topic=/imu/other")
-    write_bag(tmp_path / "clean", log, imu, storage="mcap", foot_points=feet)
-    ts = typestore()
-    with Reader(tmp_path / "clean") as reader, \
-            Writer(backwards, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        conns = {c.topic: writer.add_connection(c.topic if c.topic != "/imu/other" else "/imu/torso", c.msgtype,
-                                                typestore=ts) for c in reader.connections}
-        k = 0
-        for conn, stamp, raw in reader.messages():
-            if conn.msgtype == IMU_TYPE:
-                k += 1
-                if k == 41:
-                    msg = ts.deserialize_cdr(raw, IMU_TYPE)
-                    msg.header.stamp.nanosec -= 45_000_000
-                    raw = ts.serialize_cdr(msg, IMU_TYPE)
-            writer.write(conns[conn.topic], stamp, raw)
+    def earlier(msgtype: str, k: int, msg) -> bool:
+        if msgtype == IMU_TYPE and k == 40:
+            msg.header.stamp.nanosec -= 45_000_000
+            return True
+        return False
+
+    rewrite(good, backwards, earlier)
     with pytest.raises(DatasetError) as excinfo:
         read([backwards], cfg, feet)
-    assert "bag backwards, topic /imu/torso, message 40: header stamps go backwards" in one_line(excinfo)
+    assert ("bag backwards, topic /imu/torso, message 40: header stamps go backwards (1185000000 ns after "
+            "1200000000 ns)") in one_line(excinfo)
+    # an IMU without an orientation estimate (REP 145)
+    def no_orientation(msgtype: str, k: int, msg) -> bool:
+        if msgtype == IMU_TYPE and k == 5:
+            msg.orientation_covariance = np.r_[-1.0, np.zeros(8)]
+            return True
+        return False
+
+    rewrite(good, tmp_path / "blind", no_orientation)
+    with pytest.raises(DatasetError) as excinfo:
+        read([tmp_path / "blind"], cfg, feet)
+    assert "topic /imu/torso, message 5: has no orientation (orientation_covariance[0] = -1)" in one_line(excinfo)
     # shorter than one window after the transient cut
     write_bag(tmp_path / "short", log[log["t"] < 2.2], cfg, storage="mcap", foot_points=feet)
     with pytest.raises(DatasetError) as excinfo:

@@ -359,17 +359,30 @@ def imu_stream(raws: list[bytes], topic: str) -> Stream:
     """``(qx, qy, qz, qw, wx, wy, wz)`` of each Imu message."""
     fast = _fixed_layout(raws, IMU_TYPE, 4 + 9 + 3)  # orientation, its covariance, angular velocity
     ts = typestore()
+    stream = None
     if fast is not None:
         stamps, floats = fast
-        values = np.column_stack([floats[:, :4], floats[:, 13:16]])
+        values = np.column_stack([floats[:, :4], floats[:, 13:16], floats[:, 4]])
         msg = ts.deserialize_cdr(raws[-1], IMU_TYPE)
         o, w = msg.orientation, msg.angular_velocity
-        if np.array_equal(values[-1], [o.x, o.y, o.z, o.w, w.x, w.y, w.z]) and stamps[-1] == _stamp_of(msg):
-            return Stream(f"topic {topic}", stamps, values)
-    msgs = [ts.deserialize_cdr(raw, IMU_TYPE) for raw in raws]
-    values = np.array([[m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w, m.angular_velocity.x,
-                        m.angular_velocity.y, m.angular_velocity.z] for m in msgs], dtype=float)
-    return Stream(f"topic {topic}", np.array([_stamp_of(m) for m in msgs], dtype=np.int64), values)
+        if np.array_equal(values[-1], [o.x, o.y, o.z, o.w, w.x, w.y, w.z, msg.orientation_covariance[0]]) and \
+                stamps[-1] == _stamp_of(msg):
+            stream = Stream(f"topic {topic}", stamps, values)
+    if stream is None:
+        msgs = [ts.deserialize_cdr(raw, IMU_TYPE) for raw in raws]
+        values = np.array([[m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w, m.angular_velocity.x,
+                            m.angular_velocity.y, m.angular_velocity.z, m.orientation_covariance[0]] for m in msgs],
+                          dtype=float)
+        stream = Stream(f"topic {topic}", np.array([_stamp_of(m) for m in msgs], dtype=np.int64), values)
+    unknown = stream.values[:, 7] == -1.0  # REP 145: orientation_covariance[0] = -1, no orientation estimate
+    norm = np.linalg.norm(stream.values[:, :4], axis=1)
+    bad = unknown | ~(np.abs(norm - 1.0) < 1e-3)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        why = ("has no orientation (orientation_covariance[0] = -1): the torso pitch needs an IMU with an orientation "
+               "filter" if unknown[i] else f"has an orientation quaternion of norm {norm[i]:.6g}, not a unit one")
+        raise DatasetError(f"topic {topic}, message {i}: {why}")
+    return Stream(stream.label, stream.stamps, stream.values[:, :7])
 
 
 def wrench_stream(raws: list[bytes], topic: str) -> Stream:
@@ -487,6 +500,9 @@ def bag_table(bag: Path, cfg: RosMapConfig, *, period: float, foot_points: tuple
     for stream in streams:
         check_stream(bag.name, stream, period)
     instants, held_list = merge(streams)
+    if instants.size == 0:
+        spans = ", ".join(f"{s.label} {s.stamps[0] / _NS:.6g}-{s.stamps[-1] / _NS:.6g} s" for s in streams)
+        raise DatasetError(f"bag {bag.name}: its signals never all have a value at once ({spans})")
     held = dict(zip([*joints, "__imu__", *forces], held_list, strict=True))
     origin = 0 if cfg.time_origin == TimeOrigin.zero else min(int(s.stamps[0]) for s in streams)
     table: dict[str, np.ndarray] = {"t": (instants - origin) / _NS}

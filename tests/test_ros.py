@@ -36,7 +36,7 @@ from falldet.learn.logs import check_logs, outcomes_of, read_logs, samples_to_lo
 from falldet.learn.resample import model_samples, resample  # noqa: E402
 from falldet.learn.rosmap import IMU_TYPE, JOINT_STATE_TYPE, WRENCH_TYPE  # noqa: E402
 from falldet.model import Robot  # noqa: E402
-from falldet.schema import MEASURED_COLUMNS  # noqa: E402
+from falldet.schema import LOG_MEASURED_COLUMNS, MEASURED_COLUMNS  # noqa: E402
 
 #: A small realistic data set (4 trajectories, 4.5 s: two windows past the transient cut and more).
 SMALL_REALISTIC = ("sensors=realistic", "dataset.n_per_fault=2", "dataset.chunk_size=2", "dataset.t_final=4.5",
@@ -259,7 +259,7 @@ def test_a_3d_robots_bag_maps_to_the_planar_signals(data, compose_config, tmp_pa
     """Talos's names, frames and rates (talos_bag) through ros=talos, held at the model's instants: each signal is
     the source's at its topic's last message at or before the instant (nothing later), so within the source's
     change over one interval of that topic; heel and toe normal forces and the total tangential force exact."""
-    cfg = ros_map(compose_config, "talos")
+    cfg = ros_map(compose_config, "talos", "ros.velocities=true")  # the legs' velocities averaged too
     heel, toe = Robot.from_urdf(packaged_urdf("talos")).foot_points()
     feet = (float(heel[0]), float(toe[0]))
     tid = int(data["trajectories"]["trajectory_id"].iloc[-1])
@@ -274,6 +274,9 @@ def test_a_3d_robots_bag_maps_to_the_planar_signals(data, compose_config, tmp_pa
     assert np.all(np.diff(got["t"]) > 0) and got["t"].iloc[-1] <= min(s[-1] for s in stamps.values()) + 1e-9
     columns = check_logs(logs, "realistic", PERIOD)
     assert set(columns) == set(MEASURED_COLUMNS)
+    default = read([tmp_path / "talos_7"], ros_map(compose_config, "talos"), feet).samples  # rates left out
+    assert set(default.columns) & set(MEASURED_COLUMNS) == set(LOG_MEASURED_COLUMNS)
+    pd.testing.assert_frame_equal(default[list(LOG_MEASURED_COLUMNS)], got[list(LOG_MEASURED_COLUMNS)])
     held = resample(got, PERIOD, columns)
     t0 = source["t"].iloc[0]
     t_src = source["t"].to_numpy()

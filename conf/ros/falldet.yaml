@@ -4,6 +4,7 @@ name: falldet
 robot: ""  # any planar robot: the bags do not say which (detect.robot=NAME checks it)
 time_origin: zero
 joint_states: /joint_states  # sensor_msgs/JointState: names ankle, knee, hip; velocity the measured rates
+velocities: true  # the rates the Sensors block measured (filtered encoder differences), as the model learnt them
 ankle: {names: [ankle], sign: 1, offset: 0.0}
 knee: {names: [knee], sign: 1, offset: 0.0}
 hip: {names: [hip], sign: 1, offset: 0.0}

@@ -5,6 +5,9 @@ name: talos
 robot: talos
 time_origin: first
 joint_states: /joint_states
+# A driver's velocities are not the filtered 33 Hz encoder differences a sensors=realistic model learnt from:
+# leave them out, and detect computes the rates from the held encoders as falldet's Sensors block does
+velocities: false
 # Planar joint = sign * (mean of the left and right pitch joints - their half_sitting angle): the reduction puts
 # the planar joint at the mean of the two legs' pitch joints, q = 0 at the SRDF's half_sitting, and the 3D chain
 # runs pelvis -> foot while the planar one runs foot -> torso, so q_planar = -(q_3d - q_standing) (each joint's

@@ -494,6 +494,7 @@ def bag_table(bag: Path, cfg: RosMapConfig, *, period: float, foot_points: tuple
     joint_maps = cfg.joint_maps()
     wanted = list(dict.fromkeys(n for m in joint_maps.values() for n in m.names))
     joints, with_rates = joint_streams(raws[cfg.joint_states], cfg.joint_states, wanted)
+    with_rates = with_rates and cfg.velocities
     imu = imu_stream(raws[cfg.imu.topic], cfg.imu.topic)
     forces = {s.topic: wrench_stream(raws[s.topic], s.topic) for s in cfg.force_sensors()}
     streams = [*joints.values(), imu, *forces.values()]

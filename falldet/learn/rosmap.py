@@ -98,6 +98,9 @@ class RosMapConfig:
     robot: str = ""  # the planar robot the map is for (a packaged robot's name): the logs' robot; "": any
     time_origin: TimeOrigin = TimeOrigin.first
     joint_states: str = "/joint_states"  # the sensor_msgs/JointState topic
+    #: true: the JointState velocities are the joint rates (when every message has them); false: left out, and
+    #: computed from the encoders held at the model's period as the Sensors block does (what the model learnt)
+    velocities: bool = True
     ankle: JointMap = field(default_factory=JointMap)
     knee: JointMap = field(default_factory=JointMap)
     hip: JointMap = field(default_factory=JointMap)

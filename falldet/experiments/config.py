@@ -30,6 +30,7 @@ from falldet.learn.config import (
     TTFConfig,
     WardConfig,
 )
+from falldet.learn.rosmap import RosMapConfig
 from falldet.mujoco.config import MujocoConfig
 from falldet.parallel import ParallelConfig
 from falldet.sim.scenario import ScenarioConfig
@@ -93,7 +94,7 @@ class TransferConfig:
 class DetectConfig:
     """``+experiment=detect``: a saved detector on logs (docs/logs.md)."""
 
-    logs: str = ""  # a Parquet or CSV log, or a folder of them (with an optional outcomes.parquet / .csv)
+    logs: str = ""  # a Parquet or CSV log, a ROS 2 bag (ros=NAME), or a folder of them (+ outcomes.parquet / .csv)
     model: str = ""  # run directory of a training run (abrupt, incipient, both, intermittent, all, multiclass)
     detector: str = "svm"  # one the run trained: svm, ward, threshold, multiclass-svm, multiclass-ward
     fold: int = 1  # folds are numbered from 1 (models/<detector>_fold<k>.skops)
@@ -110,6 +111,20 @@ class LogsConfig:
     format: str = "parquet"  # parquet or csv
     per_trajectory: bool = True  # one file per trajectory; false: one table
     drop_rates: bool = False  # leave out the measured joint rates (detect computes them from the encoders)
+
+
+class BagStorage(StrEnum):
+    """``export.storage``: the rosbag2 storage the bags are written in."""
+
+    sqlite3 = "sqlite3"
+    mcap = "mcap"
+
+
+@dataclass
+class ExportConfig:
+    """``+experiment=export``: the data set's trajectories as ROS 2 bags with the topics of ``ros=NAME``."""
+
+    storage: BagStorage = BagStorage.mcap
 
 
 @dataclass
@@ -138,6 +153,8 @@ class RunConfig(ScenarioConfig):
     ttf: TTFConfig = field(default_factory=TTFConfig)  # the time-to-fall regressor (eval.ttf=true)
     cnn: CNNConfig = field(default_factory=CNNConfig)  # detectors=[..., cnn] (docs/cnn.md)
     transfer: TransferConfig = field(default_factory=TransferConfig)
+    ros: RosMapConfig = field(default_factory=RosMapConfig)  # group ros=NAME: the topic map of ROS 2 bags
+    export: ExportConfig = field(default_factory=ExportConfig)  # +experiment=export
 
     def scenario(self) -> ScenarioConfig:
         """The scenario part alone: what each trajectory is simulated with."""
@@ -153,8 +170,10 @@ def register_configs() -> None:
 
 __all__ = [
     "AnimateConfig",
+    "BagStorage",
     "DetectConfig",
     "DetectorName",
+    "ExportConfig",
     "FeatureScaling",
     "LogsConfig",
     "ReduceConfig",

@@ -1,6 +1,7 @@
 """``+experiment=detect`` on logs: the run's own test samples give its predictions, the online block gives the same
 declarations, a 100 Hz re-simulation is scored as recomputed here from declarations.parquet and the outcomes, and
-each bad input is one line, exit 2, nothing written.
+each bad input is one line, exit 2, nothing written; MuJoCo's logs (another simulator) are scored as recomputed
+and declared the same online.
 
 Two real training runs: a small ``+experiment=both sensors=realistic`` run made here (20 + 20
 trajectories, 2 folds), and the session's ideal-sensing ``small_run`` (conftest).
@@ -223,6 +224,37 @@ def test_end_to_end_on_100_hz_logs_scores_as_recomputed(realistic, compose_confi
     np.testing.assert_array_equal(declarations.groupby("trajectory_id")["t_declare"].first(),
                                   expected["t_declare"].sort_index())
     assert results["metrics"]["fnr"] <= 0.25 and results["metrics"]["fpr"] <= 0.25  # transfer to 100 Hz holds up
+
+
+def test_end_to_end_on_mujoco_logs_scores_as_recomputed_and_online_equals_offline(realistic, compose_config,
+                                                                                  tmp_path) -> None:
+    """Logs from the other simulator (falldet.mujoco: MuJoCo's soft contact, its own integrator and sensor noise)
+    of 2 + 2 new draws (a fall and a safe one of each type): the CLI's FPR, FNR, early alarms, lead and oracle equal
+    those recomputed here from declarations.parquet and the outcomes, and the online FallDetector block declares as
+    the offline job."""
+    from falldet.mujoco.logs import generate_logs  # the mujoco extra, as in tests/test_mujoco_source.py
+
+    overrides = [o for o in REALISTIC[1:] if not o.startswith("dataset.n_per_fault")]
+    cfg = OmegaConf.to_object(compose_config(*overrides, "dataset.n_per_fault=2", "dataset.chunk_size=2",
+                                             "dataset.seed=66"))
+    logs = generate_logs(cfg.scenario(), cfg.dataset, tmp_path / "logs", settings=cfg.mujoco,
+                         variability=cfg.variability, progress=False)
+    outcomes = pd.read_parquet(logs / "outcomes.parquet")
+    assert outcomes.groupby("fault_type")["fell"].agg(["any", "all"]).eq([True, False]).all().all(), outcomes
+    result = run_app(tmp_path, "+experiment=detect", f"detect.logs={logs}", f"detect.model={realistic['dir']}",
+                     "detect.detector=svm", f"hydra.run.dir={tmp_path / 'out'}")
+    assert result.returncode == 0, result.stderr[-3000:]
+    results = strict_json(tmp_path / "out" / "results.json")
+    declarations = pd.read_parquet(tmp_path / "out" / "declarations.parquet")
+    assert results["n_trajectories"] == 4 == declarations["trajectory_id"].nunique()
+    expected = recomputed_scores(declarations, outcomes)
+    for key in ("fpr", "fnr", "early_alarm_rate", "mean_lead_time"):
+        assert results["metrics"][key] == pytest.approx(expected[key], rel=1e-12, nan_ok=True), key
+    assert results["metrics"]["n_tp"] == expected["n_tp"] > 0
+    assert results["oracle"]["mean_lead_time"] == pytest.approx(expected["oracle"], rel=1e-12)
+    np.testing.assert_array_equal(declarations.groupby("trajectory_id")["t_declare"].first(),
+                                  expected["t_declare"].sort_index())
+    assert check_online_equals_offline(load_saved_run(realistic["dir"], "svm", 1), logs, declarations) > 0
 
 
 def bad(monkeypatch, capsys, tmp_path: Path, name: str, *overrides: str) -> str:

@@ -132,7 +132,9 @@ def score(saved: SavedRun, declared: pd.DataFrame, outcomes: pd.DataFrame, insta
     oracle on the model's instants, and the model's own in-domain fold beside them."""
     table = outcomes.merge(declared, on="trajectory_id", how="inner", validate="one_to_one")
     table["outcome"] = classify_outcomes(table)
-    predictions = table.assign(detector=saved.detector, fold=saved.fold)[list(PREDICTION_COLUMNS)]
+    # ttf_at_declare: NaN, this job runs no time-to-fall regressor (a run's eval.ttf models are not loaded)
+    predictions = table.assign(detector=saved.detector, fold=saved.fold,
+                               ttf_at_declare=np.nan)[list(PREDICTION_COLUMNS)]
     metrics = outcome_metrics(predictions)
     tp = predictions[predictions["outcome"] == "TP"]
     lead = (tp["t_fall"] - tp["t_declare"]).to_numpy(dtype=float)

@@ -133,3 +133,49 @@ def test_without_eval_ttf_nothing_changes(small_run) -> None:
     assert pred["ttf_at_declare"].isna().all()
     assert "ttf" not in small_run["results"] and not (small_run["dir"] / "ttf_windows.parquet").exists()
     assert not list((small_run["dir"] / "models").glob("ttf_*"))
+
+
+@pytest.mark.slow  # about 30 s of CPU: a data set of 24 trajectories, the CNN searched and the head fitted per fold
+def test_cnn_head_beside_the_trees_recomputed_from_its_window_table(run_config, tmp_path) -> None:
+    """``detectors=[threshold,cnn] eval.ttf=true``: the CNN time-to-fall head is fitted per fold on the raw-signal
+    windows; its errors at each detector's declarations are recomputed from ttf_cnn_windows.parquet, its saved
+    models give that table's predictions (clipped), and predictions.parquet keeps the trees' ``ttf_at_declare``."""
+    from falldet.learn.detectors import CNNRegressor
+    from falldet.learn.signals import raw_signals
+    from falldet.schema import LOG_TRUE_STATE_COLUMNS
+
+    cfg = run_config("+experiment=both", "dataset.n_per_fault=12", "dataset.chunk_size=12", "dataset.t_final=6.0",
+                     "eval.n_folds=2", "eval.val_fraction=0.4", "eval.tlt_step=0.5", "detectors=[threshold,cnn]",
+                     "cnn.n_epochs=3", "eval.ttf=true", "ttf.max_iter=20")
+    from falldet.experiments.pipeline import run_experiment
+
+    d = tmp_path / "run"
+    results = run_experiment(cfg, d, "")
+    assert set(results["ttf_cnn_head"]) == set(results["ttf"]) == {"threshold", "cnn"}
+    assert results["ttf_cnn_head_regressor"]["n_train_windows"] == results["ttf_regressor"]["n_train_windows"]
+    pred = pd.read_parquet(d / "predictions.parquet")
+    trees = pd.read_parquet(d / "ttf_windows.parquet").set_index(["fold", "trajectory_id", "t_end"])
+    head = pd.read_parquet(d / "ttf_cnn_windows.parquet")
+    assert head[["fold", "trajectory_id", "t_end", "ttf_true"]].equals(
+        pd.read_parquet(d / "ttf_windows.parquet")[["fold", "trajectory_id", "t_end", "ttf_true"]])
+    assert head["ttf_pred"].between(0.0, cfg.ttf.horizon).all()
+    lookup = head.set_index(["fold", "trajectory_id", "t_end"])["ttf_pred"]
+    for name, entry in results["ttf_cnn_head"].items():
+        tp = pred[(pred["detector"] == name) & (pred["outcome"] == "TP")]
+        keys = list(zip(tp["fold"], tp["trajectory_id"], tp["t_declare"], strict=True))
+        np.testing.assert_array_equal(tp["ttf_at_declare"], trees.loc[keys, "ttf_pred"])  # the trees' stay
+        err = lookup.loc[keys].to_numpy() - (tp["t_fall"] - tp["t_declare"]).to_numpy()
+        assert entry["pooled"]["all"]["mean_abs_error"] == pytest.approx(np.abs(err).mean(), abs=1e-12)
+        assert entry["pooled"]["all"]["n"] == len(tp) > 0
+    trajectories, samples = read_dataset(Path(results["dataset"]))
+    trajectories = trajectories[trajectories["fault_type"].isin(["abrupt", "incipient"])]
+    windows = prepare_windows(raw_signals(samples, "ideal"), trajectories, cfg.eval,
+                              feature_names=LOG_TRUE_STATE_COLUMNS, n_window=cfg.features.n_window)
+    for fold, rows in head.groupby("fold"):
+        model = load_model(d / "models" / f"ttf_cnn_fold{fold}.skops")
+        assert isinstance(model, CNNRegressor)
+        k = [np.flatnonzero((windows.trajectory_id == r.trajectory_id) & (windows.t_end == r.t_end))[0]
+             for r in rows.itertuples()]
+        np.testing.assert_allclose(np.clip(model.predict(windows.X[k]), 0.0, cfg.ttf.horizon), rows["ttf_pred"],
+                                   rtol=0, atol=1e-12)
+    assert "CNN time-to-fall head against the trees" in (d / "results.md").read_text()

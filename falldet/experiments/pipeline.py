@@ -28,7 +28,9 @@ selection as the feature windows of the others (:func:`detector_windows`).
 - with ``eval.ttf=true`` (:mod:`falldet.experiments.ttf_report`): ``results.json["ttf"][detector]``
   (errors of the predicted time to fall at the declarations and after them), ``ttf_at_declare``
   in predictions.parquet, ``ttf_windows.parquet``, ``ttf_<detector>.png``, ``models/ttf_fold<k>.skops``
-  and a "Time to fall" section in results.md.
+  and a "Time to fall" section in results.md; with ``detectors=[..., cnn]`` (and ``ttf.cnn_head``, on by
+  default) also the CNN time-to-fall head on the raw-signal windows: ``results.json["ttf_cnn_head"][detector]``,
+  ``ttf_cnn_windows.parquet``, ``models/ttf_cnn_fold<k>.skops`` and its comparison with the trees in results.md.
 """
 
 from __future__ import annotations
@@ -63,7 +65,7 @@ from falldet.learn.features import FEATURES_ALL, compute_features, feature_relev
 from falldet.learn.scaling import RobotScale, dimensionless
 from falldet.learn.signals import raw_signals
 from falldet.learn.splits import FoldSplit, split_folds
-from falldet.learn.ttf_metrics import TTFRun, evaluate_ttf
+from falldet.learn.ttf_metrics import TTFRun, evaluate_ttf, make_cnn_head
 from falldet.learn.windows import Windows
 from falldet.schema import MEASURED_COLUMNS
 
@@ -253,12 +255,16 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
             evaluations[name] = evaluate_detector(
                 name, make_detector(name, cfg), windows[name], run.trajectories, ecfg, folds=run.folds, progress=True
             )
-    ttf = None
+    ttf = cnn_head = None
     if ecfg.ttf:
         with timings.stage("ttf"):
             ttf = evaluate_ttf(feature_windows(run, windows), run.trajectories, run.folds, cfg.ttf, ecfg.seed)
+        if cfg.ttf.cnn_head and "cnn" in windows:
+            with timings.stage("ttf_cnn_head"):
+                cnn_head = evaluate_ttf(windows["cnn"], run.trajectories, run.folds, cfg.ttf, ecfg.seed,
+                                        regressor=make_cnn_head(cfg.cnn, cfg.features.n_window, ecfg.seed))
     with timings.stage("write"):
-        results = write_outputs(run, evaluations, ttf)
+        results = write_outputs(run, evaluations, ttf, cnn_head)
     finish_run(run, evaluations, len(next(iter(windows.values()))))
     return results
 
@@ -313,10 +319,11 @@ def results_notes(cfg: RunConfig, dataset_dir: Path, trajectories: pd.DataFrame)
     )
 
 
-def write_outputs(run: Run, evaluations: dict[str, Evaluation], ttf: TTFRun | None = None) -> dict[str, Any]:
+def write_outputs(run: Run, evaluations: dict[str, Evaluation], ttf: TTFRun | None = None,
+                  cnn_head: TTFRun | None = None) -> dict[str, Any]:
     """results.json, results.md, predictions / decisions / TLT-search tables, figures and models (and, given
-    ``ttf``, the time-to-fall outputs)."""
-    from falldet.experiments.ttf_report import attach_all, write_ttf
+    ``ttf``, the time-to-fall outputs; given ``cnn_head`` too, the CNN time-to-fall head's)."""
+    from falldet.experiments.ttf_report import attach_all, write_cnn_head, write_ttf
 
     cfg, run_dir = run.cfg, run.run_dir
     results = results_dict(run, evaluations)
@@ -326,6 +333,11 @@ def write_outputs(run: Run, evaluations: dict[str, Evaluation], ttf: TTFRun | No
         results["ttf"], ttf_section = write_ttf(run_dir, evaluations, ttf)
         results["ttf_regressor"] = asdict(cfg.ttf) | {
             "fit_s": [f.fit_s for f in ttf.folds], "n_train_windows": [f.n_train for f in ttf.folds]}
+        if cnn_head is not None:
+            results["ttf_cnn_head"], head_section = write_cnn_head(run_dir, evaluations, cnn_head, results["ttf"])
+            results["ttf_cnn_head_regressor"] = asdict(cfg.cnn) | {
+                "fit_s": [f.fit_s for f in cnn_head.folds], "n_train_windows": [f.n_train for f in cnn_head.folds]}
+            ttf_section += "\n" + head_section
     write_json(results, run_dir / "results.json")
     predictions, decisions = write_tables(run_dir, evaluations)
     figures = [plot_decisions(decisions, predictions, run_dir / f"decisions_{name}.png", detector=name,

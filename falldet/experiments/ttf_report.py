@@ -5,6 +5,9 @@ detector's ``ttf_at_declare``; :func:`write_ttf` writes ``ttf_windows.parquet`` 
 table of :mod:`falldet.learn.ttf_metrics`), ``ttf_<detector>.png`` (predicted against actual
 time to fall after the declarations, one colour per fault type), ``models/ttf_fold<k>.skops``,
 and returns the ``ttf`` entry of results.json (per detector) and the results.md section.
+:func:`write_cnn_head` does the same for the CNN time-to-fall head (``ttf_cnn_windows.parquet``,
+``models/ttf_cnn_fold<k>.skops``, ``results.json["ttf_cnn_head"]``) and compares it with the trees
+at the same declarations; predictions.parquet's ``ttf_at_declare`` stays the trees'.
 """
 
 from __future__ import annotations
@@ -108,4 +111,28 @@ def write_ttf(run_dir: Path, evaluations: Mapping[str, Any], ttf: TTFRun) -> tup
     return results, ttf_markdown(results, ttf.config.horizon, figures)
 
 
-__all__ = ["FAULT_COLOURS", "attach_all", "plot_ttf", "ttf_markdown", "write_ttf"]
+def write_cnn_head(run_dir: Path, evaluations: Mapping[str, Any], head: TTFRun,
+                   trees: Mapping[str, Any]) -> tuple[dict[str, Any], str]:
+    """ttf_cnn_windows.parquet and the CNN head's models; returns results.json's ``ttf_cnn_head`` (per detector,
+    as ``ttf``) and a results.md table of both regressors' fold means at each detector's declarations."""
+    run_dir = Path(run_dir)
+    table = head.windows
+    table.to_parquet(run_dir / "ttf_cnn_windows.parquet", index=False)
+    results = {name: ttf_results(attach_ttf(ev.predictions, table), table, head.config.bin_width)
+               for name, ev in evaluations.items()}
+    for fold, model in head.models.items():
+        save_model(model, run_dir / "models" / f"ttf_cnn_fold{fold}.skops")
+    parts = ["### CNN time-to-fall head against the trees", "",
+             "The CNN head (the `cnn.*` network, squared loss, on the raw-signal windows; same training and test "
+             "windows, same clip) and the gradient-boosted trees (on the feature windows), at the same declarations; "
+             "fold means (s).", "",
+             "| detector | trees: mean abs | trees: lead error | trees: max abs | CNN head: mean abs | "
+             "CNN head: lead error | CNN head: max abs |", "|---|---|---|---|---|---|---|"]
+    for name, entry in results.items():
+        t, c = trees[name]["summary"], entry["summary"]
+        parts.append(f"| {name} | " + " | ".join(_f(s[k]) for s in (t, c) for k in
+                                                  ("mean_abs_error", "lead_error", "max_abs_error")) + " |")
+    return results, "\n".join([*parts, ""])
+
+
+__all__ = ["FAULT_COLOURS", "attach_all", "plot_ttf", "ttf_markdown", "write_cnn_head", "write_ttf"]

@@ -177,6 +177,9 @@ class TTFConfig:
     max_depth: int = 8
     max_leaf_nodes: int = 31
     bin_width: float = 0.1  # s of remaining time per row of the rest-of-the-fall table
+    #: With detectors=[..., cnn]: also the CNN time-to-fall head (the cnn.* network, squared loss) on the CNN's
+    #: raw-signal windows, scored at the same declarations beside the trees (results.json ttf_cnn_head)
+    cnn_head: bool = True
 
     def __post_init__(self) -> None:
         bounds = {"horizon": self.horizon > 0, "max_iter": self.max_iter >= 1, "learning_rate": self.learning_rate > 0,

@@ -6,6 +6,12 @@ validation trajectories (the regressor has no setting to choose on validation da
 trajectories stay unseen) and predicts every window of the fold's falling test trajectories
 from the onset on: the window table (``fold, trajectory_id, fault_type, t_end, ttf_true, ttf_pred``).
 
+The same loop runs any regressor on any windows (``regressor``): with ``detectors=[..., cnn]``
+and ``ttf.cnn_head=true`` the pipeline also runs the CNN time-to-fall head
+(:func:`make_cnn_head`, a :class:`~falldet.learn.detectors.cnn.CNNRegressor`) on the CNN's
+raw-signal windows, on the same rows (same selection, same training and test windows), with its
+predictions clipped to ``[0, horizon]`` as the trees' are, and scores it at the same declarations.
+
 Per detector, on its test predictions:
 
 - :func:`attach_ttf`: ``ttf_at_declare``, the prediction of the declaring window, for the
@@ -28,8 +34,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from joblib import delayed
+from sklearn.base import clone
 
-from falldet.learn.config import TTFConfig
+from falldet.learn.config import CNNConfig, TTFConfig
+from falldet.learn.detectors.cnn import CNNRegressor
 from falldet.learn.splits import FoldSplit
 from falldet.learn.ttf import TimeToFallRegressor, time_to_fall, training_rows
 from falldet.learn.windows import Windows, check_trajectories
@@ -48,12 +56,19 @@ def make_regressor(tcfg: TTFConfig, seed: int) -> TimeToFallRegressor:
                                max_depth=tcfg.max_depth, max_leaf_nodes=tcfg.max_leaf_nodes, random_state=seed)
 
 
+def make_cnn_head(ccfg: CNNConfig, n_window: int, seed: int) -> CNNRegressor:
+    """The unfitted CNN time-to-fall head: the CNN detector's network and training settings (``cnn.*``)."""
+    return CNNRegressor(n_window, n_conv=ccfg.n_conv, n_filters=ccfg.n_filters, kernel_size=ccfg.kernel_size,
+                        hidden=ccfg.hidden, n_epochs=ccfg.n_epochs, batch_size=ccfg.batch_size,
+                        learning_rate=ccfg.learning_rate, alpha=ccfg.alpha, random_state=seed)
+
+
 @dataclass
 class TTFFold:
     """One fold's regressor, its test window table and its costs (``fit_s``, training windows)."""
 
     fold: int
-    model: TimeToFallRegressor | None
+    model: TimeToFallRegressor | CNNRegressor | None
     windows: pd.DataFrame
     n_train: int
     fit_s: float
@@ -67,7 +82,7 @@ class TTFRun:
     config: TTFConfig
 
     @property
-    def models(self) -> dict[int, TimeToFallRegressor]:
+    def models(self) -> dict[int, TimeToFallRegressor | CNNRegressor]:
         return {f.fold: f.model for f in self.folds if f.model is not None}
 
     @property
@@ -76,28 +91,36 @@ class TTFRun:
         return pd.concat([f.windows for f in self.folds], ignore_index=True)
 
 
-def _fit_fold(windows: Windows, trajectories: pd.DataFrame, split: FoldSplit, tcfg: TTFConfig, seed: int) -> TTFFold:
-    """Fit on the fold's train + validation falls, predict its test falls (runs in a worker)."""
+def _fit_fold(windows: Windows, trajectories: pd.DataFrame, split: FoldSplit, tcfg: TTFConfig,
+              regressor: TimeToFallRegressor | CNNRegressor) -> TTFFold:
+    """Fit a clone of ``regressor`` on the fold's train + validation falls (targets clipped at the horizon), predict
+    its test falls, clipped to ``[0, horizon]`` (runs in a worker)."""
     start = time.perf_counter()
     ttf = time_to_fall(windows, trajectories)
     train = training_rows(windows, trajectories, np.concatenate([split.train, split.val]))
     test = training_rows(windows, trajectories, split.test)
-    model = make_regressor(tcfg, seed).fit(windows.X[train], ttf[train]) if train.any() else None
+    target = np.minimum(ttf[train], tcfg.horizon)
+    model = clone(regressor).fit(windows.X[train], target) if train.any() else None
     fit_s = time.perf_counter() - start
     kind = trajectories.set_index("trajectory_id")["fault_type"]
     table = pd.DataFrame({
         "fold": split.fold, "trajectory_id": windows.trajectory_id[test],
         "fault_type": kind.reindex(windows.trajectory_id[test]).to_numpy(), "t_end": windows.t_end[test],
         "ttf_true": ttf[test],
-        "ttf_pred": model.predict(windows.X[test]) if model is not None and test.any() else np.nan})
+        "ttf_pred": np.clip(model.predict(windows.X[test]), 0.0, tcfg.horizon) if model is not None and test.any()
+        else np.nan})
     return TTFFold(split.fold, model, table[list(WINDOW_COLUMNS)], int(train.sum()), fit_s)
 
 
 def evaluate_ttf(windows: Windows, trajectories: pd.DataFrame, folds: Sequence[FoldSplit], tcfg: TTFConfig,
-                 seed: int = 0) -> TTFRun:
-    """Per fold (on the active :mod:`falldet.parallel` back end), the regressor and its test window table."""
+                 seed: int = 0, regressor: TimeToFallRegressor | CNNRegressor | None = None) -> TTFRun:
+    """Per fold (on the active :mod:`falldet.parallel` back end), the regressor and its test window table.
+
+    ``regressor``: the unfitted estimator each fold clones (default: :func:`make_regressor` of ``tcfg``).
+    """
     check_trajectories(trajectories)
-    results = run_jobs(delayed(_fit_fold)(windows, trajectories, split, tcfg, seed) for split in folds)
+    regressor = make_regressor(tcfg, seed) if regressor is None else regressor
+    results = run_jobs(delayed(_fit_fold)(windows, trajectories, split, tcfg, regressor) for split in folds)
     return TTFRun(list(results), tcfg)
 
 
@@ -192,6 +215,7 @@ __all__ = [
     "declaration_errors",
     "error_stats",
     "evaluate_ttf",
+    "make_cnn_head",
     "make_regressor",
     "rest_of_fall",
     "ttf_results",

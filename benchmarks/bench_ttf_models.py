@@ -6,7 +6,7 @@ the falling *validation* trajectories (never the test set): the mean and largest
 where the detectors declare (actual time to fall in [1.0, 2.0] s, per fault type), the fit's CPU
 time, and one window's prediction time. Then the chosen family at several horizons.
 
-    python benchmarks/bench_ttf_models.py DATASET_DIR [--horizons 1.5 2 2.5 3 4]
+    python benchmarks/bench_ttf_models.py DATASET_DIR [--horizons 1.5 2 2.5 3 4] [--horizons-only]
 """
 
 from __future__ import annotations
@@ -68,6 +68,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("dataset", type=Path)
     parser.add_argument("--horizons", type=float, nargs="+", default=[1.5, 2.0, 2.5, 3.0, 4.0])
+    parser.add_argument("--horizons-only", action="store_true", help="skip the other families (the horizon rows only)")
     args = parser.parse_args()
     robot = Robot.from_urdf()
     trajectories, samples = read_dataset(args.dataset)
@@ -86,7 +87,7 @@ def main() -> None:
           f"fall is in [{BAND[0]}, {BAND[1]}] s")
     print("| model | abrupt MAE / max (s) | incipient MAE / max (s) | fit CPU (s) | predict one window (ms) |")
     print("|---|---|---|---|---|")
-    for name, model in candidates(2.5).items():
+    for name, model in ({} if args.horizons_only else candidates(2.5)).items():
         print(f"| {name}, horizon 2.5 s | {score(model, X, y, Xv, yv, kind, 2.5)} |", flush=True)
     for horizon in args.horizons:
         print(f"| gradient boosting, horizon {horizon} s | "

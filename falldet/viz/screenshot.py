@@ -49,10 +49,13 @@ def capture(page, url: str, times: Sequence[float], directory: Path) -> list[Pat
     """Load ``url``, wait for the clip, pause it and save one PNG per clip time (s) into ``directory``."""
     page.goto(url)
     page.wait_for_function("typeof viewer !== 'undefined' && viewer.animator.duration > 0")
-    # A live server replays the scene over a websocket: wait until the meshes stop arriving (two polls alike).
+    # A live server replays the scene over a websocket: wait until the meshes and the clip stop arriving (the same
+    # count and duration over four polls, 2 s: on a loaded machine the replay's messages come seconds apart).
     page.wait_for_function(
         "() => { let n = 0; viewer.scene.traverse(o => { if (o.isMesh) n++; });"
-        " const last = window.falldetMeshes; window.falldetMeshes = n; return n > 0 && n === last; }",
+        " const now = n + ':' + viewer.animator.duration;"
+        " window.falldetSame = (now === window.falldetLast) ? (window.falldetSame || 0) + 1 : 0;"
+        " window.falldetLast = now; return n > 0 && window.falldetSame >= 4; }",
         polling=500)
     paths = []
     for i, t in enumerate(times):

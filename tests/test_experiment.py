@@ -278,6 +278,7 @@ def test_dataset_lock_is_exclusive(tmp_path) -> None:
     assert events == ["first", "other"]
 
 
+@pytest.mark.slow  # minutes: a whole experiment per back end / launcher
 def test_tlt_sweep_with_joblib_writes_the_summary(small_run, workdir, shared_datasets) -> None:
     """Two fixed training lead times in parallel; the callback's CSV holds what each job's results.json says."""
     result = run_app(workdir, "-m", "+experiment=abrupt", *SMALL, f"dataset.root={shared_datasets}",

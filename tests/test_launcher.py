@@ -11,6 +11,7 @@ from pathlib import Path
 
 import hydra_plugins.hydra_submitit_launcher  # noqa: F401  (the test extra: a missing one fails, never skips)
 import pandas as pd
+import pytest
 from hydra import compose, initialize_config_dir
 
 from falldet import CONF_DIR
@@ -21,6 +22,7 @@ TINY_EXPERIMENT = ("+experiment=abrupt", "dataset.n_per_fault=12", "dataset.chun
                    "detectors=[threshold,ward]")
 
 
+@pytest.mark.slow  # minutes: a whole experiment per back end / launcher
 def test_two_point_multirun_with_submitit_local(tmp_path) -> None:
     sweep = tmp_path / "sweep"
     args = [sys.executable, "-m", "falldet.run", "-m", *TINY_EXPERIMENT, f"dataset.root={tmp_path / 'datasets'}",

@@ -70,6 +70,7 @@ def test_dask_local_cluster_and_scheduler_address_give_the_loky_tables(loky_refe
     assert not list(directory.glob("chunks/.*tmp*"))  # no temporary file left behind
 
 
+@pytest.mark.slow  # minutes: a whole experiment per back end / launcher
 def test_tiny_experiment_results_are_identical_under_both_back_ends(run_config, tmp_path) -> None:
     """results.json of +experiment=abrupt, value for value (the data set path aside: one root per back end)."""
     results = {}

@@ -342,7 +342,8 @@ def evaluate_transfer(
                                   tlt_feasible=source.tlt_feasible, metrics=outcome_metrics(outcomes),
                                   outcomes=outcomes.assign(detector=trained.detector, fold=split.fold),
                                   decisions=decisions, search=None, model=source.model, timing=timing))
-    pred = pd.concat([r.outcomes for r in results], ignore_index=True)[list(PREDICTION_COLUMNS)]
+    pred = pd.concat([r.outcomes for r in results], ignore_index=True).assign(ttf_at_declare=np.nan)
+    pred = pred[list(PREDICTION_COLUMNS)]  # no time to fall across robots
     return Evaluation(detector=trained.detector, folds=results, predictions=pred, summary=summarize(results, pred),
                       config=trained.config, feature_names=trained.feature_names, n_window=trained.n_window)
 

@@ -97,26 +97,23 @@ def small_run(workdir, shared_datasets) -> dict:
     Returns ``{"dir", "stdout", "results"}``. The data set is cached under ``shared_datasets``;
     a file lock makes the other workers wait for the first one's run and reuse it.
     """
-    with dataset_lock(workdir, "small_run"):
-        marker = workdir / "small_run.json"
-        if not marker.exists():
-            result = run_app(workdir, "+experiment=abrupt", *SMALL, f"dataset.root={shared_datasets}")
-            assert result.returncode == 0, result.stderr[-3000:]
-            match = re.search(r"^run dir: (.+)$", result.stdout, re.MULTILINE)
-            assert match, result.stdout
-            marker.write_text(json.dumps({"dir": match.group(1), "stdout": result.stdout}))
-        info = json.loads(marker.read_text())
-    run_dir = Path(info["dir"])
-    return {"dir": run_dir, "stdout": info["stdout"], "results": strict_json(run_dir / "results.json")}
+    return cached_run(workdir, "small_run", "+experiment=abrupt", *SMALL, f"dataset.root={shared_datasets}")
 
 
 @pytest.fixture(scope="session")
 def ttf_run(workdir, shared_datasets) -> dict:
     """``+experiment=both eval.ttf=true`` in the small configuration, once per session (as :func:`small_run`)."""
-    with dataset_lock(workdir, "ttf_run"):
-        marker = workdir / "ttf_run.json"
+    return cached_run(workdir, "ttf_run", "+experiment=both", "eval.ttf=true", *SMALL,
+                      f"dataset.root={shared_datasets}")
+
+
+def cached_run(workdir: Path, name: str, *overrides: str) -> dict:
+    """One CLI run per session and name, shared by the xdist workers through a marker file under a lock:
+    its run dir, stdout and results.json."""
+    with dataset_lock(workdir, name):
+        marker = workdir / f"{name}.json"
         if not marker.exists():
-            result = run_app(workdir, "+experiment=both", "eval.ttf=true", *SMALL, f"dataset.root={shared_datasets}")
+            result = run_app(workdir, *overrides)
             assert result.returncode == 0, result.stderr[-3000:]
             match = re.search(r"^run dir: (.+)$", result.stdout, re.MULTILINE)
             assert match, result.stdout

@@ -1,12 +1,18 @@
 """Calibration: find the push magnitudes where our robot starts to lift its foot and to fall.
 
 For each fault type the fall threshold and the heel/toe-lift threshold are found by
-bisection at several onsets and pre-push magnitudes. With a uniform magnitude range
-[a, b], half the trajectories fall when the fall threshold F sits mid-range, and half of
-the safe ones lift when the lift threshold L sits mid-way in [a, F]; so
-a = 2 L - F and b = 2 F - a (L and F the medians over the cases). The pre-push range is
-chosen to cause no fall (and no lift) on its own: its maximum is a fraction of the abrupt
-lift threshold.
+bisection at several onsets and pre-push magnitudes. The data set draws the magnitude M
+uniformly in [a, b], independently of the onset and pre-push that set the fall threshold F,
+so the fraction that falls is exactly E[(b - F) / (b - a)] = (b - E F) / (b - a) while F
+stays in [a, b]: half fall when the range's midpoint is the *mean* of F over the data set's
+onsets and pre-pushes. Half of the safe ones lift when the lift threshold L sits mid-way in
+[a, F]; so a = 2 L - F and b = 2 F - a, L and F the means over the cases (three onsets
+across the data set's onset range, each with no pre-push and the largest: for a threshold
+linear in the pre-push their mean is its mean over the data set's uniform pre-push). The
+median of the cases (the rule before 2026-12-19) is the no-pre-push value wherever four of
+the six agree; Romeo's thresholds drop with the pre-push by as much as its range is wide,
+and its median-rule data set fell 0.63 / 0.60. The pre-push range is chosen to cause no fall
+(and no lift) on its own: its maximum is a fraction of the abrupt lift threshold.
 
 Resolution: a threshold off by d moves the fall fraction by d / (b - a), and b - a = 4 (F - L).
 The bisections stop at 1 % of the search bound over 10 (5 N abrupt, 0.5 N incipient), enough
@@ -134,10 +140,10 @@ def _measure(scenario: ScenarioConfig, cases: list[tuple[str, float, float, floa
 
 
 def _range(measured: list[Thresholds], kind: str) -> tuple[float, float]:
-    """The rule's magnitude range [a, b] of a fault type from the medians of its thresholds (module docstring)."""
+    """The rule's magnitude range [a, b] of a fault type from the means of its thresholds (module docstring)."""
     rows = [m for m in measured if m.fault_type == kind]
-    fall = float(np.median([m.fall for m in rows]))
-    lift = float(np.median([m.lift for m in rows]))
+    fall = float(np.mean([m.fall for m in rows]))
+    lift = float(np.mean([m.lift for m in rows]))
     low = max(0.0, 2 * lift - fall)
     return low, 2 * fall - low
 
@@ -150,6 +156,7 @@ def _width(measured: list[Thresholds], kind: str) -> float:
 def calibration_yaml(proposal: DatasetConfig, measured: list[Thresholds]) -> str:
     """The ``conf/dataset/calibrated.yaml`` text: the ranges, with the measurements as comments."""
     lines = ["# @package dataset", "# Written by `python -m falldet.run +experiment=calibrate`.",
+             "# Ranges from the means of the thresholds over the cases (falldet/data/calibrate.py).",
              "# Measured thresholds (N): fault_type onset prepush -> lift fall"]
     for m in measured:
         lines.append(f"#   {m.fault_type:9s} {m.onset:4.2f} s {m.prepush:6.1f} -> {m.lift:7.1f} {m.fall:7.1f}")

@@ -19,7 +19,8 @@ from falldet.sim.scenario import ContactModel, simulate
 REDUCED = [name for name in packaged_robots() if name != "biped4"]
 #: Largest joint deviation from the reference while standing 10 s: rigid ground (exact equilibrium), and the
 #: compliant one, where the sole settles pitched by the lever-rule loads and the foot-flat term answers it
-#: (measured: iCub 1.1e-3, Talos 8.7e-4, G1 4.7e-4, Romeo 2e-5 rad).
+#: (measured: iCub 1.1e-3, Talos 8.7e-4, G1 4.7e-4, Romeo 2e-5 rad; biped4 2.5e-3). The issue asked 1e-3 on both;
+#: the compliant offset is k_foot * pitch / kp at the ankle by statics (checked below), not drift.
 STANDING_TOLERANCE = {ContactModel.rigid: 1e-9, ContactModel.compliant: 1.5e-3}
 
 
@@ -43,16 +44,42 @@ def test_robot_file_is_what_the_reduce_job_writes(compose_config, name: str) -> 
     assert list(cfg.controller.kp) != list(defaults.controller.kp)  # its own gains, not biped4's
 
 
-@pytest.mark.parametrize("contact", list(ContactModel))
-@pytest.mark.parametrize("name", REDUCED)
-def test_each_robot_stands_ten_seconds(compose_config, name: str, contact: ContactModel) -> None:
+def stand(compose_config, name: str, contact: ContactModel, *overrides: str):
+    """10 s undisturbed (no pre-push, no fault): the config and the trajectory."""
     cfg = OmegaConf.to_object(compose_config(f"robot={name}", f"plant.contact={contact}", "fault.type=none",
-                                             "prepush.magnitude=0", "sim.t_final=10"))
+                                             "prepush.magnitude=0", "sim.t_final=10", *overrides))
     cfg = replace(cfg, fault=replace(cfg.fault, magnitude=0.0))
     trajectory = simulate(cfg.scenario())
     assert not trajectory.fell and trajectory.samples["t"].iloc[-1] == pytest.approx(10.0, abs=0.03)
-    deviation = np.abs(trajectory.samples[list(JOINT_NAMES)].to_numpy() - np.asarray(cfg.controller.q_ref)).max()
-    assert deviation < STANDING_TOLERANCE[contact]
+    return cfg, trajectory
+
+
+@pytest.mark.parametrize("contact", list(ContactModel))
+@pytest.mark.parametrize("name", REDUCED)
+def test_each_robot_stands_ten_seconds(compose_config, name: str, contact: ContactModel) -> None:
+    cfg, trajectory = stand(compose_config, name, contact)
+    joints = trajectory.samples[list(JOINT_NAMES)].to_numpy() - np.asarray(cfg.controller.q_ref)
+    assert np.abs(joints).max() < STANDING_TOLERANCE[contact]
+    if contact == ContactModel.compliant:
+        # Statics of the joint rows: the ground's forces act on the foot only, so they do not enter them, and
+        # gravity is compensated; what is left is kp (q_ref - q) + k_foot * foot pitch = 0 at the ankle and
+        # q = q_ref at knee and hip. The sole settles pitched (heel and toe sink by their lever-rule loads), so
+        # the ankle settles k_foot * pitch / kp off its reference: the whole of the compliant offset.
+        settled, pitch = joints[-1], trajectory.samples["foot_angle"].iloc[-1]
+        c = cfg.controller
+        assert abs(pitch) > 1e-5  # the sole is pitched: the check below is not 0 = 0
+        assert settled[0] == pytest.approx(c.k_foot * pitch / c.kp[0], abs=1e-9)
+        assert np.abs(settled[1:]).max() < 1e-7
+
+
+@pytest.mark.parametrize("name", packaged_robots())
+def test_without_the_foot_flat_term_the_compliant_stance_is_an_exact_equilibrium(compose_config, name: str) -> None:
+    """The settled compliant ground (each point sunk by its load) with the joints at their reference is a rest
+    state: without the foot-flat term nothing moves in 10 s, so the offsets above are the controller's, not drift."""
+    cfg, trajectory = stand(compose_config, name, ContactModel.compliant, "controller.k_foot=0")
+    joints = trajectory.samples[list(JOINT_NAMES)].to_numpy() - np.asarray(cfg.controller.q_ref)
+    assert np.abs(joints).max() < 1e-9
+    assert np.ptp(trajectory.samples["foot_angle"].to_numpy()) < 1e-9
 
 
 def calibrated_thresholds(name: str) -> tuple[float, float]:

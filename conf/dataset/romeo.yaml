@@ -1,5 +1,6 @@
 # @package dataset
 # Written by `python -m falldet.run +experiment=calibrate robot=romeo` (copied from its run directory).
+# Ranges from the means of the thresholds over the cases (falldet/data/calibrate.py).
 # Measured thresholds (N): fault_type onset prepush -> lift fall
 #   abrupt    2.50 s    0.0 ->   189.8   191.2
 #   abrupt    2.50 s   96.1 ->   186.7   188.1
@@ -14,7 +15,7 @@
 #   incipient 3.50 s    0.0 ->    19.6    19.8
 #   incipient 3.50 s   96.1 ->    19.7    19.8
 abrupt:
-  magnitude: [188.39, 193.99]
+  magnitude: [187.89, 192.85]
 incipient:
-  magnitude: [19.482, 20.023]
+  magnitude: [19.427, 19.972]
 prepush_magnitude: [0.0, 96.1]

@@ -234,6 +234,30 @@ def test_calibrate_writes_into_the_run_dir_only(compose_config, monkeypatch, tmp
     check_calibration_output(compose_config, out, run_dir, tmp_path)
 
 
+def test_calibrating_a_reduced_robot_points_at_its_own_ranges(compose_config, monkeypatch, tmp_path, capsys) -> None:
+    """robot=romeo: a narrow range is printed with its decimals and the copy goes to conf/dataset/romeo.yaml; with
+    robot.urdf (a user's robot) no copy over packaged ranges is offered."""
+    def stand_in(scenario, dataset):
+        proposal = copy.deepcopy(dataset)
+        proposal.abrupt.magnitude, proposal.incipient.magnitude = [187.89, 192.85], [19.427, 19.972]
+        return proposal, [Thresholds("abrupt", 2.5, 0.0, 189.8, 191.2)]
+
+    monkeypatch.setattr("falldet.data.calibrate.calibrate", stand_in)
+    for overrides, copy_target in ((["robot=romeo"], CONF_DIR / "dataset" / "romeo.yaml"),
+                                   ([f"robot.urdf={CONF_DIR.parent / 'urdf' / 'reduced' / 'romeo.urdf'}"], None)):
+        run_dir = tmp_path / str(len(overrides[0]))
+        run_dir.mkdir()
+        run_job(compose_config("+experiment=calibrate", *overrides), run_dir)
+        out = capsys.readouterr().out
+        assert re.search(r"^abrupt +187.89-192.85 +0-320$", out, re.MULTILINE)
+        assert re.search(r"^incipient +19.427-19.972 +0-46$", out, re.MULTILINE)
+        copies = [line for line in out.splitlines() if line.strip().startswith("cp ")]
+        if copy_target is None:
+            assert copies == [] and "the packaged ranges stay" in out
+        else:
+            assert shlex.split(copies[0])[-1] == str(copy_target)
+
+
 @pytest.mark.slow
 def test_real_calibration_writes_into_the_run_dir_only(compose_config, tmp_path, capsys) -> None:
     packaged = PACKAGED_RANGES.read_bytes()

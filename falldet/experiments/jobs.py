@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import shlex
 from collections.abc import Callable
 from pathlib import Path
@@ -51,14 +52,21 @@ def job_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     print(f"{'range (N)':<12} {'ours':>16} {'paper':>10}")
     for kind in ("abrupt", "incipient"):
         low, high = getattr(proposal, kind).magnitude
-        print(f"{kind:<12} {f'{low:.0f}-{high:.0f}':>16} {f'0-{PAPER_RANGES[kind]:.0f}':>10}")
+        digits = max(0, math.ceil(-math.log10(max(high - low, 1e-9) / 100)))  # a narrow range keeps its decimals
+        print(f"{kind:<12} {f'{low:.{digits}f}-{high:.{digits}f}':>16} {f'0-{PAPER_RANGES[kind]:.0f}':>10}")
     prepush = f"0-{proposal.prepush_magnitude[1]:.0f}"
     print(f"{'pre-push':<12} {prepush:>16} {'0-' + str(int(PAPER_RANGES['prepush'])):>10}")
     print(f"written to {target.resolve()}")
     print("use these ranges for one run with the overrides")
     print(f"  {' '.join(calibration_overrides(proposal))}")
+    if cfg.robot.urdf:  # a user's own robot: copying over a packaged robot's ranges would change that robot's
+        print(f"(for robot.urdf={cfg.robot.urdf}: pass these overrides with it; the packaged ranges stay)")
+        return
     print("or make them the default by copying the file over the packaged ranges:")
-    print(f"  cp {shlex.quote(str(target.resolve()))} {shlex.quote(str(CONF_DIR / 'dataset' / 'calibrated.yaml'))}")
+    # a reduced robot's ranges are conf/dataset/NAME.yaml (its conf/robot/NAME.yaml selects them); biped4's the default
+    name = cfg.robot.name
+    ranges_file = CONF_DIR / "dataset" / ("calibrated.yaml" if name == "biped4" else f"{name}.yaml")
+    print(f"  cp {shlex.quote(str(target.resolve()))} {shlex.quote(str(ranges_file))}")
 
 
 def job_experiment(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:

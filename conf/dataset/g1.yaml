@@ -1,5 +1,7 @@
 # @package dataset
 # Written by `python -m falldet.run +experiment=calibrate robot=g1` (copied from its run directory).
+# Ranges from the medians of the thresholds (the rule before 2026-12-19). The mean rule of falldet/data/calibrate.py
+# puts the fall fraction of these ranges at 0.500 abrupt, 0.503 incipient (from the thresholds below), so they stay.
 # Measured thresholds (N): fault_type onset prepush -> lift fall
 #   abrupt    2.50 s    0.0 ->    83.0   106.2
 #   abrupt    2.50 s   42.0 ->    83.0   106.2

@@ -19,4 +19,9 @@ abrupt:
   magnitude: [59.7, 152.7]
 incipient:
   magnitude: [8.52, 14.68]
+# intermittent (added 2026-12-19 by the rule of falldet/data/calibrate.py from the abrupt range and the mean of
+# the abrupt fall thresholds above, 106.20 N; nothing bisected again):
+intermittent:
+  magnitude: [59.7, 152.7]
+  first_magnitude: [53.1, 90.3]
 prepush_magnitude: [0.0, 42.0]

@@ -19,4 +19,9 @@ abrupt:
   magnitude: [43.5, 103.0]
 incipient:
   magnitude: [7.14, 10.44]
+# intermittent (added 2026-12-19 by the rule of falldet/data/calibrate.py from the abrupt range and the mean of
+# the abrupt fall thresholds above, 73.20 N; nothing bisected again):
+intermittent:
+  magnitude: [43.5, 103.0]
+  first_magnitude: [36.6, 62.2]
 prepush_magnitude: [0.0, 29.8]

@@ -18,4 +18,9 @@ abrupt:
   magnitude: [187.89, 192.85]
 incipient:
   magnitude: [19.427, 19.972]
+# intermittent (added 2026-12-19 by the rule of falldet/data/calibrate.py from the abrupt range and the mean of
+# the abrupt fall thresholds above, 190.37 N; nothing bisected again):
+intermittent:
+  magnitude: [187.89, 192.85]
+  first_magnitude: [95.18, 161.81]
 prepush_magnitude: [0.0, 96.1]

@@ -19,4 +19,9 @@ abrupt:
   magnitude: [215.8, 541.0]
 incipient:
   magnitude: [26.8, 49.4]
+# intermittent (added 2026-12-19 by the rule of falldet/data/calibrate.py from the abrupt range and the mean of
+# the abrupt fall thresholds above, 378.45 N; nothing bisected again):
+intermittent:
+  magnitude: [215.8, 541.0]
+  first_magnitude: [189.2, 321.7]
 prepush_magnitude: [0.0, 148.8]

@@ -49,6 +49,9 @@ Simulator = Callable[[ScenarioConfig, Robot], object]
 RESOLUTION = 1 / 40
 #: How many times a fault type's bisections are refined, at most (each round shrinks the tolerance to fit).
 MAX_REFINEMENTS = 3
+#: Intermittent faults, two abrupt-type pushes: the second (the fault) in the abrupt range, the first a safe push
+#: between these fractions of the mean abrupt fall threshold (biped4's hand-set 324-514 N is 0.53-0.85 of 610 N).
+FIRST_PUSH = (0.5, 0.85)
 
 
 @dataclass
@@ -128,7 +131,15 @@ def calibrate(scenario: ScenarioConfig, dataset: DatasetConfig, *, prepush_fract
         low, high = _range(measured, kind)
         digits = max(1, math.ceil(-math.log10(max(high - low, 1e-9) / 200)))
         getattr(proposal, kind).magnitude = [round(low, digits), round(high, digits)]
+    proposal.intermittent.magnitude, proposal.intermittent.first_magnitude = intermittent_ranges(
+        proposal.abrupt.magnitude, float(np.mean([m.fall for m in measured if m.fault_type == "abrupt"])))
     return proposal, measured
+
+
+def intermittent_ranges(abrupt: list[float], abrupt_fall: float) -> tuple[list[float], list[float]]:
+    """The intermittent fault's second-push range (the abrupt one) and first-push range (:data:`FIRST_PUSH`)."""
+    digits = max(1, math.ceil(-math.log10(max(abrupt[1] - abrupt[0], 1e-9) / 200)))
+    return list(abrupt), [round(fraction * abrupt_fall, digits) for fraction in FIRST_PUSH]
 
 
 def _measure(scenario: ScenarioConfig, cases: list[tuple[str, float, float, float]], upper: dict[str, float],
@@ -162,5 +173,7 @@ def calibration_yaml(proposal: DatasetConfig, measured: list[Thresholds]) -> str
         lines.append(f"#   {m.fault_type:9s} {m.onset:4.2f} s {m.prepush:6.1f} -> {m.lift:7.1f} {m.fall:7.1f}")
     lines += [f"abrupt:\n  magnitude: {proposal.abrupt.magnitude}",
               f"incipient:\n  magnitude: {proposal.incipient.magnitude}",
+              f"intermittent:\n  magnitude: {proposal.intermittent.magnitude}\n"
+              f"  first_magnitude: {proposal.intermittent.first_magnitude}",
               f"prepush_magnitude: {proposal.prepush_magnitude}", ""]
     return "\n".join(lines)

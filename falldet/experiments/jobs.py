@@ -35,6 +35,8 @@ def calibration_overrides(proposal: DatasetConfig) -> list[str]:
     """The command-line overrides that apply calibrated ranges to one run (shell-quoted)."""
     ranges = {"dataset.abrupt.magnitude": proposal.abrupt.magnitude,
               "dataset.incipient.magnitude": proposal.incipient.magnitude,
+              "dataset.intermittent.magnitude": proposal.intermittent.magnitude,
+              "dataset.intermittent.first_magnitude": proposal.intermittent.first_magnitude,
               "dataset.prepush_magnitude": proposal.prepush_magnitude}
     return [shlex.quote(f"{key}=[{','.join(str(v) for v in values)}]") for key, values in ranges.items()]
 
@@ -54,6 +56,8 @@ def job_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
         low, high = getattr(proposal, kind).magnitude
         digits = max(0, math.ceil(-math.log10(max(high - low, 1e-9) / 100)))  # a narrow range keeps its decimals
         print(f"{kind:<12} {f'{low:.{digits}f}-{high:.{digits}f}':>16} {f'0-{PAPER_RANGES[kind]:.0f}':>10}")
+    first = proposal.intermittent.first_magnitude
+    print(f"{'first push':<12} {f'{first[0]:g}-{first[1]:g}':>16} {'':>10}  (intermittent; its second: abrupt's)")
     prepush = f"0-{proposal.prepush_magnitude[1]:.0f}"
     print(f"{'pre-push':<12} {prepush:>16} {'0-' + str(int(PAPER_RANGES['prepush'])):>10}")
     print(f"written to {target.resolve()}")

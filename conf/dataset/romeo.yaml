@@ -23,4 +23,8 @@ incipient:
 intermittent:
   magnitude: [187.89, 192.85]
   first_magnitude: [95.18, 161.81]
+  t_final: 11.0
 prepush_magnitude: [0.0, 96.1]
+# Romeo's falls are slow (onset to fall up to 4.5 s): at biped4's 8 s horizon one safe-labelled trajectory of 400
+# was still falling (foot pitched 0.62 rad at 7.98 s), so its horizon is 2 s longer.
+t_final: 10.0

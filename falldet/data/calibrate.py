@@ -174,6 +174,8 @@ def calibration_yaml(proposal: DatasetConfig, measured: list[Thresholds]) -> str
     lines += [f"abrupt:\n  magnitude: {proposal.abrupt.magnitude}",
               f"incipient:\n  magnitude: {proposal.incipient.magnitude}",
               f"intermittent:\n  magnitude: {proposal.intermittent.magnitude}\n"
-              f"  first_magnitude: {proposal.intermittent.first_magnitude}",
+              f"  first_magnitude: {proposal.intermittent.first_magnitude}\n"
+              f"  t_final: {proposal.intermittent.t_final}",
+              f"t_final: {proposal.t_final}  # s, the horizon the outcomes above were judged over",
               f"prepush_magnitude: {proposal.prepush_magnitude}", ""]
     return "\n".join(lines)

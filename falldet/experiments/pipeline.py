@@ -46,6 +46,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
+from falldet.data.horizon import horizon_warning, unsettled_at_horizon
 from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.artifacts import Timings, save_model, write_json
 from falldet.experiments.config import RunConfig
@@ -162,6 +163,9 @@ def start_run(cfg: RunConfig, run_dir: Path, config_yaml: str) -> Run:
         directory, trajectories, samples = load_dataset(cfg, config_yaml)
     counts = trajectories.groupby("fault_type")["fell"].agg(["size", "sum"])
     log.info("data set %s: %s", directory, {k: f"{r['sum']}/{r['size']} fell" for k, r in counts.iterrows()})
+    warning = horizon_warning(unsettled_at_horizon(trajectories, samples), cfg.dataset.t_final)
+    if warning:
+        log.warning("data set %s: %s", directory, warning)
     with timings.stage("features"):
         features_df = sample_features(cfg, samples, directory)
         signals = raw_signals(samples, cfg.sensors.kind) if SIGNAL_DETECTORS & set(cfg.detectors) else None

@@ -211,6 +211,7 @@ def check_calibration_output(compose_config, out: str, run_dir: Path, tmp_path: 
         assert dataset.prepush_magnitude == written.prepush_magnitude
         assert dataset.intermittent.magnitude == written.intermittent.magnitude
         assert dataset.intermittent.first_magnitude == written.intermittent.first_magnitude
+        assert dataset.t_final == written.t_final and dataset.intermittent.t_final == written.intermittent.t_final
 
 
 def test_calibrate_writes_into_the_run_dir_only(compose_config, monkeypatch, tmp_path, capsys) -> None:

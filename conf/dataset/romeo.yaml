@@ -18,13 +18,12 @@ abrupt:
   magnitude: [187.89, 192.85]
 incipient:
   magnitude: [19.427, 19.972]
-# intermittent (added 2026-12-19 by the rule of falldet/data/calibrate.py from the abrupt range and the mean of
-# the abrupt fall thresholds above, 190.37 N; nothing bisected again):
 intermittent:
   magnitude: [187.89, 192.85]
   first_magnitude: [95.18, 161.81]
   t_final: 11.0
-prepush_magnitude: [0.0, 96.1]
 # Romeo's falls are slow (onset to fall up to 4.5 s): at biped4's 8 s horizon one safe-labelled trajectory of 400
-# was still falling (foot pitched 0.62 rad at 7.98 s), so its horizon is 2 s longer.
-t_final: 10.0
+# was still falling (foot pitched 0.62 rad at 7.98 s), so its horizon is 2 s longer (`dataset.t_final=10` when this
+# file was written; intermittent 11 s).
+t_final: 10.0  # s, the horizon the outcomes above were judged over
+prepush_magnitude: [0.0, 96.1]

@@ -38,7 +38,9 @@ def calibration_overrides(proposal: DatasetConfig) -> list[str]:
               "dataset.intermittent.magnitude": proposal.intermittent.magnitude,
               "dataset.intermittent.first_magnitude": proposal.intermittent.first_magnitude,
               "dataset.prepush_magnitude": proposal.prepush_magnitude}
-    return [shlex.quote(f"{key}=[{','.join(str(v) for v in values)}]") for key, values in ranges.items()]
+    horizons = {"dataset.t_final": proposal.t_final, "dataset.intermittent.t_final": proposal.intermittent.t_final}
+    return ([shlex.quote(f"{key}=[{','.join(str(v) for v in values)}]") for key, values in ranges.items()]
+            + [f"{key}={value}" for key, value in horizons.items()])  # the horizon the outcomes were judged over
 
 
 def job_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:

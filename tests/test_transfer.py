@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,7 @@ from helpers.learning import FEATURES, make_dataset
 from helpers.scaling import LAM, MU, reference_config, scaled_config, scaled_urdf
 from omegaconf import OmegaConf
 
+import falldet.experiments.transfer as transfer
 from falldet import CONF_DIR, DEFAULT_URDF
 from falldet.errors import ConfigError
 from falldet.experiments.registry import DETECTOR_CLASSES, DETECTORS, SIGNAL_DETECTORS
@@ -332,8 +334,14 @@ def test_bad_transfer_settings_are_one_line(monkeypatch, capsys, tmp_path, overr
     assert err.count("\n") == 1 and message in err, err
 
 
-@pytest.mark.skipif((CONF_DIR / "dataset" / "g1.yaml").is_file(), reason="G1 has calibrated ranges now")
-def test_a_robot_without_ranges_is_refused(monkeypatch, capsys, tmp_path) -> None:
-    status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=transfer", "transfer.test_robots=[g1]")
-    assert status == 2
-    assert "robot 'g1' has no calibrated push ranges" in err and err.count("\n") == 1, err
+def test_a_robot_without_ranges_is_refused(monkeypatch, tmp_path) -> None:
+    """A robot freshly reduced (its conf/robot file, no conf/dataset file yet) cannot be a transfer's robot."""
+    conf = tmp_path / "conf"
+    shutil.copytree(CONF_DIR, conf)
+    (conf / "dataset" / "g1.yaml").unlink()
+    robot_file = conf / "robot" / "g1.yaml"
+    robot_file.write_text(robot_file.read_text().replace("  - override /dataset: g1", "  - _self_"))
+    monkeypatch.setattr(transfer, "CONF_DIR", conf)
+    with pytest.raises(ConfigError, match="robot 'g1' has no calibrated push ranges"):
+        compose_robot("g1", [])
+    assert compose_robot("talos", [])[0].robot.name == "talos"

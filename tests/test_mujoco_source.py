@@ -38,7 +38,7 @@ from falldet.schema import (
 )
 from falldet.sim.disturbance import Pulse
 from falldet.sim.monitor import FallMonitor
-from falldet.sim.scenario import ScenarioConfig, simulate
+from falldet.sim.scenario import FootPitchReference, ScenarioConfig, simulate
 
 
 def _dense_crba(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -227,6 +227,14 @@ def test_a_record_period_off_the_control_grid_is_one_clear_error(robot):
     cfg = ScenarioConfig()
     cfg.sim.record_period, cfg.sim.t_final = 0.0305, 0.1
     with pytest.raises(ConfigError, match="sim.record_period = 0.0305 s must be a whole multiple of mujoco.timestep"):
+        simulate_mujoco(cfg, robot)
+
+
+def test_the_rest_pitch_reference_is_refused_on_mujoco(robot):
+    """falldet's rest pitch is its own ground's; MuJoCo's would differ, so the option is one clear error there."""
+    cfg = ScenarioConfig()
+    cfg.controller.foot_pitch_reference, cfg.sim.t_final = FootPitchReference.rest, 0.1
+    with pytest.raises(ConfigError, match="controller.foot_pitch_reference=rest is for falldet's own grounds"):
         simulate_mujoco(cfg, robot)
 
 

@@ -20,7 +20,8 @@ REDUCED = [name for name in packaged_robots() if name != "biped4"]
 #: Largest joint deviation from the reference while standing 10 s: rigid ground (exact equilibrium), and the
 #: compliant one, where the sole settles pitched by the lever-rule loads and the foot-flat term answers it
 #: (measured: iCub 1.1e-3, Talos 8.7e-4, G1 4.7e-4, Romeo 2e-5 rad; biped4 2.5e-3). The issue asked 1e-3 on both;
-#: the compliant offset is k_foot * pitch / kp at the ankle by statics (checked below), not drift.
+#: the compliant offset is k_foot * pitch / kp at the ankle by statics (checked below), not drift, and with
+#: ``controller.foot_pitch_reference=rest`` (the foot regulated to the pitch it rests at) it is gone.
 STANDING_TOLERANCE = {ContactModel.rigid: 1e-9, ContactModel.compliant: 1.5e-3}
 
 
@@ -80,6 +81,24 @@ def test_without_the_foot_flat_term_the_compliant_stance_is_an_exact_equilibrium
     joints = trajectory.samples[list(JOINT_NAMES)].to_numpy() - np.asarray(cfg.controller.q_ref)
     assert np.abs(joints).max() < 1e-9
     assert np.ptp(trajectory.samples["foot_angle"].to_numpy()) < 1e-9
+
+
+@pytest.mark.parametrize("contact", list(ContactModel))
+@pytest.mark.parametrize("name", packaged_robots())
+def test_with_the_rest_pitch_reference_each_robot_stands_at_its_reference(compose_config, name: str,
+                                                                          contact: ContactModel) -> None:
+    """``controller.foot_pitch_reference=rest`` regulates the foot to the pitch its sole settles at: the issue's
+    1e-3 rad is then met on both grounds with the foot-flat term on (to round-off), and on the compliant ground the
+    sole holds the lever-rule pitch the flat reference's statics start from (so the reference is not zero there)."""
+    cfg, trajectory = stand(compose_config, name, contact, "controller.foot_pitch_reference=rest")
+    joints = trajectory.samples[list(JOINT_NAMES)].to_numpy() - np.asarray(cfg.controller.q_ref)
+    assert np.abs(joints).max() < 1e-9
+    pitch = trajectory.samples["foot_angle"].to_numpy()
+    assert np.ptp(pitch) < 1e-9
+    if contact == ContactModel.compliant and name != "romeo":  # Romeo's CoM is 0.06 mrad from the sole's balance
+        assert abs(pitch[-1]) > 1e-3
+    else:
+        assert abs(pitch[-1]) < 1e-4
 
 
 def calibrated_thresholds(name: str) -> tuple[float, float]:

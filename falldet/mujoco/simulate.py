@@ -51,6 +51,9 @@ class MujocoTrajectory:
 def make_controller(cfg: ScenarioConfig, robot: Robot) -> PDController:
     """falldet's standing controller for ``cfg.controller`` on the model ``robot`` (what the controller believes)."""
     c = cfg.controller
+    if c.foot_pitch_reference != "flat":
+        raise ConfigError(f"controller.foot_pitch_reference={c.foot_pitch_reference} is for falldet's own grounds; "
+                          "the MuJoCo source regulates the foot to level (flat)")
     return PDController(robot, np.asarray(c.q_ref, dtype=float), np.asarray(c.kp), np.asarray(c.kd),
                         np.asarray(c.torque_limit), c.com_x_ref, c.k_com, c.d_com, c.k_foot, c.d_foot,
                         c.gravity_compensation, c.enabled)

@@ -32,11 +32,15 @@ class ControllerScratch:
 
 
 class PDController(System):
-    """tau = g(q) + Kp (q_ref - q) - Kd v  + ankle CoM and foot-flat feedback, clipped to the limits."""
+    """tau = g(q) + Kp (q_ref - q) - Kd v  + ankle CoM and foot-flat feedback, clipped to the limits.
+
+    The foot-flat term is ``k_foot (pitch - foot_pitch_ref) + d_foot pitch_rate``: it pushes the foot back to
+    ``foot_pitch_ref`` (0, level, unless the scenario asks for the pitch the sole rests at)."""
 
     def __init__(self, robot: Robot, q_ref: np.ndarray, kp: np.ndarray, kd: np.ndarray, torque_limit: np.ndarray,
                  com_x_ref: float, k_com: float, d_com: float, k_foot: float, d_foot: float,
-                 gravity_compensation: bool = True, enabled: bool = True, name: str = "controller") -> None:
+                 gravity_compensation: bool = True, enabled: bool = True, name: str = "controller",
+                 foot_pitch_ref: float = 0.0) -> None:
         super().__init__(name)
         self.model = robot.model
         self.q_ref = np.asarray(q_ref, dtype=float)
@@ -47,6 +51,7 @@ class PDController(System):
             raise ConfigError(f"controller torque limits must be > 0, got {self.limit.tolist()}")
         self.com_x_ref, self.k_com, self.d_com = float(com_x_ref), float(k_com), float(d_com)
         self.k_foot, self.d_foot = float(k_foot), float(d_foot)
+        self.foot_pitch_ref = float(foot_pitch_ref)  # rad: the pitch the foot-flat term pushes the foot back to
         self.gravity_compensation = gravity_compensation
         self._ref, self._kp, self._kd = self.q_ref.tolist(), self.kp.tolist(), self.kd.tolist()
         self._limit = self.limit.tolist()
@@ -79,7 +84,7 @@ class PDController(System):
         tau_k = kp_k * (r_k - q_k) - kd_k * v_k
         tau_h = kp_h * (r_h - q_h) - kd_h * v_h
         # the ankle terms act on the foot's pitch (q[2]) and the base's horizontal position (q[0])
-        tau_a += self.k_foot * xs[2] + self.d_foot * xs[nq + 2]
+        tau_a += self.k_foot * (xs[2] - self.foot_pitch_ref) + self.d_foot * xs[nq + 2]
         if self.gravity_compensation or self.k_com or self.d_com:
             # one Pinocchio pass, the CoM Jacobian, gives the CoM terms and the gravity torque: in a uniform
             # field the potential is m g z_com, so G(q) = m g dz_com/dq (the RNEA's G(q) to round-off)

@@ -44,6 +44,13 @@ class ContactModel(StrEnum):
     compliant = "compliant"  # the paper's spring-damper ground with regularised friction
 
 
+class FootPitchReference(StrEnum):
+    """``controller.foot_pitch_reference``: the foot pitch the foot-flat term regulates to."""
+
+    flat = "flat"  # zero: the sole level (the paper's controller; every measured figure of the docs)
+    rest = "rest"  # the pitch the sole settles at under the standing load (zero on the rigid ground)
+
+
 class IntegrationMethod(StrEnum):
     """``sim.method``: the Runge-Kutta pair of the simulator."""
 
@@ -97,6 +104,7 @@ class ControllerConfig:
     d_com: float = 350.0  # N s/m: damps the whole-body sway
     k_foot: float = 200.0
     d_foot: float = 20.0
+    foot_pitch_reference: FootPitchReference = FootPitchReference.flat
     gravity_compensation: bool = True
 
 
@@ -248,6 +256,16 @@ def initial_configuration(cfg: ScenarioConfig, robot: Robot, contact: RigidConta
     return q0
 
 
+def foot_pitch_reference(cfg: ScenarioConfig, robot: Robot, contact: RigidContact | CompliantContact) -> float:
+    """The foot pitch (rad) the controller's foot-flat term regulates to: zero, or with ``rest`` the pitch the
+    standing posture's sole settles at on this ground, as an IMU zeroed at rest would read it (so the standing
+    posture is an exact equilibrium on the compliant ground too, instead of the ankle settling
+    ``k_foot * pitch / kp`` off its reference)."""
+    if cfg.controller.foot_pitch_reference == FootPitchReference.flat:
+        return 0.0
+    return float(initial_configuration(cfg, robot, contact)[2])
+
+
 def build(cfg: ScenarioConfig, robot: Robot | None = None, q0: np.ndarray | None = None,
           v0: np.ndarray | None = None, detector: FallDetector | None = None,
           controller_robot: Robot | None = None) -> Simulator:
@@ -275,7 +293,7 @@ def build(cfg: ScenarioConfig, robot: Robot | None = None, q0: np.ndarray | None
     controller = builder.add(PDController(
         controller_robot or robot, np.asarray(c.q_ref, dtype=float), np.asarray(c.kp), np.asarray(c.kd),
         np.asarray(c.torque_limit), c.com_x_ref, c.k_com, c.d_com, c.k_foot, c.d_foot, c.gravity_compensation,
-        c.enabled))
+        c.enabled, foot_pitch_ref=foot_pitch_reference(cfg, robot, contact)))
     disturbance = builder.add(Disturbance(pulses(cfg)))
     monitor = builder.add(FallMonitor(robot, cfg.monitor.lift_height, cfg.monitor.liftoff_height,
                                       cfg.monitor.stop_on_fall))

@@ -110,20 +110,23 @@ def calibrated_thresholds(name: str) -> tuple[float, float]:
     return float(found[1]), float(found[2])
 
 
-@pytest.mark.parametrize("contact", list(ContactModel))
+@pytest.mark.parametrize(("contact", "reference"), [(ContactModel.rigid, "flat"), (ContactModel.compliant, "flat"),
+                                                    (ContactModel.compliant, "rest")])
 @pytest.mark.parametrize("name", packaged_robots())
 def test_each_robot_lifts_its_heel_and_falls_at_its_thresholds(compose_config, name: str,
-                                                                contact: ContactModel) -> None:
+                                                                contact: ContactModel, reference: str) -> None:
     """An abrupt push at 3 s a quarter of the way from the lift to the fall threshold lifts the heel, and on the rigid
     ground, where the thresholds were bisected, without a fall; one half the gap above the fall threshold fells
     the robot. The compliant ground's thresholds are within 11 % of the rigid ones (bisected, lift / fall:
     biped4 +4 / 0 %, Talos -6 / -11 %, iCub -5 / -5 %, Romeo -3 / -3 %, G1 -2 / -4 %), closer than Romeo's gap
-    allows one push that lifts without a fall on both grounds, so there the lift push need not stay standing."""
+    allows one push that lifts without a fall on both grounds, so there the lift push need not stay standing. The
+    same holds with the foot regulated to its rest pitch (``controller.foot_pitch_reference=rest``)."""
     lift, fall = calibrated_thresholds(name)
     outcomes = []
     for magnitude in (lift + 0.25 * (fall - lift), fall + 0.5 * (fall - lift)):
         cfg = OmegaConf.to_object(compose_config(f"robot={name}", f"plant.contact={contact}", "fault.type=abrupt",
-                                                 "fault.onset=3.0", "prepush.magnitude=0", "sim.t_final=8"))
+                                                 "fault.onset=3.0", "prepush.magnitude=0", "sim.t_final=8",
+                                                 f"controller.foot_pitch_reference={reference}"))
         cfg = replace(cfg, fault=replace(cfg.fault, magnitude=magnitude))
         trajectory = simulate(cfg.scenario())
         outcomes.append((trajectory.heel_lift, trajectory.fell))

@@ -27,7 +27,14 @@ from falldet.schema import MEASURED_COLUMNS, SAMPLE_COLUMNS, ContactMode
 from falldet.sim.controller import PDController
 from falldet.sim.disturbance import Pulse
 from falldet.sim.monitor import LINK_POINTS, FallMonitor, MonitorState
-from falldet.sim.scenario import ScenarioConfig, pulses, standing_state, validate
+from falldet.sim.scenario import (
+    FootPitchReference,
+    ScenarioConfig,
+    controller_from_config,
+    pulses,
+    standing_state,
+    validate,
+)
 from falldet.sim.sensors import Sensors
 
 
@@ -50,13 +57,11 @@ class MujocoTrajectory:
 
 def make_controller(cfg: ScenarioConfig, robot: Robot) -> PDController:
     """falldet's standing controller for ``cfg.controller`` on the model ``robot`` (what the controller believes)."""
-    c = cfg.controller
-    if c.foot_pitch_reference != "flat":
-        raise ConfigError(f"controller.foot_pitch_reference={c.foot_pitch_reference} is for falldet's own grounds; "
+    reference = cfg.controller.foot_pitch_reference
+    if reference != FootPitchReference.flat:
+        raise ConfigError(f"controller.foot_pitch_reference={reference} is for falldet's own grounds; "
                           "the MuJoCo source regulates the foot to level (flat)")
-    return PDController(robot, np.asarray(c.q_ref, dtype=float), np.asarray(c.kp), np.asarray(c.kd),
-                        np.asarray(c.torque_limit), c.com_x_ref, c.k_com, c.d_com, c.k_foot, c.d_foot,
-                        c.gravity_compensation, c.enabled)
+    return controller_from_config(cfg, robot)
 
 
 def step_force(windows: list[Pulse], t: float, dt: float) -> float:

@@ -256,14 +256,13 @@ def initial_configuration(cfg: ScenarioConfig, robot: Robot, contact: RigidConta
     return q0
 
 
-def foot_pitch_reference(cfg: ScenarioConfig, robot: Robot, contact: RigidContact | CompliantContact) -> float:
-    """The foot pitch (rad) the controller's foot-flat term regulates to: zero, or with ``rest`` the pitch the
-    standing posture's sole settles at on this ground, as an IMU zeroed at rest would read it (so the standing
-    posture is an exact equilibrium on the compliant ground too, instead of the ankle settling
-    ``k_foot * pitch / kp`` off its reference)."""
-    if cfg.controller.foot_pitch_reference == FootPitchReference.flat:
-        return 0.0
-    return float(initial_configuration(cfg, robot, contact)[2])
+def controller_from_config(cfg: ScenarioConfig, robot: Robot, foot_pitch_ref: float = 0.0) -> PDController:
+    """The standing controller of ``cfg.controller`` on the model ``robot`` (what the controller believes), its
+    foot-flat term regulating the foot to ``foot_pitch_ref`` (rad)."""
+    c = cfg.controller
+    return PDController(robot, np.asarray(c.q_ref, dtype=float), np.asarray(c.kp), np.asarray(c.kd),
+                        np.asarray(c.torque_limit), c.com_x_ref, c.k_com, c.d_com, c.k_foot, c.d_foot,
+                        c.gravity_compensation, c.enabled, foot_pitch_ref=foot_pitch_ref)
 
 
 def build(cfg: ScenarioConfig, robot: Robot | None = None, q0: np.ndarray | None = None,
@@ -285,15 +284,17 @@ def build(cfg: ScenarioConfig, robot: Robot | None = None, q0: np.ndarray | None
     """
     validate(cfg)
     robot = robot or cfg.robot.load()
-    c = cfg.controller
     contact = make_contact(cfg)
-    q0 = initial_configuration(cfg, robot, contact, q0)
+    standing = initial_configuration(cfg, robot, contact)
+    q0 = standing if q0 is None else initial_configuration(cfg, robot, contact, q0)
+    # ``rest``: the pitch the standing sole settles at on this ground, as an IMU zeroed at rest reads it, so the
+    # standing posture is an exact equilibrium on the compliant ground too (``flat``: the ankle settles
+    # k_foot * pitch / kp off its reference there)
+    rest = cfg.controller.foot_pitch_reference == FootPitchReference.rest
     builder = DiagramBuilder()
     plant = builder.add(BipedPlant(robot, contact, q0, v0))
-    controller = builder.add(PDController(
-        controller_robot or robot, np.asarray(c.q_ref, dtype=float), np.asarray(c.kp), np.asarray(c.kd),
-        np.asarray(c.torque_limit), c.com_x_ref, c.k_com, c.d_com, c.k_foot, c.d_foot, c.gravity_compensation,
-        c.enabled, foot_pitch_ref=foot_pitch_reference(cfg, robot, contact)))
+    controller = builder.add(controller_from_config(cfg, controller_robot or robot,
+                                                    float(standing[2]) if rest else 0.0))
     disturbance = builder.add(Disturbance(pulses(cfg)))
     monitor = builder.add(FallMonitor(robot, cfg.monitor.lift_height, cfg.monitor.liftoff_height,
                                       cfg.monitor.stop_on_fall))

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from falldet.model import Robot
+from falldet.robots.model import Robot
 from falldet.sim.scenario import ScenarioConfig, simulate
 
 CASES = [(520, "abrupt", 3.0), (580, "abrupt", 2.7), (700, "abrupt", 3.3),

@@ -22,11 +22,12 @@ import numpy as np
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from falldet import CONF_DIR, packaged_urdf
+from falldet import CONF_DIR
 from falldet.experiments.config import register_configs
 from falldet.learn.bags import pitch_to_quaternion, read_bags, read_raw, typestore
 from falldet.learn.rosmap import IMU_TYPE, JOINT_STATE_TYPE, WRENCH_TYPE
-from falldet.model import Robot
+from falldet.robots.model import Robot
+from falldet.robots.packaged import packaged_urdf
 
 #: Talos's actuated joints besides the leg pitch joints the map reads (torso, arms, grippers, head, hip yaw / roll,
 #: ankle roll): a JointState of the whole robot, as its driver publishes it.

@@ -27,8 +27,8 @@ from falldet.learn.detectors import SVMDetector, WardEffortDetector
 from falldet.learn.evaluation import prepare_windows
 from falldet.learn.features import FEATURES_MAIN, compute_features
 from falldet.learn.labels import window_labels
-from falldet.model import Robot
 from falldet.parallel import ParallelConfig, parallel_backend
+from falldet.robots.model import Robot
 from falldet.sim.scenario import ScenarioConfig, simulate
 
 

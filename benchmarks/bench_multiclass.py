@@ -24,7 +24,7 @@ from falldet.learn.config import EvalConfig
 from falldet.learn.detectors.multiclass import MulticlassDetector, MulticlassOnlineDetector
 from falldet.learn.evaluation import prepare_windows
 from falldet.learn.features import compute_features
-from falldet.model import Robot
+from falldet.robots.model import Robot
 
 
 def main() -> None:

@@ -33,8 +33,8 @@ from falldet.learn.features import FEATURES_MAIN, compute_features
 from falldet.learn.labels import window_labels
 from falldet.learn.ttf import time_to_fall, training_rows
 from falldet.learn.ttf_metrics import make_regressor
-from falldet.model import Robot
 from falldet.parallel import ParallelConfig, parallel_backend
+from falldet.robots.model import Robot
 from falldet.sim.scenario import ScenarioConfig
 
 N_WINDOW = 10

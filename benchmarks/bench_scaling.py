@@ -61,7 +61,7 @@ def phase(name: str, root: str, n: int) -> None:
         out["samples_gib"] = samples.memory_usage(deep=True).sum() / 1024 ** 3
         if name == "features":
             from falldet.learn.features import compute_features
-            from falldet.model import Robot
+            from falldet.robots.model import Robot
 
             features = compute_features(samples, Robot.from_urdf())
             out["features_gib"] = features.memory_usage(deep=True).sum() / 1024 ** 3

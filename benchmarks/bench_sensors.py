@@ -26,7 +26,7 @@ from falldet.data.faults import sample_faults
 from falldet.data.generate import draw_scenario
 from falldet.experiments.config import register_configs
 from falldet.learn.estimation import estimate_states
-from falldet.model import Robot
+from falldet.robots.model import Robot
 from falldet.sim.scenario import simulate
 
 

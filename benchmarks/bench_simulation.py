@@ -68,7 +68,7 @@ def run_falldet(contact: str, magnitude: float, t_final: float) -> tuple[float, 
 def build_mujoco():
     import mujoco
 
-    from falldet import DEFAULT_URDF
+    from falldet.robots.packaged import DEFAULT_URDF
 
     spec = mujoco.MjSpec.from_file(str(DEFAULT_URDF))
     for geom in spec.geoms:  # the URDF's own collision shapes: off; heel and toe spheres make the contact

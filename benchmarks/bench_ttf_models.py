@@ -29,7 +29,7 @@ from falldet.learn.evaluation import prepare_windows
 from falldet.learn.features import FEATURES_MAIN, compute_features
 from falldet.learn.splits import split_folds
 from falldet.learn.ttf import TimeToFallRegressor, time_to_fall, training_rows
-from falldet.model import Robot
+from falldet.robots.model import Robot
 from falldet.schema import MEASURED_COLUMNS
 
 BAND = (1.0, 2.0)

@@ -20,7 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 from falldet import CONF_DIR
 from falldet.data.generate import dataset_lock
 from falldet.experiments.config import RunConfig, register_configs
-from falldet.model import Robot
+from falldet.robots.model import Robot
 from falldet.sim.scenario import ScenarioConfig
 
 #: Overrides that shrink a run for tests: a tiny data set, a short single trajectory (a test's own overrides win).

@@ -84,7 +84,7 @@ def test_nan_and_infinity_are_refused(monkeypatch, capsys, tmp_path, override, l
 
 
 def test_an_unknown_robot_is_one_line_naming_the_packaged_ones(monkeypatch, capsys, tmp_path) -> None:
-    from falldet import packaged_robots
+    from falldet.robots.packaged import packaged_robots
 
     status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=simulate", "robot.name=atlas")
     assert status == 2

@@ -7,7 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from falldet.model import Robot
+from falldet.robots.model import Robot
 from falldet.schema import ContactMode
 from falldet.sim.foot import HEEL, TOE
 from falldet.sim.plant import BipedPlant

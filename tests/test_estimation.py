@@ -16,7 +16,7 @@ from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.pipeline import run_experiment, start_run
 from falldet.learn.estimation import StreamingEstimator, contact_hysteresis, estimate_states
 from falldet.learn.features import FEATURES_MAIN, SampleFeatures, compute_features
-from falldet.model import to_foot_frame
+from falldet.robots.model import to_foot_frame
 from falldet.schema import MEASURED_COLUMNS, Q_NAMES, ContactMode
 from falldet.sim.detector import FallDetector
 from falldet.sim.scenario import simulate

@@ -13,7 +13,7 @@ from falldet.learn.features import (
     compute_features,
     feature_relevance,
 )
-from falldet.model import Robot, center_of_pressure
+from falldet.robots.model import Robot, center_of_pressure
 from falldet.schema import Q_NAMES, V_NAMES
 
 Q0 = np.array([0.0, 0.0, 0.0, 0.05, -0.1, 0.1])

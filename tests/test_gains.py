@@ -1,7 +1,7 @@
 """The gains rule against a law of mechanics: dynamic similarity.
 
 A copy of biped4 with every length scaled by lam and every mass by mu, given the gains of
-:func:`falldet.sim.gains.similar_gains`, pushed by mu times the force for sqrt(lam) times as
+:func:`falldet.robots.gains.similar_gains`, pushed by mu times the force for sqrt(lam) times as
 long, must move as the original does on a clock slowed by sqrt(lam): the same joint angles at
 the corresponding instants, the same outcome, the fall time scaled by sqrt(lam). On rigid
 ground with Coulomb friction nothing else sets a scale, so any gain that broke the rule (or a
@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 from helpers.scaling import LAM, MU, reference_config, scaled_config, scaled_urdf
 
-from falldet import DEFAULT_URDF
-from falldet.model import Robot
+from falldet.robots.gains import Gains, joint_loads, similar_gains
+from falldet.robots.model import Robot
+from falldet.robots.packaged import DEFAULT_URDF
 from falldet.schema import JOINT_NAMES
-from falldet.sim.gains import Gains, joint_loads, similar_gains
 from falldet.sim.scenario import simulate
 
 

@@ -17,12 +17,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from falldet.model import LWA
+from falldet.robots.model import LWA, standing_state
 from falldet.schema import ContactMode
 from falldet.sim import Context, DiagramBuilder, Simulator, System
 from falldet.sim.foot import FootDynamics
 from falldet.sim.rigid_contact import RigidContact, RigidMode
-from falldet.sim.scenario import build, standing_state
+from falldet.sim.scenario import build
 from falldet.sim.steppers import DOPRI5, ROS34PW2, TABLEAUS
 
 

@@ -29,11 +29,11 @@ BASE: frozenset[str] = frozenset({
     "falldet",
     "falldet.errors",
     "falldet.schema",
-    "falldet.model",
-    "falldet.urdf_contract",
-    "falldet.humanoids",
-    "falldet.reduction",
-    "falldet.reduction_urdf",
+    "falldet.robots.model",
+    "falldet.robots.urdf_contract",
+    "falldet.robots.reduce.humanoids",
+    "falldet.robots.reduce.reduction",
+    "falldet.robots.reduce.urdf_writer",
     "falldet.parallel",
 })
 #: Layer -> the layers it may import directly (besides BASE and itself); what those may import, it may too.
@@ -155,7 +155,7 @@ def test_the_scan_sees_imports_inside_functions_relative_ones_and_type_checking(
                                                        "falldet.viz.server"]
     assert violations("falldet.errors", {"falldet.schema", "falldet.sim"}) == ["falldet.sim"]
     assert violations("falldet.experiments.runner", {"falldet.sim.scenario", "falldet.learn"}) == []
-    assert violations("falldet.learn.features", {"falldet.sim.sensors", "falldet.model"}) == ["falldet.sim.sensors"]
+    assert violations("falldet.learn.features", {"falldet.sim.sensors", "falldet.robots.model"}) == ["falldet.sim.sensors"]
     # a package's own relative import resolves inside the package
     assert imported_modules("from .svm import SVMDetector\n", "falldet.learn.detectors", True) == {
         "falldet.learn.detectors.svm"}

@@ -16,18 +16,18 @@ import pinocchio as pin
 import pytest
 from helpers.cli import run_main
 
-from falldet import packaged_urdf
 from falldet.data.calibrate import thresholds_at
 from falldet.data.faults import DatasetConfig, sample_faults
 from falldet.data.generate import generate_dataset
 from falldet.data.store import read_dataset
 from falldet.data.variability import VariabilityConfig
 from falldet.errors import ConfigError
-from falldet.model import Robot, to_foot_frame
 from falldet.mujoco.config import MujocoConfig
 from falldet.mujoco.logs import OUTCOMES_COLUMNS, generate_logs
 from falldet.mujoco.model import compile_model
 from falldet.mujoco.simulate import FallCheck, make_controller, simulate_mujoco, step_force
+from falldet.robots.model import Robot, to_foot_frame
+from falldet.robots.packaged import packaged_urdf
 from falldet.schema import (
     LOG_INDEX_COLUMNS,
     LOG_MEASURED_COLUMNS,

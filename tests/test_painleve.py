@@ -12,8 +12,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from falldet import packaged_urdf
-from falldet.model import LWA, Robot
+from falldet.robots.model import LWA, Robot
+from falldet.robots.packaged import packaged_urdf
 from falldet.schema import ContactMode
 from falldet.sim.foot import TOE, FootDynamics
 from falldet.sim.painleve import PAINLEVE

@@ -7,13 +7,13 @@ import pinocchio as pin
 import pytest
 
 from falldet.errors import SimulationError
-from falldet.model import Robot
+from falldet.robots.model import Robot, standing_state
 from falldet.schema import FIRST_ACTUATED, ContactMode
 from falldet.sim.foot import FootDynamics
 from falldet.sim.framework import DiagramBuilder
 from falldet.sim.logger import Logger
 from falldet.sim.plant import BipedPlant, JointLimits
-from falldet.sim.scenario import build, simulate, standing_state
+from falldet.sim.scenario import build, simulate
 from falldet.sim.simulator import Simulator
 
 G = 9.81

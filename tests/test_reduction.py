@@ -1,4 +1,4 @@
-"""The planar reductions of example-robot-data's humanoids (falldet/reduction.py), against Pinocchio on the 3D model.
+"""The planar reductions of example-robot-data's humanoids (falldet/robots/reduce/reduction.py), against Pinocchio on the 3D model.
 
 Every check compares the checked-in reduced URDF, loaded as falldet loads a robot, with Pinocchio's own
 quantities on the 3D model in its standing posture (total mass, centre of mass, subtree masses and CoMs),
@@ -14,10 +14,10 @@ import pinocchio as pin
 import pytest
 
 from falldet.errors import ConfigError
-from falldet.humanoids import HUMANOIDS, Standing, humanoid_spec, standing
-from falldet.model import Robot
-from falldet.reduction import REDUCED_DIR, reduce_humanoid
-from falldet.reduction_urdf import urdf_text
+from falldet.robots.model import Robot
+from falldet.robots.reduce.humanoids import HUMANOIDS, Standing, humanoid_spec, standing
+from falldet.robots.reduce.reduction import REDUCED_DIR, reduce_humanoid
+from falldet.robots.reduce.urdf_writer import urdf_text
 
 NAMES = sorted(HUMANOIDS)
 #: Total masses (kg) of the 3D models with a free-flyer root, read off by hand from Pinocchio 4.1 at the neutral

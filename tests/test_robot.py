@@ -7,9 +7,9 @@ import pinocchio as pin
 import pytest
 import yourdfpy
 
-from falldet import DEFAULT_URDF
 from falldet.errors import URDFError
-from falldet.model import Robot, center_of_pressure
+from falldet.robots.model import Robot, center_of_pressure
+from falldet.robots.packaged import DEFAULT_URDF
 from falldet.schema import Q_NAMES
 
 H, M = 1.75, 75.0  # the body height and mass the URDF comment states

@@ -9,9 +9,9 @@ import json
 
 import pytest
 
-from falldet import packaged_robots
 from falldet.data.store import read_dataset
 from falldet.experiments.jobs import JOBS
+from falldet.robots.packaged import packaged_robots
 
 REDUCED = [name for name in packaged_robots() if name != "biped4"]
 QUICK = ("eval.n_folds=2", "eval.tlt_step=0.3", "dataset.chunk_size=6", "detectors=[threshold]")

@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from falldet import CONF_DIR, packaged_robots
-from falldet.experiments.robot_config import robot_config_yaml
+from falldet import CONF_DIR
+from falldet.robots.packaged import packaged_robots
+from falldet.robots.reduce.robot_yaml import robot_config_yaml
 from falldet.schema import JOINT_NAMES
-from falldet.sim.scenario import ContactModel, simulate
+from falldet.sim.scenario import ContactModel, ControllerConfig, simulate, tuned_gains
 
 REDUCED = [name for name in packaged_robots() if name != "biped4"]
 #: Largest joint deviation from the reference while standing 10 s: rigid ground (exact equilibrium), and the
@@ -35,7 +36,8 @@ def test_robot_file_is_what_the_reduce_job_writes(compose_config, name: str) -> 
     cfg = OmegaConf.to_object(compose_config(f"robot={name}"))
     command = f"python -m falldet.run +experiment=reduce reduce.source={name}"
     calibrated = (CONF_DIR / "dataset" / f"{name}.yaml").is_file()
-    expected = robot_config_yaml(name, cfg.robot.load(), command, calibrated=calibrated)
+    expected = robot_config_yaml(name, cfg.robot.load(), command, tuned_gains(ControllerConfig()),
+                                 ControllerConfig().q_ref, calibrated=calibrated)
     assert (CONF_DIR / "robot" / f"{name}.yaml").read_text() == expected
     defaults = OmegaConf.to_object(compose_config())
     if calibrated:  # its own push ranges, not biped4's

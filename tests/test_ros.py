@@ -26,7 +26,6 @@ pytest.importorskip("rosbags")
 
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer  # noqa: E402
 
-from falldet import packaged_urdf  # noqa: E402
 from falldet.data.generate import generate_dataset  # noqa: E402
 from falldet.data.store import read_dataset  # noqa: E402
 from falldet.errors import ConfigError, DatasetError, FalldetError  # noqa: E402
@@ -35,7 +34,8 @@ from falldet.learn.bags import bag_paths, read_bags, typestore, write_bag  # noq
 from falldet.learn.logs import check_logs, outcomes_of, read_logs, samples_to_logs  # noqa: E402
 from falldet.learn.resample import model_samples, resample  # noqa: E402
 from falldet.learn.rosmap import IMU_TYPE, JOINT_STATE_TYPE, WRENCH_TYPE  # noqa: E402
-from falldet.model import Robot  # noqa: E402
+from falldet.robots.model import Robot  # noqa: E402
+from falldet.robots.packaged import packaged_urdf  # noqa: E402
 from falldet.schema import LOG_MEASURED_COLUMNS, MEASURED_COLUMNS  # noqa: E402
 
 #: A small realistic data set (4 trajectories, 4.5 s: two windows past the transient cut and more).
@@ -311,8 +311,8 @@ def test_the_talos_map_against_the_3d_model(compose_config) -> None:
     planar torso angle ankle + knee + hip."""
     import pinocchio as pin
 
-    from falldet.humanoids import PITCH_JOINTS, humanoid_spec, standing
     from falldet.learn.bags import quaternion_to_pitch
+    from falldet.robots.reduce.humanoids import PITCH_JOINTS, humanoid_spec, standing
 
     cfg = ros_map(compose_config, "talos")
     spec = humanoid_spec("talos")

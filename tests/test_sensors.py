@@ -13,7 +13,7 @@ from omegaconf import OmegaConf
 from falldet.data.faults import DatasetConfig, FaultDraw
 from falldet.data.generate import dataset_key, draw_scenario
 from falldet.errors import ConfigError
-from falldet.model import to_foot_frame, to_world_frame
+from falldet.robots.model import to_foot_frame, to_world_frame
 from falldet.schema import MEASURED_COLUMNS, SAMPLE_COLUMNS
 from falldet.sim.scenario import simulate
 from falldet.sim.sensors import Sensors, SensorsConfig

@@ -23,7 +23,7 @@ from helpers.scaling import LAM, MU, reference_config, scaled_config, scaled_urd
 from omegaconf import OmegaConf
 
 import falldet.experiments.transfer as transfer
-from falldet import CONF_DIR, DEFAULT_URDF
+from falldet import CONF_DIR
 from falldet.errors import ConfigError
 from falldet.experiments.registry import DETECTOR_CLASSES, DETECTORS, SIGNAL_DETECTORS
 from falldet.experiments.transfer import SCALE_INVARIANT, compose_robot
@@ -33,7 +33,8 @@ from falldet.learn.evaluation import evaluate_detector, evaluate_transfer, prepa
 from falldet.learn.features import FEATURES_ALL, SampleFeatures, compute_features
 from falldet.learn.scaling import FEATURE_UNITS, RobotScale, dimensionless, in_units_of
 from falldet.learn.splits import split_folds
-from falldet.model import Robot
+from falldet.robots.model import Robot
+from falldet.robots.packaged import DEFAULT_URDF
 from falldet.schema import Q_NAMES, V_NAMES
 from falldet.sim.scenario import simulate
 

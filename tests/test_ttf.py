@@ -112,7 +112,7 @@ def test_ttf_at_declare_is_the_saved_regressor_on_the_declaring_window(ttf_run) 
     run_cfg = OmegaConf.load(d / ".hydra" / "config.yaml")
     trajectories, samples = read_dataset(Path(ttf_run["results"]["dataset"]))
     trajectories = trajectories[trajectories["fault_type"].isin(["abrupt", "incipient"])]
-    from falldet.model import Robot
+    from falldet.robots.model import Robot
 
     feats = compute_features(samples, Robot.from_urdf())
     windows = prepare_windows(feats, trajectories, EvalConfig(), feature_names=list(run_cfg.features.names),

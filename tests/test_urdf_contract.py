@@ -1,4 +1,4 @@
-"""The URDF contract (falldet/urdf_contract.py, docs/robots.md): biped4 meets it, and each bad URDF, made by
+"""The URDF contract (falldet/robots/urdf_contract.py, docs/robots.md): biped4 meets it, and each bad URDF, made by
 editing biped4.urdf's text, gives exactly its one line, through ``Robot.from_urdf`` and through the CLI."""
 
 from __future__ import annotations
@@ -8,11 +8,11 @@ from pathlib import Path
 import pytest
 from helpers.cli import run_main
 
-from falldet import DEFAULT_URDF
 from falldet.errors import URDFError
-from falldet.model import Robot
+from falldet.robots.model import Robot
+from falldet.robots.packaged import DEFAULT_URDF
+from falldet.robots.urdf_contract import FRAME_JOINTS, LINK_JOINTS, SOLE_TOLERANCE, check_contract
 from falldet.schema import LINK_NAMES, Q_NAMES, REQUIRED_FRAMES
-from falldet.urdf_contract import FRAME_JOINTS, LINK_JOINTS, SOLE_TOLERANCE, check_contract
 
 BIPED4 = DEFAULT_URDF.read_text()
 JOINTS = f"the URDF must have joints {list(Q_NAMES)} in that order (fixed joints aside)"

@@ -212,8 +212,8 @@ def test_a_data_set_trajectory_is_simulated_again_as_recorded(run_config, tmp_pa
 def test_a_reduced_robot_is_drawn_standing_and_then_fallen(run_config, tmp_path, name: str) -> None:
     """``+experiment=animate robot=NAME``: the reduced robot's own geometry, in its colours while it stands
     and red once it has fallen (a push of 0.6 of its weight fells each one)."""
-    from falldet import packaged_urdf
-    from falldet.model import Robot
+    from falldet.robots.model import Robot
+    from falldet.robots.packaged import packaged_urdf
 
     weight = Robot.from_urdf(packaged_urdf(name)).mass * 9.81
     cfg = run_config("+experiment=animate", f"robot={name}", f"fault.magnitude={0.6 * weight:.1f}",

@@ -2,9 +2,9 @@
 defaults:
   - override /dataset: talos  # its push ranges, conf/dataset/talos.yaml
 # robot=talos: urdf/reduced/talos.urdf (93.34 kg). Written by `python -m falldet.run +experiment=reduce reduce.source=talos`
-# (falldet/experiments/robot_config.py); do not edit by hand: rerun it.
+# (falldet/robots/reduce/robot_yaml.py); do not edit by hand: rerun it.
 # q_ref 0: the URDF's q = 0 is its standing posture. kp, kd, d_com, k_foot, d_foot: biped4's tuned
-# gains carried over by dynamic similarity (falldet/sim/gains.py: stiffness over m g l of what each
+# gains carried over by dynamic similarity (falldet/robots/gains.py: stiffness over m g l of what each
 # joint carries, the damping ratio kept, the CoM and foot gains over M sqrt(g h) and M g L).
 # torque_limit: the URDF's effort limits (both legs' pitch joints summed). com_x_ref: the standing CoM
 # ahead of the ankle.

@@ -11,7 +11,7 @@ velocities: false
 # Planar joint = sign * (mean of the left and right pitch joints - their half_sitting angle): the reduction puts
 # the planar joint at the mean of the two legs' pitch joints, q = 0 at the SRDF's half_sitting, and the 3D chain
 # runs pelvis -> foot while the planar one runs foot -> torso, so q_planar = -(q_3d - q_standing) (each joint's
-# axis is +y with the robot facing +x: falldet/humanoids.py signs (1, 1, 1)).
+# axis is +y with the robot facing +x: falldet/robots/reduce/humanoids.py signs (1, 1, 1)).
 ankle: {names: [leg_left_5_joint, leg_right_5_joint], sign: -1, offset: -0.448041}
 knee: {names: [leg_left_4_joint, leg_right_4_joint], sign: -1, offset: 0.859395}
 hip: {names: [leg_left_3_joint, leg_right_3_joint], sign: -1, offset: -0.411354}

@@ -37,8 +37,8 @@ from joblib import delayed
 
 from falldet.data.faults import DatasetConfig
 from falldet.errors import ConfigError
-from falldet.model import Robot
 from falldet.parallel import run_jobs
+from falldet.robots.model import Robot
 from falldet.sim.scenario import ScenarioConfig, simulate
 
 PAPER_RANGES = {"abrupt": 320.0, "incipient": 46.0, "prepush": 159.0}

@@ -51,12 +51,12 @@ from falldet.data.variability import (
     validate_variability,
 )
 from falldet.errors import DatasetError
-from falldet.model import Robot
+from falldet.robots.model import Robot
 from falldet.schema import SAMPLES_COLUMNS, TRAJECTORY_COLUMNS, FaultType
 from falldet.sim.scenario import ScenarioConfig, Trajectory, fault_duration, simulate, validate
 
 log = logging.getLogger(__name__)
-SIMULATOR_SOURCES = ("model.py", "schema.py", "sim", "data/faults.py", "data/generate.py", "data/variability.py")
+SIMULATOR_SOURCES = ("robots/model.py", "schema.py", "sim", "data/faults.py", "data/generate.py", "data/variability.py")
 #: Test hook: seconds a worker sleeps between writing a chunk's samples and its trajectories file (the
 #: window in which a killed worker leaves a half chunk); unset or 0 in normal use.
 CHUNK_DELAY_ENV = "FALLDET_TEST_CHUNK_DELAY_S"

@@ -36,7 +36,7 @@ from falldet.experiments.registry import SIGNAL_DETECTORS
 from falldet.learn.config import EvalConfig
 from falldet.learn.scaling import RobotScale
 from falldet.learn.signals import signal_columns
-from falldet.model import Robot
+from falldet.robots.model import Robot
 from falldet.schema import Q_NAMES, FaultType
 from falldet.sim.scenario import ScenarioConfig, Trajectory, simulate
 from falldet.viz.meshcat_view import FallAnimation, Recording

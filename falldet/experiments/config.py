@@ -66,7 +66,7 @@ class TradeoffConfig:
 class ReduceConfig:
     """``+experiment=reduce``: which 3D humanoid of example-robot-data to reduce, and where to write it."""
 
-    source: str = ""  # a name of falldet.humanoids.HUMANOIDS: talos, g1, icub, romeo
+    source: str = ""  # a name of falldet.robots.reduce.humanoids.HUMANOIDS: talos, g1, icub, romeo
     output: str = ""  # directory for <source>.urdf; "": the checked-in urdf/reduced/
 
 

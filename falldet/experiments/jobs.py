@@ -105,14 +105,15 @@ def job_multiclass(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
 
 def job_reduce(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     """Reduce a 3D humanoid of example-robot-data to the planar biped; write its URDF, print a one-line summary."""
-    from falldet.humanoids import HUMANOIDS, humanoid_spec
-    from falldet.reduction_urdf import write_reduced
+    from falldet.robots.reduce.humanoids import HUMANOIDS, humanoid_spec
+    from falldet.robots.reduce.urdf_writer import write_reduced
 
     if not cfg.reduce.source:
         raise ConfigError(f"choose a robot: reduce.source=NAME with NAME one of {sorted(HUMANOIDS)}")
     humanoid_spec(cfg.reduce.source)
-    from falldet.experiments.robot_config import robot_config_yaml
-    from falldet.model import Robot
+    from falldet.robots.model import Robot
+    from falldet.robots.reduce.robot_yaml import robot_config_yaml
+    from falldet.sim.scenario import ControllerConfig, tuned_gains
 
     name = cfg.reduce.source
     target, reduction = write_reduced(name, Path(cfg.reduce.output) if cfg.reduce.output else None)
@@ -120,7 +121,8 @@ def job_reduce(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     robot_file = (Path(cfg.reduce.output) if cfg.reduce.output else CONF_DIR / "robot") / f"{name}.yaml"
     command = f"python -m falldet.run +experiment=reduce reduce.source={name}"
     calibrated = (CONF_DIR / "dataset" / f"{name}.yaml").is_file()
-    robot_file.write_text(robot_config_yaml(name, Robot.from_urdf(target), command, calibrated=calibrated))
+    robot_file.write_text(robot_config_yaml(name, Robot.from_urdf(target), command, tuned_gains(ControllerConfig()),
+                                             ControllerConfig().q_ref, calibrated=calibrated))
     print(f"{reduction.summary()}; written to {target.resolve()} and {robot_file.resolve()}")
 
 

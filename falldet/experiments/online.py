@@ -23,7 +23,7 @@ from falldet.learn.estimation import StreamingEstimator
 from falldet.learn.features import SampleFeatures
 from falldet.learn.scaling import RobotScale
 from falldet.learn.signals import SignalSelector
-from falldet.model import Robot
+from falldet.robots.model import Robot
 from falldet.schema import Q_NAMES, FaultType
 from falldet.sim.detector import DetectorRecord, FallDetector
 from falldet.sim.framework import Context

@@ -21,8 +21,8 @@ from falldet.errors import ConfigError
 from falldet.experiments.artifacts import load_model
 from falldet.learn.config import EvalConfig
 from falldet.learn.detectors.multiclass import MulticlassDetector
-from falldet.model import Robot
-from falldet.sim.scenario import RobotConfig
+from falldet.robots.config import RobotConfig
+from falldet.robots.model import Robot
 
 #: The jobs whose run directory holds trained detectors.
 TRAINING_JOBS: tuple[str, ...] = ("abrupt", "incipient", "both", "intermittent", "all", "multiclass")

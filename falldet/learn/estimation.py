@@ -44,7 +44,7 @@ import numpy as np
 import pandas as pd
 
 from falldet.errors import DatasetError
-from falldet.model import Robot, foot_to_world
+from falldet.robots.model import Robot, foot_to_world
 from falldet.schema import CONTACT_FORCE_COLUMNS, MEASURED_COLUMNS, Q_NAMES, V_NAMES, ContactMode
 
 #: Default contact thresholds (N) on the vertical ground force of a point.

@@ -21,7 +21,7 @@ import pinocchio as pin
 
 from falldet.errors import DatasetError
 from falldet.learn.scaling import RobotScale, feature_scales
-from falldet.model import Robot, center_of_pressure
+from falldet.robots.model import Robot, center_of_pressure
 from falldet.schema import Q_NAMES, V_NAMES, ContactMode
 
 #: The seven features of eq. (4), in the paper's order.

@@ -28,7 +28,7 @@ import numpy as np
 import pandas as pd
 
 from falldet.learn.estimation import estimate_states
-from falldet.model import Robot
+from falldet.robots.model import Robot
 from falldet.schema import JOINT_NAMES, LOG_OPTIONAL_MEASURED_COLUMNS, ContactMode
 
 #: A log sample up to this much later than an instant (s) still counts as at it: the rounding of a clock.

@@ -5,7 +5,7 @@
 - the ``sensor_msgs/JointState`` topic and, for each planar joint (ankle, knee, hip), the robot's joint
   names that make it: planar angle ``sign * (mean of the named joints' angles - offset)``, rate
   ``sign * mean of their rates`` (a 3D robot's left and right pitch joints: the mean of the two legs, as the
-  reduction of :mod:`falldet.reduction` puts the planar joint at the mean of the two);
+  reduction of :mod:`falldet.robots.reduce.reduction` puts the planar joint at the mean of the two);
 - the ``sensor_msgs/Imu`` topic and which of its frame's axes is the robot's pitch axis (pointing to the
   robot's left) and which points up with the torso upright; the torso pitch is the pitch of that frame in
   the world frame of the IMU's orientation (z up), minus ``offset``; its rate the angular velocity about the

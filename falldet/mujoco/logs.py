@@ -34,11 +34,11 @@ from falldet.data.faults import DatasetConfig, FaultDraw, sample_faults, validat
 from falldet.data.generate import data_report, draw_scenario, trajectory_row
 from falldet.data.store import write_table_atomic, write_text_atomic
 from falldet.data.variability import VariabilityConfig, apply_variation, draw_variation, validate_variability
-from falldet.model import Robot
 from falldet.mujoco.config import MujocoConfig, validate_mujoco
 from falldet.mujoco.model import require_mujoco
 from falldet.mujoco.simulate import simulate_mujoco
 from falldet.parallel import run_jobs
+from falldet.robots.model import Robot
 from falldet.schema import (
     LOG_INDEX_COLUMNS,
     LOG_OUTCOME_COLUMNS,

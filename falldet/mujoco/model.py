@@ -19,8 +19,8 @@ import numpy as np
 import pinocchio as pin
 
 from falldet.errors import ConfigError, URDFError
-from falldet.model import Robot
 from falldet.mujoco.config import MujocoConfig, validate_mujoco
+from falldet.robots.model import Robot
 from falldet.schema import FIRST_ACTUATED, JOINT_NAMES, Q_NAMES
 
 #: The sites the loop reads: contact points, the push point, the fall check's points.

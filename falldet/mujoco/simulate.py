@@ -20,21 +20,14 @@ import numpy as np
 import pandas as pd
 
 from falldet.errors import ConfigError, SimulationError
-from falldet.model import Robot
 from falldet.mujoco.config import MujocoConfig
 from falldet.mujoco.model import MujocoModel, compile_model, require_mujoco
+from falldet.robots.model import Robot, standing_state
 from falldet.schema import MEASURED_COLUMNS, SAMPLE_COLUMNS, ContactMode
 from falldet.sim.controller import PDController
 from falldet.sim.disturbance import Pulse
 from falldet.sim.monitor import LINK_POINTS, FallMonitor, MonitorState
-from falldet.sim.scenario import (
-    FootPitchReference,
-    ScenarioConfig,
-    controller_from_config,
-    pulses,
-    standing_state,
-    validate,
-)
+from falldet.sim.scenario import FootPitchReference, ScenarioConfig, controller_from_config, pulses, validate
 from falldet.sim.sensors import Sensors
 
 

@@ -1,6 +1,6 @@
 """The simulator layer: the block-diagram framework, the simulator, the blocks of the
 standing scenario (plant and contact, controller, disturbance, fall monitor, logger, online detector)
-and the scenario that wires them. Depends on :mod:`falldet.model` and :mod:`falldet.schema` only.
+and the scenario that wires them. Depends on :mod:`falldet.robots.model` and :mod:`falldet.schema` only.
 """
 
 from falldet.errors import DiagramError

@@ -11,7 +11,7 @@ import numpy as np
 import pinocchio as pin
 
 from falldet.errors import ConfigError
-from falldet.model import Robot
+from falldet.robots.model import Robot
 from falldet.schema import FIRST_ACTUATED, JOINT_NAMES
 from falldet.sim.framework import Context, System
 

@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from falldet.errors import URDFError
-from falldet.model import LWA, Robot, foot_to_world
+from falldet.robots.model import LWA, Robot, foot_to_world
 from falldet.schema import CONTACT_FORCE_COLUMNS, FIRST_ACTUATED
 
 __all__ = ["FOOT_PITCH", "HEEL", "TOE", "FootDynamics"]

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from falldet.model import Robot
+from falldet.robots.model import Robot
 from falldet.sim.framework import Context, System
 
 LINK_POINTS = ("ankle", "knee", "hip", "head")

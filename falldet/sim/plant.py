@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from falldet.model import Robot
+from falldet.robots.model import Robot
 from falldet.schema import CONTACT_FORCE_COLUMNS, EXTERNAL_FORCE_COLUMNS, FIRST_ACTUATED, JOINT_NAMES, ContactMode
 from falldet.sim.compliant_contact import CompliantContact
 from falldet.sim.foot import FootDynamics

@@ -10,14 +10,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import StrEnum
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from falldet import DEFAULT_ROBOT, packaged_urdf
 from falldet.errors import ConfigError
-from falldet.model import Robot
+from falldet.robots.config import RobotConfig
+from falldet.robots.gains import Gains
+from falldet.robots.model import Robot, standing_state
 from falldet.schema import FaultType
 from falldet.sim.compliant_contact import CompliantContact
 from falldet.sim.controller import PDController
@@ -58,27 +58,6 @@ class IntegrationMethod(StrEnum):
     bosh3 = "bosh3"  # Bogacki-Shampine 3(2)
     ros34pw2 = "ros34pw2"  # Rosenbrock-W 3(2), linearly implicit in the stiff terms (compliant ground)
     auto = "auto"  # ros34pw2 for the compliant ground, dopri5 for the rigid contact
-
-
-@dataclass
-class RobotConfig:
-    """``robot``: which robot (group ``robot=NAME`` sets the name and the robot's own controller gains)."""
-
-    name: str = DEFAULT_ROBOT  # a packaged robot: biped4 or a reduced humanoid in urdf/reduced/
-    urdf: str = ""  # a user's planar URDF (docs/robots.md); overrides name when set
-
-    def urdf_path(self) -> Path:
-        """The URDF to load: ``urdf`` when set, else the packaged robot ``name``'s (ConfigError if unknown)."""
-        if self.urdf:
-            return Path(self.urdf)
-        try:
-            return packaged_urdf(self.name)
-        except ValueError as exc:
-            raise ConfigError(f"robot.name: {exc}") from None
-
-    def load(self) -> Robot:
-        """The robot's model, loaded and checked."""
-        return Robot.from_urdf(self.urdf_path())
 
 
 @dataclass
@@ -177,6 +156,11 @@ class Trajectory:
         return f"fell={self.fell} t_fall={t_fall} heel_lift={self.heel_lift} toe_lift={self.toe_lift}"
 
 
+def tuned_gains(c: ControllerConfig) -> Gains:
+    """The controller's gains as :func:`falldet.robots.gains.similar_gains` carries them to another robot."""
+    return Gains(tuple(c.kp), tuple(c.kd), c.d_com, c.k_foot, c.d_foot)
+
+
 def fault_duration(fault) -> float:
     """The fault's duration: as configured, or the default of its type."""
     return DEFAULT_DURATION[fault.type] if fault.duration is None else float(fault.duration)
@@ -210,13 +194,6 @@ def validate(cfg: ScenarioConfig) -> None:
         raise ConfigError(f"controller.torque_limit must be > 0, got {list(cfg.controller.torque_limit)}")
     if cfg.sensors.kind == "realistic":
         validate_sensors(cfg.sensors)
-
-
-def standing_state(robot: Robot, q_ref: np.ndarray) -> np.ndarray:
-    """q with the sole flat on z = 0 and the joints at the reference posture."""
-    q = np.zeros(robot.model.nq)
-    q[3:] = q_ref
-    return q
 
 
 def pulses(cfg: ScenarioConfig) -> list[Pulse]:

@@ -10,7 +10,7 @@ The block samples the plant every ``sensors.period`` s and publishes, one sample
 - a torso IMU: pitch (the torso's absolute angle, ``foot_angle + ankle + knee + hip``) and
   pitch rate, each with white noise and a bias that starts from a per-trajectory draw and
   drifts as a random walk;
-- heel and toe force sensors: the ground reaction on the foot in the *foot* frame (:func:`falldet.model.world_to_foot`)
+- heel and toe force sensors: the ground reaction on the foot in the *foot* frame (:func:`falldet.robots.model.world_to_foot`)
   (``x`` tangential along the sole, ``z`` normal to it), plus white noise and a constant
   offset drawn per trajectory.
 
@@ -34,7 +34,7 @@ from enum import StrEnum
 import numpy as np
 
 from falldet.errors import ConfigError, SimulationError
-from falldet.model import world_to_foot
+from falldet.robots.model import world_to_foot
 from falldet.schema import CONTACT_FORCE_COLUMNS, FIRST_ACTUATED, MEASURED_COLUMNS, Q_NAMES
 from falldet.sim.framework import Context, System
 

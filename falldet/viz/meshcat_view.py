@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
-from falldet.model import Robot
+from falldet.robots.model import Robot
 
 #: Tints (RGBA) of the copies shown after the declaration and after the fall.
 DECLARED_RGBA = (1.0, 0.75, 0.0, 1.0)

@@ -1,7 +1,7 @@
 """A geometrically and dynamically scaled copy of biped4: its URDF and the scenario that moves it like biped4.
 
 Every length times lam and every mass times mu; pushed by mu times the force for sqrt(lam) times
-as long, with the gains of :func:`falldet.sim.gains.similar_gains`, it moves as biped4 does on a
+as long, with the gains of :func:`falldet.robots.gains.similar_gains`, it moves as biped4 does on a
 clock slowed by sqrt(lam) (``tests/test_gains.py`` checks it; ``tests/test_transfer.py`` uses it
 for the dimensionless features).
 """
@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from falldet.model import Robot
-from falldet.sim.gains import Gains, similar_gains
-from falldet.sim.scenario import ScenarioConfig, standing_state
+from falldet.robots.gains import Gains, similar_gains
+from falldet.robots.model import Robot, standing_state
+from falldet.sim.scenario import ScenarioConfig
 
 LAM, MU = 0.5, 0.2  # a 0.875 m, 15 kg biped4
 

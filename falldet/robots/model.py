@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from falldet import DEFAULT_URDF
 from falldet.errors import URDFError
+from falldet.robots.packaged import DEFAULT_URDF
+from falldet.robots.urdf_contract import check_contract
 from falldet.schema import LINK_NAMES
-from falldet.urdf_contract import check_contract
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -34,7 +34,7 @@ class Robot:
     @classmethod
     def from_urdf(cls, path: str | Path | None = None) -> Robot:
         """Load the URDF (default: the packaged ``biped4.urdf``) and check it against the contract of
-        :mod:`falldet.urdf_contract` (docs/robots.md)."""
+        :mod:`falldet.robots.urdf_contract` (docs/robots.md)."""
         urdf_path = Path(path) if path is not None else DEFAULT_URDF
         if not urdf_path.is_file():
             raise URDFError(f"URDF file not found: {urdf_path}")
@@ -181,4 +181,14 @@ def to_world_frame(x: np.ndarray | float, z: np.ndarray | float, foot_angle: np.
     return foot_to_world(x, z, np.cos(foot_angle), np.sin(foot_angle))
 
 
-__all__ = ["LWA", "Robot", "center_of_pressure", "foot_to_world", "to_foot_frame", "to_world_frame", "world_to_foot"]
+
+
+def standing_state(robot: Robot, q_ref: np.ndarray) -> np.ndarray:
+    """q with the sole flat on z = 0 and the joints at the reference posture."""
+    q = np.zeros(robot.model.nq)
+    q[3:] = q_ref
+    return q
+
+
+__all__ = ["LWA", "Robot", "center_of_pressure", "foot_to_world", "to_foot_frame", "to_world_frame", "standing_state",
+           "world_to_foot"]

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from falldet.model import Robot
+from falldet.robots.model import Robot
 from falldet.schema import FIRST_ACTUATED, JOINT_NAMES
 
 __all__ = ["Gains", "JointLoad", "joint_loads", "similar_gains"]

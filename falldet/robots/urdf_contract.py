@@ -15,7 +15,7 @@ the code relies on (docs/robots.md has the table: element, requirement, why, mes
   (:data:`FRAME_JOINTS`); heel behind toe, both on the sole (z = 0 in the foot's frame,
   within :data:`SOLE_TOLERANCE`), so that at q = 0 the sole lies flat on the ground z = 0.
 
-Only the happy path's cost matters (it runs at every :meth:`falldet.model.Robot.from_urdf`):
+Only the happy path's cost matters (it runs at every :meth:`falldet.robots.model.Robot.from_urdf`):
 a few comparisons per joint, link and frame, well under a millisecond.
 """
 

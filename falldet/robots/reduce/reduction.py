@@ -1,6 +1,6 @@
 """Sagittal reduction of a 3D humanoid, at a standing posture, to falldet's planar four-link biped URDF.
 
-The 3D model stands as :func:`falldet.humanoids.standing` puts it (facing +x, ankles at x = 0, soles on
+The 3D model stands as :func:`falldet.robots.reduce.humanoids.standing` puts it (facing +x, ankles at x = 0, soles on
 z = 0). Its bodies are split by kinematic subtree:
 
 - foot: the subtrees of both ankle pitch joints;
@@ -22,7 +22,7 @@ legs' limits mapped so and intersected; torque limits the sum of the two legs' U
 the smaller of the two.
 
 Points: heel and toe on the sole (z = 0 in the foot frame), at the lowest and highest x of both feet's
-collision geometry (or, for a spec with ``sole_frames``, see :class:`falldet.humanoids.HumanoidSpec`); push at
+collision geometry (or, for a spec with ``sole_frames``, see :class:`falldet.robots.reduce.humanoids.HumanoidSpec`); push at
 the torso's CoM; knee and hip frames are the planar joints; head at the highest point of the torso segment's
 collision geometry (its z) above the highest joint of the torso segment (its x).
 """
@@ -37,7 +37,7 @@ import pinocchio as pin
 
 from falldet import URDF_DIR
 from falldet.errors import URDFError
-from falldet.humanoids import PITCH_JOINTS, HumanoidSpec, Standing, humanoid_spec, standing
+from falldet.robots.reduce.humanoids import PITCH_JOINTS, HumanoidSpec, Standing, humanoid_spec, standing
 from falldet.schema import LINK_NAMES
 
 #: Where ``+experiment=reduce`` writes by default (checked in).
@@ -165,7 +165,7 @@ def head_point(st: Standing, torso: set[int]) -> np.ndarray:
 
 
 def reduce_humanoid(name: str | HumanoidSpec, directory: Path | None = None) -> Reduction:
-    """The planar reduction of a known humanoid (a name of :data:`falldet.humanoids.HUMANOIDS`, or a spec)."""
+    """The planar reduction of a known humanoid (a name of :data:`falldet.robots.reduce.humanoids.HUMANOIDS`, or a spec)."""
     spec = humanoid_spec(name) if isinstance(name, str) else name
     st = standing(spec, directory)
     parts = segment_joints(st)

@@ -1,4 +1,4 @@
-"""The 3D humanoids of example-robot-data that falldet reduces (falldet.reduction), standing.
+"""The 3D humanoids of example-robot-data that falldet reduces (falldet.robots.reduce.reduction), standing.
 
 Each spec names a URDF of the installed example-robot-data (found from its distribution, never downloaded),
 the left and right hip pitch, knee and ankle pitch joints with their axis signs, and the standing posture

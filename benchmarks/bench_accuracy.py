@@ -14,7 +14,8 @@ import time
 import numpy as np
 
 from falldet.robots.model import Robot
-from falldet.sim.scenario import ScenarioConfig, simulate
+from falldet.sim.config import ScenarioConfig
+from falldet.sim.scenario import simulate
 
 CASES = [(520, "abrupt", 3.0), (580, "abrupt", 2.7), (700, "abrupt", 3.3),
          (55, "incipient", 2.5), (62, "incipient", 3.0), (75, "incipient", 2.2)]

@@ -2,7 +2,7 @@
 through the talos topic map, against the issue's 1 s.
 
 Writes the bag once per storage (sqlite3, MCAP) with rosbags' writer (the stamps of each topic offset and jittered,
-as separate drivers stamp them), then times ``falldet.learn.bags.read_bags`` on it (read, decode, check, merge,
+as separate drivers stamp them), then times ``falldet.logs.ros.bags.read_bags`` on it (read, decode, check, merge,
 combine the legs, IMU pitch, wrench decomposition) ``--repeats`` times and prints the median and the best, beside
 the two parts it is made of: rosbags' iteration over the raw messages alone, and the typestore's per-message
 decoding of the same messages (what reading costs without the fixed-layout numpy decoding).
@@ -23,9 +23,9 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from falldet import CONF_DIR
-from falldet.experiments.config import register_configs
-from falldet.learn.bags import pitch_to_quaternion, read_bags, read_raw, typestore
-from falldet.learn.rosmap import IMU_TYPE, JOINT_STATE_TYPE, WRENCH_TYPE
+from falldet.experiments.app.config import register_configs
+from falldet.logs.ros.bags import pitch_to_quaternion, read_bags, read_raw, typestore
+from falldet.logs.ros.topic_map import IMU_TYPE, JOINT_STATE_TYPE, WRENCH_TYPE
 from falldet.robots.model import Robot
 from falldet.robots.packaged import packaged_urdf
 

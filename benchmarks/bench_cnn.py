@@ -41,12 +41,12 @@ import pandas as pd
 from bench_pipeline import run, stage_table  # the benchmarks' own helpers (this script's directory)
 
 from falldet.data.store import read_dataset
-from falldet.experiments.artifacts import load_model
+from falldet.experiments.app.artifacts import load_model
 from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import CNNRegressor, OnlineDetector
 from falldet.learn.detectors.cnn import time_to_fall_target
 from falldet.learn.evaluation import prepare_windows
-from falldet.learn.splits import split_folds
+from falldet.learn.model_selection.splits import split_folds
 from falldet.learn.windows import Windows, select_samples, thin_windows
 
 BUDGET_S = 15 * 60.0

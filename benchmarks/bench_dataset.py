@@ -29,7 +29,7 @@ from falldet import CONF_DIR
 from falldet.data.faults import sample_faults
 from falldet.data.generate import generate_dataset
 from falldet.data.store import read_dataset
-from falldet.experiments.config import register_configs
+from falldet.experiments.app.config import register_configs
 from falldet.parallel import parallel_backend
 from falldet.sim.scenario import simulate
 

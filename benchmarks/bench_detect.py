@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 from falldet.data.store import read_dataset
-from falldet.learn.logs import outcomes_of, read_logs, samples_to_logs
+from falldet.logs.tables import outcomes_of, read_logs, samples_to_logs
 from falldet.schema import LOG_OPTIONAL_MEASURED_COLUMNS, LOG_OUTCOME_COLUMNS
 
 TRAIN = ("+experiment=both", "sensors=realistic", "dataset.n_per_fault=20", "dataset.chunk_size=20",

@@ -21,7 +21,7 @@ import numpy as np
 from falldet.data.faults import DatasetConfig, FaultDraw
 from falldet.data.generate import draw_scenario, generate_dataset
 from falldet.data.store import read_dataset
-from falldet.experiments.online import detector_block, first_sample_time
+from falldet.experiments.runs.online import detector_block, first_sample_time
 from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import SVMDetector, WardEffortDetector
 from falldet.learn.evaluation import prepare_windows
@@ -29,7 +29,8 @@ from falldet.learn.features import FEATURES_MAIN, compute_features
 from falldet.learn.labels import window_labels
 from falldet.parallel import ParallelConfig, parallel_backend
 from falldet.robots.model import Robot
-from falldet.sim.scenario import ScenarioConfig, simulate
+from falldet.sim.config import ScenarioConfig
+from falldet.sim.scenario import simulate
 
 
 def main() -> None:

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from falldet.data.store import read_dataset
-from falldet.experiments.artifacts import load_model
+from falldet.experiments.app.artifacts import load_model
 from falldet.learn.config import EvalConfig
 from falldet.learn.detectors.multiclass import MulticlassDetector, MulticlassOnlineDetector
 from falldet.learn.evaluation import prepare_windows

@@ -31,11 +31,11 @@ from falldet.learn.detectors import OnlineDetector, SVMDetector
 from falldet.learn.evaluation import prepare_windows
 from falldet.learn.features import FEATURES_MAIN, compute_features
 from falldet.learn.labels import window_labels
+from falldet.learn.metrics.ttf import make_regressor
 from falldet.learn.ttf import time_to_fall, training_rows
-from falldet.learn.ttf_metrics import make_regressor
 from falldet.parallel import ParallelConfig, parallel_backend
 from falldet.robots.model import Robot
-from falldet.sim.scenario import ScenarioConfig
+from falldet.sim.config import ScenarioConfig
 
 N_WINDOW = 10
 

@@ -40,7 +40,7 @@ import numpy as np
 import pandas as pd
 
 from falldet.data.store import read_dataset
-from falldet.experiments.artifacts import load_model
+from falldet.experiments.app.artifacts import load_model
 from falldet.learn.detectors import OnlineDetector
 from falldet.learn.features import compute_features
 from falldet.learn.windows import select_samples

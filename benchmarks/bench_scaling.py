@@ -42,7 +42,7 @@ def phase(name: str, root: str, n: int) -> None:
     from falldet.data.generate import generate_dataset
     from falldet.data.store import read_dataset
     from falldet.parallel import ParallelConfig, parallel_backend
-    from falldet.sim.scenario import ScenarioConfig
+    from falldet.sim.config import ScenarioConfig
 
     dataset = DatasetConfig(n_per_fault=n, root=root)
     start = time.perf_counter()
@@ -80,7 +80,7 @@ def throughput(n_small: int, repeats: int) -> list[dict]:
     from falldet.data.faults import DatasetConfig
     from falldet.data.generate import generate_dataset
     from falldet.parallel import ParallelConfig, parallel_backend
-    from falldet.sim.scenario import ScenarioConfig
+    from falldet.sim.config import ScenarioConfig
 
     rows = []
     for backend in ("loky", "dask"):

@@ -24,7 +24,7 @@ from omegaconf import OmegaConf
 from falldet import CONF_DIR
 from falldet.data.faults import sample_faults
 from falldet.data.generate import draw_scenario
-from falldet.experiments.config import register_configs
+from falldet.experiments.app.config import register_configs
 from falldet.learn.estimation import estimate_states
 from falldet.robots.model import Robot
 from falldet.sim.scenario import simulate

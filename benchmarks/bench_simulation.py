@@ -43,7 +43,8 @@ CONTACTS = ("rigid", "compliant")
 def _scenario_api():
     """ScenarioConfig and simulate of whichever falldet is importable (the layout moved in fa84a61)."""
     try:
-        from falldet.sim.scenario import ScenarioConfig, simulate
+        from falldet.sim.config import ScenarioConfig
+        from falldet.sim.scenario import simulate
     except ImportError:  # before the move: falldet/config.py and falldet/scenario.py
         from falldet.config import ScenarioConfig
         from falldet.scenario import simulate

@@ -27,7 +27,7 @@ from falldet.learn.config import EvalConfig
 from falldet.learn.estimation import estimate_states
 from falldet.learn.evaluation import prepare_windows
 from falldet.learn.features import FEATURES_MAIN, compute_features
-from falldet.learn.splits import split_folds
+from falldet.learn.model_selection.splits import split_folds
 from falldet.learn.ttf import TimeToFallRegressor, time_to_fall, training_rows
 from falldet.robots.model import Robot
 from falldet.schema import MEASURED_COLUMNS

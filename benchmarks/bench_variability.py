@@ -21,7 +21,7 @@ from omegaconf import OmegaConf
 from falldet import CONF_DIR
 from falldet.data.generate import generate_dataset
 from falldet.data.store import read_dataset
-from falldet.experiments.config import RunConfig, register_configs
+from falldet.experiments.app.config import RunConfig, register_configs
 
 
 def run_config(*overrides: str) -> RunConfig:

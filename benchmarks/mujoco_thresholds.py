@@ -20,7 +20,8 @@ from joblib import Parallel, delayed
 from falldet.data.calibrate import thresholds_at
 from falldet.mujoco.config import MujocoConfig
 from falldet.mujoco.simulate import simulate_mujoco
-from falldet.sim.scenario import ScenarioConfig, simulate
+from falldet.sim.config import ScenarioConfig
+from falldet.sim.scenario import simulate
 
 UPPER = {"abrupt": 5000.0, "incipient": 500.0}
 DURATION = {"abrupt": 0.075, "incipient": 1.0}

@@ -4,7 +4,7 @@ Usage::
 
     python benchmarks/results_tables.py outputs/abrupt/<time> outputs/incipient/<time> outputs/both/<time>
 
-Prints the markdown of :func:`falldet.experiments.report.results_markdown` over the runs (one
+Prints the markdown of :func:`falldet.experiments.reports.results.results_markdown` over the runs (one
 column group per experiment, the paper's numbers beside ours), then per run the data
 set, wall time (timings.json) and per-detector early-alarm / feasibility counts, and each run's
 oracle / baseline table.
@@ -16,7 +16,7 @@ import argparse
 import json
 from pathlib import Path
 
-from falldet.experiments.report import bounds_table, comparison_table, lead_time_table
+from falldet.experiments.reports.results import bounds_table, comparison_table, lead_time_table
 
 
 def main() -> None:

@@ -1,7 +1,7 @@
 """Detectors trained on falldet's data, scored on logs from another simulator, beside their own test folds.
 
 For each training run (``NAME=RUN_DIR``), each detector and each fold, the ``+experiment=detect``
-job's own chain (:func:`falldet.experiments.detect.detect_logs` and ``score``: the same checks,
+job's own chain (:func:`falldet.experiments.runs.detect.detect_logs` and ``score``: the same checks,
 resampling, estimator, features, windows and latch as the command) on one log folder read once,
 such as the 200 + 200 MuJoCo logs of ``+experiment=mujoco_logs``. Prints, per run and detector,
 the fold means on the logs (FPR, FNR, early alarms, lead, the oracle on the logs, lead / oracle)
@@ -26,11 +26,11 @@ import numpy as np
 import pandas as pd
 
 from falldet.data.store import read_dataset
-from falldet.experiments.artifacts import Timings
-from falldet.experiments.detect import check_robot, detect_logs, per_trajectory, score
-from falldet.experiments.saved_run import SavedRun, load_saved_run
-from falldet.learn.logs import LogSet, outcomes_of, read_logs, samples_to_logs
-from falldet.learn.metrics import outcome_metrics
+from falldet.experiments.app.artifacts import Timings
+from falldet.experiments.runs.detect import check_robot, detect_logs, per_trajectory, score
+from falldet.experiments.runs.saved_run import SavedRun, load_saved_run
+from falldet.learn.metrics.outcomes import outcome_metrics
+from falldet.logs.tables import LogSet, outcomes_of, read_logs, samples_to_logs
 
 
 def in_domain(run_dir: Path, detector: str, folds: list[int]) -> dict[str, float]:

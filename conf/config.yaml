@@ -1,5 +1,5 @@
 # falldet app config. Pick a job with +experiment=NAME (simulate, ...); every key is
-# typed by the dataclasses that falldet/experiments/config.py assembles (choices are enums), so a mistyped override
+# typed by the dataclasses that falldet/experiments/app/config.py assembles (choices are enums), so a mistyped override
 # or an unknown choice is an error naming the allowed values.
 defaults:
   - falldet_schema
@@ -21,7 +21,7 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
-  # After a multirun (-m), sweep_summary.csv / .png in the sweep dir (falldet/experiments/sweep.py).
+  # After a multirun (-m), sweep_summary.csv / .png in the sweep dir (falldet/experiments/app/sweep.py).
   callbacks:
     sweep_summary:
-      _target_: falldet.experiments.sweep.SweepSummary
+      _target_: falldet.experiments.app.sweep.SweepSummary

@@ -18,8 +18,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from falldet import CONF_DIR
 from falldet.errors import FalldetError
-from falldet.experiments.config import RunConfig, register_configs
-from falldet.experiments.jobs import JOBS, run_job
+from falldet.experiments.app.config import RunConfig, register_configs
+from falldet.experiments.app.jobs import JOBS, run_job
 
 register_configs()
 

@@ -31,7 +31,7 @@ CONTACT_FORCE_COLUMNS: tuple[str, ...] = ("f_heel_x", "f_heel_z", "f_toe_x", "f_
 SAMPLE_COLUMNS: tuple[str, ...] = (
     "t", *Q_NAMES, *V_NAMES, *TORQUE_COLUMNS, *EXTERNAL_FORCE_COLUMNS, *CONTACT_FORCE_COLUMNS, "contact_mode",
 )
-#: What ``sensors=realistic`` measures (falldet/sim/sensors.py), logged after SAMPLE_COLUMNS: joint encoders
+#: What ``sensors=realistic`` measures (falldet/sim/blocks/sensors.py), logged after SAMPLE_COLUMNS: joint encoders
 #: (rad), joint rates from filtered finite differences (rad/s), torso IMU pitch (rad) and pitch rate (rad/s),
 #: heel and toe ground reaction in the foot frame (x along the sole, z normal to it, N). Absent with ideal sensors.
 MEASURED_COLUMNS: tuple[str, ...] = (

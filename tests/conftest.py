@@ -19,9 +19,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from falldet import CONF_DIR
 from falldet.data.generate import dataset_lock
-from falldet.experiments.config import RunConfig, register_configs
+from falldet.experiments.app.config import RunConfig, register_configs
 from falldet.robots.model import Robot
-from falldet.sim.scenario import ScenarioConfig
+from falldet.sim.config import ScenarioConfig
 
 #: Overrides that shrink a run for tests: a tiny data set, a short single trajectory (a test's own overrides win).
 TINY: tuple[str, ...] = ("dataset.n_per_fault=2", "dataset.chunk_size=2", "parallel.n_jobs=1", "dataset.t_final=4.5",

@@ -7,9 +7,9 @@ import pandas as pd
 import pytest
 
 from falldet.errors import DatasetError
-from falldet.learn.bounds import beats, oracle_lead_times, oracle_summary
 from falldet.learn.detectors import OnlineDetector, ThresholdDetector
-from falldet.learn.splits import FoldSplit
+from falldet.learn.metrics.bounds import beats, oracle_lead_times, oracle_summary
+from falldet.learn.model_selection.splits import FoldSplit
 
 PERIOD = 0.03
 

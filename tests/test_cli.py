@@ -12,7 +12,7 @@ import pytest
 from helpers.cli import run_main
 
 from falldet.data.store import read_dataset
-from falldet.experiments.jobs import JOBS
+from falldet.experiments.app.jobs import JOBS
 from falldet.schema import SAMPLES_COLUMNS, TRAJECTORY_COLUMNS
 
 

@@ -12,21 +12,21 @@ from sklearn.utils.estimator_checks import check_param_validation, parametrize_w
 
 from falldet.data.store import read_dataset
 from falldet.errors import ConfigError
-from falldet.experiments.animate import run_animate
-from falldet.experiments.artifacts import load_model, save_model
-from falldet.experiments.online import first_sample_time, signal_detector_block
-from falldet.experiments.pipeline import run_experiment
-from falldet.experiments.registry import validate_detector
+from falldet.experiments.app.artifacts import load_model, save_model
+from falldet.experiments.app.registry import validate_detector
+from falldet.experiments.runs.animate import run_animate
+from falldet.experiments.runs.online import first_sample_time, signal_detector_block
+from falldet.experiments.runs.pipeline import run_experiment
 from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import CNNDetector, CNNRegressor, OnlineDetector
 from falldet.learn.detectors.convnet import init_params, layer_kernels, loss_and_gradient
 from falldet.learn.evaluation import prepare_windows
 from falldet.learn.labels import window_labels
-from falldet.learn.metrics import declaration_index, faulty_from_decision
+from falldet.learn.metrics.outcomes import declaration_index, faulty_from_decision
 from falldet.learn.signals import SignalSelector, raw_signals
 from falldet.schema import LOG_TRUE_STATE_COLUMNS, MEASURED_COLUMNS
+from falldet.sim.blocks.sensors import SensorsConfig
 from falldet.sim.scenario import simulate
-from falldet.sim.sensors import SensorsConfig
 
 N_WINDOW = 10
 ECFG = EvalConfig(n_folds=2)

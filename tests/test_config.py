@@ -30,12 +30,13 @@ from falldet.data.calibrate import Thresholds, calibration_yaml
 from falldet.data.faults import PushDirection, sample_faults
 from falldet.data.generate import dataset_key
 from falldet.errors import ConfigError, URDFError
-from falldet.experiments import jobs
+from falldet.experiments.app import jobs
 from falldet.schema import FaultType
-from falldet.sim.compliant_contact import CompliantContact
-from falldet.sim.rigid_contact import RigidContact
-from falldet.sim.scenario import ContactModel, IntegrationMethod, build, fault_duration, make_contact, pulses
-from falldet.sim.steppers import TABLEAUS
+from falldet.sim.config import ContactModel, IntegrationMethod, fault_duration
+from falldet.sim.contact.compliant import CompliantContact
+from falldet.sim.contact.rigid import RigidContact
+from falldet.sim.engine.steppers import TABLEAUS
+from falldet.sim.scenario import build, make_contact, pulses
 
 #: The enum-typed settings and their enums.
 CHOICES: dict[str, type[Enum]] = {

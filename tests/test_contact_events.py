@@ -9,10 +9,10 @@ import pytest
 
 from falldet.robots.model import Robot
 from falldet.schema import ContactMode
-from falldet.sim.foot import HEEL, TOE
-from falldet.sim.plant import BipedPlant
-from falldet.sim.rigid_contact import UNLOAD, RigidContact, RigidMode
-from falldet.sim.simulator import MAX_HANDLER_CALLS
+from falldet.sim.blocks.plant import BipedPlant
+from falldet.sim.contact.foot import HEEL, TOE
+from falldet.sim.contact.rigid import UNLOAD, RigidContact, RigidMode
+from falldet.sim.engine.simulator import MAX_HANDLER_CALLS
 
 Q_REF = np.array([0.05, -0.10, 0.05])  # the standing posture of the default controller
 

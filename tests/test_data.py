@@ -19,7 +19,7 @@ from falldet.data.generate import dataset_key, generate_dataset
 from falldet.data.store import read_dataset, read_table
 from falldet.errors import DatasetError
 from falldet.parallel import ParallelConfig, parallel_backend
-from falldet.sim.scenario import ScenarioConfig
+from falldet.sim.config import ScenarioConfig
 
 SMALL = {"n_per_fault": 3, "chunk_size": 2, "t_final": 4.5}
 

@@ -22,14 +22,14 @@ from omegaconf import OmegaConf
 
 from falldet.data.generate import generate_dataset
 from falldet.data.store import read_dataset
-from falldet.experiments.detect import run_detect
-from falldet.experiments.online import detector_block, first_sample_time
-from falldet.experiments.saved_run import load_saved_run
+from falldet.experiments.runs.detect import run_detect
+from falldet.experiments.runs.online import detector_block, first_sample_time
+from falldet.experiments.runs.saved_run import load_saved_run
 from falldet.learn.detectors.multiclass import MulticlassOnlineDetector
 from falldet.learn.estimation import StreamingEstimator
 from falldet.learn.features import SampleFeatures
-from falldet.learn.logs import check_logs, outcomes_of, read_logs, samples_to_logs
-from falldet.learn.resample import model_samples
+from falldet.logs.resample import model_samples
+from falldet.logs.tables import check_logs, outcomes_of, read_logs, samples_to_logs
 from falldet.schema import (
     CONTACT_FORCE_COLUMNS,
     DECLARATION_COLUMNS,
@@ -38,7 +38,7 @@ from falldet.schema import (
     Q_NAMES,
     V_NAMES,
 )
-from falldet.sim.detector import FallDetector
+from falldet.sim.blocks.detector import FallDetector
 
 #: The realistic training run: small, but both fault types, both outcomes and every detector.
 REALISTIC = ("+experiment=both", "sensors=realistic", "dataset.n_per_fault=20", "dataset.chunk_size=20",

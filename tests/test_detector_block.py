@@ -19,15 +19,16 @@ from falldet.data.faults import DatasetConfig, FaultDraw
 from falldet.data.generate import draw_scenario, generate_dataset
 from falldet.data.store import read_dataset
 from falldet.errors import ConfigError
-from falldet.experiments.online import detector_block, first_sample_time
+from falldet.experiments.runs.online import detector_block, first_sample_time
 from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import SVMDetector, WardEffortDetector
 from falldet.learn.evaluation import prepare_windows
 from falldet.learn.features import FEATURES_MAIN, compute_features
 from falldet.learn.labels import window_labels
-from falldet.learn.metrics import declaration_index, faulty_from_decision
+from falldet.learn.metrics.outcomes import declaration_index, faulty_from_decision
 from falldet.schema import Q_NAMES
-from falldet.sim.scenario import ScenarioConfig, simulate
+from falldet.sim.config import ScenarioConfig
+from falldet.sim.scenario import simulate
 
 N_WINDOW = 10
 ECFG = EvalConfig(n_folds=2)

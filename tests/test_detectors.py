@@ -13,7 +13,7 @@ from falldet.learn.detectors import OnlineDetector, SVMDetector, ThresholdDetect
 from falldet.learn.detectors.ward import distance_correlation_matrix, regularized_inverse
 from falldet.learn.evaluation import prepare_windows
 from falldet.learn.labels import window_labels
-from falldet.learn.metrics import declaration_index, faulty_from_decision
+from falldet.learn.metrics.outcomes import declaration_index, faulty_from_decision
 
 
 # --------------------------------------------------------------------------- scikit-learn conformance

@@ -11,16 +11,16 @@ import pinocchio as pin
 import pytest
 from helpers.sensors import QUIET
 
-import falldet.experiments.pipeline as pipeline
+import falldet.experiments.runs.pipeline as pipeline
 from falldet.errors import ConfigError, DatasetError
-from falldet.experiments.pipeline import run_experiment, start_run
+from falldet.experiments.runs.pipeline import run_experiment, start_run
 from falldet.learn.estimation import StreamingEstimator, contact_hysteresis, estimate_states
 from falldet.learn.features import FEATURES_MAIN, SampleFeatures, compute_features
 from falldet.robots.model import to_foot_frame
 from falldet.schema import MEASURED_COLUMNS, Q_NAMES, ContactMode
-from falldet.sim.detector import FallDetector
+from falldet.sim.blocks.detector import FallDetector
+from falldet.sim.blocks.sensors import SensorsConfig
 from falldet.sim.scenario import simulate
-from falldet.sim.sensors import SensorsConfig
 
 #: Pushes whose safe and falling trajectories lift the heel (forward) or the toe (backward).
 PUSHES = (("abrupt", 550.0), ("abrupt", 700.0), ("abrupt", -400.0), ("abrupt", -600.0),

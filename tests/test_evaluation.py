@@ -19,15 +19,15 @@ from falldet.errors import ConfigError
 from falldet.learn.config import EvalConfig, SearchStrategy
 from falldet.learn.detectors import SVMDetector, WardEffortDetector
 from falldet.learn.evaluation import evaluate_detector, prepare_windows
-from falldet.learn.metrics import (
+from falldet.learn.metrics.outcomes import (
     classify_outcomes,
     declaration_index,
     faulty_run_lengths,
     outcome_metrics,
     trajectory_outcomes,
 )
-from falldet.learn.splits import split_folds
-from falldet.learn.tlt_search import coarse_to_fine, grid, search_training_lead_time, tlt_grid, top_down
+from falldet.learn.model_selection.splits import split_folds
+from falldet.learn.model_selection.tlt_search import coarse_to_fine, grid, search_training_lead_time, tlt_grid, top_down
 from falldet.learn.windows import Windows, thin_windows
 from falldet.parallel import ParallelConfig, parallel_backend
 from falldet.schema import PREDICTION_COLUMNS
@@ -304,7 +304,7 @@ def test_fixed_training_lead_time(pendulum):
 
 # --------------------------------------------------------------------------- report
 def test_report_tables_and_figures(pendulum, tmp_path):
-    from falldet.experiments.report import plot_decisions, plot_lead_time_histogram, write_results_md
+    from falldet.experiments.reports.results import plot_decisions, plot_lead_time_histogram, write_results_md
 
     feats, traj, windows = pendulum
     cfg = config(n_folds=2, training_lead_time=0.6)

@@ -28,10 +28,10 @@ from sklearn.preprocessing import FunctionTransformer
 from falldet.data.generate import dataset_lock
 from falldet.data.store import read_dataset
 from falldet.errors import ConfigError
-from falldet.experiments.artifacts import TRUSTED_MODEL_TYPES, load_model, to_jsonable
-from falldet.experiments.config import RunConfig
-from falldet.experiments.jobs import JOBS
-from falldet.experiments.pipeline import check_config, run_experiment
+from falldet.experiments.app.artifacts import TRUSTED_MODEL_TYPES, load_model, to_jsonable
+from falldet.experiments.app.config import RunConfig
+from falldet.experiments.app.jobs import JOBS
+from falldet.experiments.runs.pipeline import check_config, run_experiment
 from falldet.learn.config import EvalConfig
 from falldet.learn.evaluation import prepare_windows
 from falldet.learn.features import FEATURES_ALL, FEATURES_MAIN, compute_features

@@ -20,10 +20,10 @@ import pytest
 from falldet.robots.model import LWA, standing_state
 from falldet.schema import ContactMode
 from falldet.sim import Context, DiagramBuilder, Simulator, System
-from falldet.sim.foot import FootDynamics
-from falldet.sim.rigid_contact import RigidContact, RigidMode
+from falldet.sim.contact.foot import FootDynamics
+from falldet.sim.contact.rigid import RigidContact, RigidMode
+from falldet.sim.engine.steppers import DOPRI5, ROS34PW2, TABLEAUS
 from falldet.sim.scenario import build
-from falldet.sim.steppers import DOPRI5, ROS34PW2, TABLEAUS
 
 
 class Linear(System):

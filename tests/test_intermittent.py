@@ -13,14 +13,15 @@ from falldet.data.faults import DatasetConfig, sample_faults, validate_dataset_c
 from falldet.data.generate import generate_dataset
 from falldet.data.store import read_dataset
 from falldet.errors import ConfigError
-from falldet.experiments.jobs import JOBS
+from falldet.experiments.app.jobs import JOBS
 from falldet.learn.identifier import ABRUPT, INCIPIENT, UNLABELLED, identifier_labels
 from falldet.learn.labels import FAULTY, window_labels
-from falldet.learn.metrics import trajectory_outcomes
-from falldet.learn.splits import stratification_key
+from falldet.learn.metrics.outcomes import trajectory_outcomes
+from falldet.learn.model_selection.splits import stratification_key
 from falldet.learn.windows import Windows, make_windows, select_samples
 from falldet.schema import FaultType
-from falldet.sim.scenario import ScenarioConfig, simulate
+from falldet.sim.config import ScenarioConfig
+from falldet.sim.scenario import simulate
 
 #: The abrupt push that fells the standing robot (N), as conf/dataset/calibrated.yaml's comment measured it.
 ABRUPT_FALL_THRESHOLD = 605.5

@@ -15,7 +15,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from falldet import CONF_DIR
-from falldet.experiments.config import register_configs
+from falldet.experiments.app.config import register_configs
 
 TINY_EXPERIMENT = ("+experiment=abrupt", "dataset.n_per_fault=12", "dataset.chunk_size=6", "dataset.t_final=6.0",
                    "dataset.fault_types=[abrupt]", "fault_types=[abrupt]", "eval.n_folds=2", "parallel.n_jobs=1",

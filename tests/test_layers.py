@@ -1,5 +1,6 @@
-"""The import rule (docs/ARCHITECTURE.md): experiments -> learn, data, viz, mujoco; mujoco -> data, sim; data -> sim;
-sim, learn, viz -> the shared base (falldet/__init__, errors, schema, model, parallel); the base imports no layer.
+"""The import rule (docs/ARCHITECTURE.md): experiments -> learn, logs, data, viz, mujoco; logs -> learn;
+mujoco -> data, sim; data -> sim; sim, learn, viz -> robots; every layer -> the shared base (falldet/__init__,
+errors, schema, parallel); the base imports no layer.
 
 Checked statically: every module under falldet/ is parsed with ``ast`` and every ``import`` and
 ``from ... import`` in it (absolute or relative, at module level or inside a function, a class, a
@@ -29,21 +30,18 @@ BASE: frozenset[str] = frozenset({
     "falldet",
     "falldet.errors",
     "falldet.schema",
-    "falldet.robots.model",
-    "falldet.robots.urdf_contract",
-    "falldet.robots.reduce.humanoids",
-    "falldet.robots.reduce.reduction",
-    "falldet.robots.reduce.urdf_writer",
     "falldet.parallel",
 })
 #: Layer -> the layers it may import directly (besides BASE and itself); what those may import, it may too.
 LAYERS: dict[str, tuple[str, ...]] = {
-    "falldet.experiments": ("falldet.learn", "falldet.data", "falldet.viz", "falldet.mujoco"),
+    "falldet.experiments": ("falldet.learn", "falldet.logs", "falldet.data", "falldet.viz", "falldet.mujoco"),
+    "falldet.logs": ("falldet.learn",),
     "falldet.mujoco": ("falldet.data", "falldet.sim"),
     "falldet.data": ("falldet.sim",),
-    "falldet.sim": (),
-    "falldet.learn": (),
-    "falldet.viz": (),
+    "falldet.sim": ("falldet.robots",),
+    "falldet.learn": ("falldet.robots",),
+    "falldet.viz": ("falldet.robots",),
+    "falldet.robots": (),
 }
 #: Entry points above every layer: they may import anything.
 ENTRY_POINTS: frozenset[str] = frozenset({"falldet.run"})
@@ -152,10 +150,13 @@ def test_the_scan_sees_imports_inside_functions_relative_ones_and_type_checking(
     assert found == {"falldet.sim.scenario", "falldet.learn.windows", "falldet.experiments.runner",
                      "falldet.viz.server"}
     assert violations("falldet.sim.plant", found) == ["falldet.experiments.runner", "falldet.learn.windows",
-                                                       "falldet.viz.server"]
+                                                      "falldet.viz.server"]
     assert violations("falldet.errors", {"falldet.schema", "falldet.sim"}) == ["falldet.sim"]
     assert violations("falldet.experiments.runner", {"falldet.sim.scenario", "falldet.learn"}) == []
-    assert violations("falldet.learn.features", {"falldet.sim.sensors", "falldet.robots.model"}) == ["falldet.sim.sensors"]
+    assert violations("falldet.learn.features", {"falldet.sim.blocks.sensors", "falldet.robots.model"}) == [
+        "falldet.sim.blocks.sensors"]
+    assert violations("falldet.learn.features", {"falldet.logs.tables"}) == ["falldet.logs.tables"]
+    assert violations("falldet.robots.model", {"falldet.sim.config"}) == ["falldet.sim.config"]
     # a package's own relative import resolves inside the package
     assert imported_modules("from .svm import SVMDetector\n", "falldet.learn.detectors", True) == {
         "falldet.learn.detectors.svm"}
@@ -164,8 +165,35 @@ def test_the_scan_sees_imports_inside_functions_relative_ones_and_type_checking(
 def test_the_learning_layer_really_was_checked():
     """The parametrisation above covers every learn module, the detectors and the evaluation loop among them."""
     for module in ("falldet.learn.detectors", "falldet.learn.detectors.ward", "falldet.learn.evaluation",
-                   "falldet.learn.metrics", "falldet.learn.splits", "falldet.learn.tlt_search", "falldet.learn.config"):
+                   "falldet.learn.metrics.outcomes", "falldet.learn.model_selection.splits",
+                   "falldet.learn.model_selection.tlt_search", "falldet.learn.config"):
         assert module in MODULES and layer_of(module) == "falldet.learn"
+
+
+def external_imports(module: str) -> set[str]:
+    """The top-level names of every package ``module`` imports anywhere in its body (falldet's own included)."""
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(MODULES[module].read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            found.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            found.add(node.module.split(".")[0])
+    return found
+
+
+def test_learning_reads_no_recordings_robots_stand_alone_and_sim_does_not_reduce():
+    """The three rules the layout is for: learn imports neither falldet.logs nor rosbags; robots imports only the
+    base (falldet, errors, schema, parallel); no simulator module imports the 3D -> planar reduction."""
+    for module in MODULES:
+        imports = imports_of(module)
+        if in_package(module, "falldet.learn"):
+            assert not any(in_package(m, "falldet.logs") for m in imports), module
+            assert "rosbags" not in external_imports(module), module
+        if in_package(module, "falldet.robots"):
+            assert all(m in BASE or in_package(m, "falldet.robots") for m in imports), (module, imports)
+        if in_package(module, "falldet.sim"):
+            assert not any(in_package(m, "falldet.robots.reduce") for m in imports), (module, imports)
+    assert any(in_package(m, "falldet.logs") for m in MODULES) and any(in_package(m, "falldet.robots") for m in MODULES)
 
 
 def loaded_by(module: str) -> list[str]:

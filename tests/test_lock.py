@@ -22,7 +22,7 @@ GENERATE = textwrap.dedent("""
     import logging, sys
     from falldet.data.faults import DatasetConfig
     from falldet.data.generate import generate_dataset
-    from falldet.sim.scenario import ScenarioConfig
+    from falldet.sim.config import ScenarioConfig
     logging.basicConfig(level=logging.INFO, stream=sys.stdout, format="%(name)s %(message)s")
     d = generate_dataset(ScenarioConfig(), DatasetConfig(n_per_fault=2, chunk_size=2, t_final=4.5,
                          fault_types=["abrupt"], root=sys.argv[1]), progress=False)

@@ -13,8 +13,8 @@ import pandas as pd
 import pytest
 
 from falldet.errors import DatasetError
-from falldet.learn.logs import check_logs, read_logs, read_outcomes, required_columns, samples_to_logs
-from falldet.learn.resample import add_contact_modes, add_joint_rates, resample, sample_instants
+from falldet.logs.resample import add_contact_modes, add_joint_rates, resample, sample_instants
+from falldet.logs.tables import check_logs, read_logs, read_outcomes, required_columns, samples_to_logs
 from falldet.schema import (
     LOG_MEASURED_COLUMNS,
     LOG_OPTIONAL_MEASURED_COLUMNS,
@@ -23,8 +23,8 @@ from falldet.schema import (
     MEASURED_COLUMNS,
     ContactMode,
 )
+from falldet.sim.blocks.sensors import SensorsConfig
 from falldet.sim.scenario import simulate
-from falldet.sim.sensors import SensorsConfig
 
 T = 0.03
 

@@ -36,9 +36,10 @@ from falldet.schema import (
     LOG_TRUE_STATE_COLUMNS,
     MIN_LOG_RATE_HZ,
 )
-from falldet.sim.disturbance import Pulse
-from falldet.sim.monitor import FallMonitor
-from falldet.sim.scenario import FootPitchReference, ScenarioConfig, simulate
+from falldet.sim.blocks.disturbance import Pulse
+from falldet.sim.blocks.monitor import FallMonitor
+from falldet.sim.config import FootPitchReference, ScenarioConfig
+from falldet.sim.scenario import simulate
 
 
 def _dense_crba(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -255,6 +256,6 @@ def test_the_cli_starts_without_mujoco():
     import subprocess
     import sys
 
-    code = "import sys, falldet.run, falldet.experiments.jobs; print('mujoco' in sys.modules)"
+    code = "import sys, falldet.run, falldet.experiments.app.jobs; print('mujoco' in sys.modules)"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
     assert done.stdout.strip() == "False"

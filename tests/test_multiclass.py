@@ -23,9 +23,9 @@ from falldet.learn.identifier import (
     identifier_labels,
     identifier_report,
 )
-from falldet.learn.metrics import declaration_index, faulty_from_decision
+from falldet.learn.metrics.outcomes import declaration_index, faulty_from_decision
+from falldet.learn.model_selection.splits import split_folds
 from falldet.learn.multiclass import MulticlassFeatures, evaluate_multiclass
-from falldet.learn.splits import split_folds
 from falldet.learn.windows import make_windows
 
 N_WINDOW = 4

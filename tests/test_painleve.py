@@ -1,4 +1,4 @@
-"""Painlevé's paradox in the rigid contact (falldet/sim/painleve.py), on G1 pitched onto its toe.
+"""Painlevé's paradox in the rigid contact (falldet/sim/contact/painleve.py), on G1 pitched onto its toe.
 
 The state of G1 at the friction limit that stopped its calibration (an incipient 125 N push from 2.5 s):
 its toe sticks at 63 degrees of foot pitch and its force reaches the cone, where sliding forward has a
@@ -15,12 +15,12 @@ import pytest
 from falldet.robots.model import LWA, Robot
 from falldet.robots.packaged import packaged_urdf
 from falldet.schema import ContactMode
-from falldet.sim.foot import TOE, FootDynamics
-from falldet.sim.painleve import PAINLEVE
-from falldet.sim.plant import BipedPlant
-from falldet.sim.rigid_contact import FRICTION_LIMIT, RigidContact, RigidMode
+from falldet.sim.blocks.plant import BipedPlant
+from falldet.sim.contact.foot import TOE, FootDynamics
+from falldet.sim.contact.painleve import PAINLEVE
+from falldet.sim.contact.rigid import FRICTION_LIMIT, RigidContact, RigidMode
+from falldet.sim.engine.simulator import MAX_HANDLER_CALLS
 from falldet.sim.scenario import simulate
-from falldet.sim.simulator import MAX_HANDLER_CALLS
 
 MU = 0.8
 #: G1 at t = 2.8967265 s of `+experiment=simulate robot=g1 fault.type=incipient fault.magnitude=125 fault.onset=2.5`

@@ -24,9 +24,9 @@ from falldet.data.faults import DatasetConfig
 from falldet.data.generate import CHUNK_DELAY_ENV, generate_dataset
 from falldet.data.store import read_dataset
 from falldet.errors import ConfigError, DatasetError
-from falldet.experiments import jobs
+from falldet.experiments.app import jobs
 from falldet.parallel import Backend, ParallelConfig, parallel_backend, validate_parallel_config
-from falldet.sim.scenario import ScenarioConfig
+from falldet.sim.config import ScenarioConfig
 
 #: 2 fault types x 4 trajectories, 4 chunks of 2.
 SMALL = {"n_per_fault": 4, "chunk_size": 2, "t_final": 4.5}

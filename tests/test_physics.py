@@ -9,12 +9,12 @@ import pytest
 from falldet.errors import SimulationError
 from falldet.robots.model import Robot, standing_state
 from falldet.schema import FIRST_ACTUATED, ContactMode
-from falldet.sim.foot import FootDynamics
-from falldet.sim.framework import DiagramBuilder
-from falldet.sim.logger import Logger
-from falldet.sim.plant import BipedPlant, JointLimits
+from falldet.sim.blocks.logger import Logger
+from falldet.sim.blocks.plant import BipedPlant, JointLimits
+from falldet.sim.contact.foot import FootDynamics
+from falldet.sim.engine.framework import DiagramBuilder
+from falldet.sim.engine.simulator import Simulator
 from falldet.sim.scenario import build, simulate
-from falldet.sim.simulator import Simulator
 
 G = 9.81
 

@@ -10,7 +10,7 @@ import json
 import pytest
 
 from falldet.data.store import read_dataset
-from falldet.experiments.jobs import JOBS
+from falldet.experiments.app.jobs import JOBS
 from falldet.robots.packaged import packaged_robots
 
 REDUCED = [name for name in packaged_robots() if name != "biped4"]

@@ -15,7 +15,8 @@ from falldet import CONF_DIR
 from falldet.robots.packaged import packaged_robots
 from falldet.robots.reduce.robot_yaml import robot_config_yaml
 from falldet.schema import JOINT_NAMES
-from falldet.sim.scenario import ContactModel, ControllerConfig, simulate, tuned_gains
+from falldet.sim.config import ContactModel, ControllerConfig, tuned_gains
+from falldet.sim.scenario import simulate
 
 REDUCED = [name for name in packaged_robots() if name != "biped4"]
 #: Largest joint deviation from the reference while standing 10 s: rigid ground (exact equilibrium), and the

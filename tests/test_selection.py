@@ -1,4 +1,4 @@
-"""Feature selection (falldet/learn/selection.py): the lead-time scorer, the feature-level SFS on cached windows,
+"""Feature selection (falldet/learn/model_selection/feature_selection.py): the lead-time scorer, the feature-level SFS on cached windows,
 grouped folds, the cache of chosen sets, and that no test trajectory reaches the selection."""
 
 from __future__ import annotations
@@ -8,13 +8,13 @@ import pandas as pd
 import pytest
 from helpers.learning import FEATURES, PERIOD, make_dataset
 
-import falldet.learn.selection as selection
+import falldet.learn.model_selection.feature_selection as selection
 from falldet.errors import ConfigError
 from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import WardEffortDetector
 from falldet.learn.detectors.multiclass import select_features as window_subset
 from falldet.learn.evaluation import prepare_windows
-from falldet.learn.selection import (
+from falldet.learn.model_selection.feature_selection import (
     SelectionConfig,
     WindowCache,
     WindowSubsetEstimator,
@@ -23,7 +23,7 @@ from falldet.learn.selection import (
     select_features,
     select_for_folds,
 )
-from falldet.learn.splits import split_folds
+from falldet.learn.model_selection.splits import split_folds
 from falldet.learn.windows import make_windows
 
 CANDIDATES = (*FEATURES, "noise")

@@ -15,8 +15,8 @@ from falldet.data.generate import dataset_key, draw_scenario
 from falldet.errors import ConfigError
 from falldet.robots.model import to_foot_frame, to_world_frame
 from falldet.schema import MEASURED_COLUMNS, SAMPLE_COLUMNS
+from falldet.sim.blocks.sensors import Sensors, SensorsConfig
 from falldet.sim.scenario import simulate
-from falldet.sim.sensors import Sensors, SensorsConfig
 
 STATE = np.array([0.01, 0.002, 0.03, 0.05, -0.10, 0.05, 0.1, 0.0, 0.2, -0.3, 0.4, 0.5])
 FORCES = np.array([-20.0, 500.0, -10.0, 250.0])

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from falldet.sim.steppers import BOSH3, DOPRI5, JACOBIAN_MAX_AGE, ROS34PW2, make_stepper
+from falldet.sim.engine.steppers import BOSH3, DOPRI5, JACOBIAN_MAX_AGE, ROS34PW2, make_stepper
 
 #: A damped oscillator, x' = A x: exact solution expm(A t) x0.
 A = np.array([[0.0, 1.0], [-4.0, -0.3]])

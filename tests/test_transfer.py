@@ -22,17 +22,17 @@ from helpers.learning import FEATURES, make_dataset
 from helpers.scaling import LAM, MU, reference_config, scaled_config, scaled_urdf
 from omegaconf import OmegaConf
 
-import falldet.experiments.transfer as transfer
+import falldet.experiments.runs.transfer as transfer
 from falldet import CONF_DIR
 from falldet.errors import ConfigError
-from falldet.experiments.registry import DETECTOR_CLASSES, DETECTORS, SIGNAL_DETECTORS
-from falldet.experiments.transfer import SCALE_INVARIANT, compose_robot
+from falldet.experiments.app.registry import DETECTOR_CLASSES, DETECTORS, SIGNAL_DETECTORS
+from falldet.experiments.runs.transfer import SCALE_INVARIANT, compose_robot
 from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import SVMDetector, ThresholdDetector, WardEffortDetector
 from falldet.learn.evaluation import evaluate_detector, evaluate_transfer, prepare_windows
 from falldet.learn.features import FEATURES_ALL, SampleFeatures, compute_features
+from falldet.learn.model_selection.splits import split_folds
 from falldet.learn.scaling import FEATURE_UNITS, RobotScale, dimensionless, in_units_of
-from falldet.learn.splits import split_folds
 from falldet.robots.model import Robot
 from falldet.robots.packaged import DEFAULT_URDF
 from falldet.schema import Q_NAMES, V_NAMES

@@ -17,7 +17,7 @@ from omegaconf import OmegaConf
 
 from falldet.data.store import read_dataset
 from falldet.errors import ConfigError
-from falldet.experiments.artifacts import load_model
+from falldet.experiments.app.artifacts import load_model
 from falldet.learn.config import EvalConfig, TTFConfig
 from falldet.learn.evaluation import prepare_windows
 from falldet.learn.features import compute_features
@@ -147,7 +147,7 @@ def test_cnn_head_beside_the_trees_recomputed_from_its_window_table(run_config, 
     cfg = run_config("+experiment=both", "dataset.n_per_fault=12", "dataset.chunk_size=12", "dataset.t_final=6.0",
                      "eval.n_folds=2", "eval.val_fraction=0.4", "eval.tlt_step=0.5", "detectors=[threshold,cnn]",
                      "cnn.n_epochs=3", "eval.ttf=true", "ttf.max_iter=20")
-    from falldet.experiments.pipeline import run_experiment
+    from falldet.experiments.runs.pipeline import run_experiment
 
     d = tmp_path / "run"
     results = run_experiment(cfg, d, "")

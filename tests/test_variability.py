@@ -24,7 +24,8 @@ from falldet.data.variability import (
 )
 from falldet.errors import ConfigError, URDFError
 from falldet.schema import LINK_NAMES, TRAJECTORY_COLUMNS, VARIATION_COLUMNS
-from falldet.sim.scenario import ScenarioConfig, simulate
+from falldet.sim.config import ScenarioConfig
+from falldet.sim.scenario import simulate
 
 RANDOMIZED = VariabilityConfig(kind=VariabilityKind.randomized)
 

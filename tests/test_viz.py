@@ -28,7 +28,7 @@ from omegaconf import OmegaConf
 from PIL import Image
 
 from falldet.errors import ConfigError, DatasetError
-from falldet.experiments.animate import run_animate
+from falldet.experiments.runs.animate import run_animate
 from falldet.viz.screenshot import CHROMIUM, capture, chromium_page, side_by_side
 
 PUSH = ("fault.magnitude=750", "fault.onset=2.5", "sim.t_final=5.0")

@@ -1,4 +1,4 @@
-# sensors=realistic: a Sensors block (falldet/sim/sensors.py) between the plant and the logger; the samples
+# sensors=realistic: a Sensors block (falldet/sim/blocks/sensors.py) between the plant and the logger; the samples
 # table gains the meas_* columns and the experiments compute features from them only
 # (falldet/learn/estimation.py: estimated contact mode, leg odometry). Standard deviations of one sample, SI units.
 kind: realistic

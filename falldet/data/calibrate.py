@@ -39,7 +39,8 @@ from falldet.data.faults import DatasetConfig
 from falldet.errors import ConfigError
 from falldet.parallel import run_jobs
 from falldet.robots.model import Robot
-from falldet.sim.scenario import ScenarioConfig, simulate
+from falldet.sim.config import ScenarioConfig
+from falldet.sim.scenario import simulate
 
 PAPER_RANGES = {"abrupt": 320.0, "incipient": 46.0, "prepush": 159.0}
 #: What calibration simulates with: ``simulator(scenario, robot)`` -> anything with ``fell``, ``heel_lift`` and

@@ -53,7 +53,9 @@ from falldet.data.variability import (
 from falldet.errors import DatasetError
 from falldet.robots.model import Robot
 from falldet.schema import SAMPLES_COLUMNS, TRAJECTORY_COLUMNS, FaultType
-from falldet.sim.scenario import ScenarioConfig, Trajectory, fault_duration, simulate, validate
+from falldet.sim.config import ScenarioConfig, fault_duration, validate
+from falldet.sim.scenario import simulate
+from falldet.sim.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 SIMULATOR_SOURCES = ("robots/model.py", "schema.py", "sim", "data/faults.py", "data/generate.py", "data/variability.py")

@@ -26,7 +26,7 @@ import numpy as np
 from falldet.errors import ConfigError
 from falldet.robots.model import Robot, standing_state
 from falldet.schema import FIRST_ACTUATED, LINK_NAMES, VARIATION_COLUMNS
-from falldet.sim.scenario import ScenarioConfig
+from falldet.sim.config import ScenarioConfig
 
 #: Each link's long axis in its own frame: the CoM offset moves the CoM along it (the foot runs heel to toe
 #: along x; shank, thigh and torso run up along z).

@@ -3,7 +3,7 @@
 :class:`EvalConfig` (``eval``), :class:`FeaturesConfig` (``features``, with the forward selection
 of ``features=sfs``), :class:`SVMConfig`, :class:`WardConfig`, :class:`ThresholdConfig`, :class:`CNNConfig` (the
 detectors' groups) and :class:`MulticlassConfig` (``multiclass``) are the Hydra structured
-configs of :class:`falldet.experiments.config.RunConfig`, defined here with what they configure.
+configs of :class:`falldet.experiments.app.config.RunConfig`, defined here with what they configure.
 
 :class:`EvalConfig` is used directly as ``RunConfig.eval`` (the Hydra structured config),
 so its defaults are the app's: the coarse-to-fine search, fitting on every second
@@ -36,7 +36,7 @@ from falldet.errors import ConfigError
 
 
 class SearchStrategy(StrEnum):
-    """``eval.search``: how the training-lead-time grid is searched (see :mod:`falldet.learn.tlt_search`)."""
+    """``eval.search``: how the training-lead-time grid is searched (see :mod:`falldet.learn.model_selection.tlt_search`)."""
 
     top_down = "top_down"  # from the top, stop at the first feasible TLT (exact)
     grid = "grid"  # every TLT (exact, and the whole FPR/FNR curve)
@@ -67,7 +67,7 @@ class EvalConfig:
     #: (validation, test) always uses every window). 2 halves the fits' cost with the same rates (docs/results.md).
     train_stride: int = 2
     #: Also fit the time-to-fall regressor (``ttf.*``) per fold and score it at each detector's declarations
-    #: (falldet/learn/ttf_metrics.py; docs/results.md "Time to fall"). Off: the outputs are as before.
+    #: (falldet/learn/metrics/ttf.py; docs/results.md "Time to fall"). Off: the outputs are as before.
     ttf: bool = False
 
     def __post_init__(self) -> None:
@@ -102,7 +102,7 @@ class FeatureSelection(StrEnum):
     """``features.selection`` (group ``features=default|sfs``): the multi-class detectors' features."""
 
     none = "none"  # features.names (or multiclass.*_features)
-    sfs = "sfs"  # sequential forward selection per fold and detector (falldet/learn/selection.py)
+    sfs = "sfs"  # sequential forward selection per fold and detector (falldet/learn/model_selection/feature_selection.py)
 
 
 @dataclass

@@ -8,8 +8,8 @@ Typical use from an experiment::
     svm = evaluate_detector("svm", SVMDetector(C=10), windows, trajectories, cfg)  # windows shared by detectors
     svm.folds[0].metrics.fpr, svm.predictions, svm.models, svm.summary.mean_lead_time, svm.to_dict()
 
-The pieces live beside it: :mod:`~falldet.learn.metrics` (declarations, outcomes, rates),
-:mod:`~falldet.learn.splits` (folds) and :mod:`~falldet.learn.tlt_search`.
+The pieces live beside it: :mod:`~falldet.learn.metrics.outcomes` (declarations, outcomes, rates),
+:mod:`~falldet.learn.model_selection.splits` (folds) and :mod:`~falldet.learn.model_selection.tlt_search`.
 """
 
 from __future__ import annotations
@@ -29,9 +29,9 @@ from tqdm import tqdm
 from falldet.errors import ConfigError
 from falldet.learn.config import EvalConfig
 from falldet.learn.labels import window_labels
-from falldet.learn.metrics import OutcomeMetrics, faulty_from_decision, outcome_metrics, trajectory_outcomes
-from falldet.learn.splits import FoldSplit, split_folds
-from falldet.learn.tlt_search import new_detector, search_training_lead_time
+from falldet.learn.metrics.outcomes import OutcomeMetrics, faulty_from_decision, outcome_metrics, trajectory_outcomes
+from falldet.learn.model_selection.splits import FoldSplit, split_folds
+from falldet.learn.model_selection.tlt_search import new_detector, search_training_lead_time
 from falldet.learn.windows import Windows, check_trajectories, make_windows, select_samples, thin_windows
 from falldet.parallel import run_jobs
 from falldet.schema import PREDICTION_COLUMNS

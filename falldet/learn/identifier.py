@@ -45,7 +45,7 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from falldet.errors import DatasetError
-from falldet.learn.metrics import declaration_times
+from falldet.learn.metrics.outcomes import declaration_times
 from falldet.learn.sklearn_compat import Interval, fit_context
 from falldet.learn.windows import Windows, check_trajectories, unflatten
 from falldet.schema import PUSH_FAULT_TYPES

@@ -10,7 +10,7 @@ Per fold, using the fold's training (and validation) trajectories only:
    the incipient trajectories plus the windows of abrupt ones before the switch (the push
    windows the identifier missed, or the whole trajectory if it never switched);
 3. each detector has its own training-lead-time search
-   (:func:`~falldet.learn.tlt_search.search_training_lead_time`), fitted on its routed
+   (:func:`~falldet.learn.model_selection.tlt_search.search_training_lead_time`), fitted on its routed
    training windows and scored on its own fault type's train + validation trajectories;
 4. the composite (:class:`~falldet.learn.detectors.multiclass.MulticlassDetector`) scores
    the test trajectories.
@@ -35,9 +35,9 @@ from falldet.learn.config import EvalConfig
 from falldet.learn.detectors.multiclass import MulticlassDetector, select_features
 from falldet.learn.evaluation import Evaluation, FoldResult, FoldTiming, summarize
 from falldet.learn.identifier import UNLABELLED, identification_times, identifier_labels, identifier_report, switched
-from falldet.learn.metrics import faulty_from_decision, outcome_metrics, trajectory_outcomes
-from falldet.learn.splits import FoldSplit
-from falldet.learn.tlt_search import TLTSearch, new_detector, search_training_lead_time
+from falldet.learn.metrics.outcomes import faulty_from_decision, outcome_metrics, trajectory_outcomes
+from falldet.learn.model_selection.splits import FoldSplit
+from falldet.learn.model_selection.tlt_search import TLTSearch, new_detector, search_training_lead_time
 from falldet.learn.windows import Windows, thin_windows
 from falldet.parallel import run_jobs
 from falldet.schema import PREDICTION_COLUMNS, PUSH_FAULT_TYPES

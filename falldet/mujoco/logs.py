@@ -47,7 +47,7 @@ from falldet.schema import (
     SAMPLE_COLUMNS,
     TRAJECTORY_COLUMNS,
 )
-from falldet.sim.scenario import ScenarioConfig, validate
+from falldet.sim.config import ScenarioConfig, validate
 
 #: The columns of ``logs.parquet`` without measurements (``sensors=ideal``); with them, MEASURED_COLUMNS follow ``t``.
 TRUE_LOG_COLUMNS: tuple[str, ...] = (

@@ -2,9 +2,9 @@
 
 The control loop runs in Python at ``mujoco.timestep`` (1 ms): ``mj_step1`` (kinematics and
 collisions at the current state), then falldet's own blocks evaluated outside any diagram
-on that state (the :class:`~falldet.sim.controller.PDController` torque, the
-:class:`~falldet.sim.monitor.FallMonitor`'s witness functions, the
-:class:`~falldet.sim.sensors.Sensors` block's sampling), the torque and the push set and
+on that state (the :class:`~falldet.sim.blocks.controller.PDController` torque, the
+:class:`~falldet.sim.blocks.monitor.FallMonitor`'s witness functions, the
+:class:`~falldet.sim.blocks.sensors.Sensors` block's sampling), the torque and the push set and
 held over the step (zero-order hold), then ``mj_step2`` (constraint solve, integration).
 The push of each step is the mean of falldet's pulses over that step, so every push
 delivers falldet's impulse whatever its onset. Witness crossings between two steps are
@@ -14,7 +14,6 @@ located by linear interpolation of the witness values.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -24,28 +23,13 @@ from falldet.mujoco.config import MujocoConfig
 from falldet.mujoco.model import MujocoModel, compile_model, require_mujoco
 from falldet.robots.model import Robot, standing_state
 from falldet.schema import MEASURED_COLUMNS, SAMPLE_COLUMNS, ContactMode
-from falldet.sim.controller import PDController
-from falldet.sim.disturbance import Pulse
-from falldet.sim.monitor import LINK_POINTS, FallMonitor, MonitorState
-from falldet.sim.scenario import FootPitchReference, ScenarioConfig, controller_from_config, pulses, validate
-from falldet.sim.sensors import Sensors
-
-
-@dataclass
-class MujocoTrajectory:
-    """One MuJoCo trajectory: the fall check's outcome and the samples (SAMPLE_COLUMNS, then any measured ones)."""
-
-    fell: bool
-    t_fall: float
-    heel_lift: bool
-    toe_lift: bool
-    cause: str
-    samples: pd.DataFrame
-    steps: int
-
-    def summary_line(self) -> str:
-        t_fall = f"{self.t_fall:.3f} s ({self.cause})" if self.fell else "-"
-        return f"fell={self.fell} t_fall={t_fall} heel_lift={self.heel_lift} toe_lift={self.toe_lift}"
+from falldet.sim.blocks.controller import PDController
+from falldet.sim.blocks.disturbance import Pulse
+from falldet.sim.blocks.monitor import LINK_POINTS, FallMonitor, MonitorState
+from falldet.sim.blocks.sensors import Sensors
+from falldet.sim.config import FootPitchReference, ScenarioConfig, validate
+from falldet.sim.scenario import controller_from_config, pulses
+from falldet.sim.trajectory import Trajectory
 
 
 def make_controller(cfg: ScenarioConfig, robot: Robot) -> PDController:
@@ -127,7 +111,7 @@ def settle(mm: MujocoModel, data, controller: PDController, seconds: float) -> N
 class FallCheck:
     """falldet's fall check on MuJoCo's sites: the FallMonitor's witness values, crossings handled by its handler.
 
-    The values are :class:`~falldet.sim.monitor.FallMonitor`'s (link points' heights, the foot's lift-off
+    The values are :class:`~falldet.sim.blocks.monitor.FallMonitor`'s (link points' heights, the foot's lift-off
     margin, the heel and toe lift margins, in its witness order), read from the sites ``mj_step1`` has
     placed, which are Pinocchio's frames to round-off (tests/test_mujoco_source.py checks both against
     the monitor's own witness function); a falling zero crossing between two steps is located by linear
@@ -172,7 +156,7 @@ class FallCheck:
 
 
 def simulate_mujoco(cfg: ScenarioConfig, robot: Robot | None = None, *, settings: MujocoConfig | None = None,
-                    q0: np.ndarray | None = None, controller_robot: Robot | None = None) -> MujocoTrajectory:
+                    q0: np.ndarray | None = None, controller_robot: Robot | None = None) -> Trajectory:
     """Run ``cfg``'s scenario in MuJoCo to ``sim.t_final`` or the fall (arguments as falldet's ``simulate``)."""
     mujoco = require_mujoco()
     validate(cfg)
@@ -233,7 +217,7 @@ class _Loop:
         ctx.inputs[self.sensors.forces_port.index][:] = forces
         self.sample(ctx)
 
-    def run(self, record_every: int, n_steps: int) -> MujocoTrajectory:
+    def run(self, record_every: int, n_steps: int) -> Trajectory:
         mujoco, model, data, x, nq = self.mujoco, self.mm.model, self.data, self.x, self.mm.model.nq
         stopped = False
         for k in range(n_steps + 1):
@@ -263,9 +247,9 @@ class _Loop:
         columns = list(SAMPLE_COLUMNS) + (list(MEASURED_COLUMNS) if self.sensors is not None else [])
         samples = pd.DataFrame(self.rows, columns=columns)
         samples["contact_mode"] = samples["contact_mode"].astype(np.int8)
-        return MujocoTrajectory(state.fell, state.t_fall if state.fell else math.nan, state.heel_lift,
-                                state.toe_lift, state.cause, samples, k + (0 if stopped else 1))
+        return Trajectory(state.fell, state.t_fall if state.fell else math.nan, state.heel_lift,
+                                state.toe_lift, state.cause, samples, steps=k + (0 if stopped else 1))
 
 
-__all__ = ["ContactReader", "FallCheck", "MujocoTrajectory", "make_controller", "settle", "simulate_mujoco",
+__all__ = ["ContactReader", "FallCheck", "make_controller", "settle", "simulate_mujoco",
            "step_force", "ticks"]

@@ -156,7 +156,7 @@ def center_of_pressure(
 # of that angle (math.cos / math.sin on the per-sample paths, np.cos / np.sin on arrays), a vector
 # (x, z) of the foot's frame has world components (c x + s z, -s x + c z); d/dangle of those is
 # (z_world, -x_world). The same two expressions for every vector of the foot: its heel and toe
-# offsets, the force sensors' readings (falldet.sim.sensors, falldet.learn.estimation).
+# offsets, the force sensors' readings (falldet.sim.blocks.sensors, falldet.learn.estimation).
 def foot_to_world(x: np.ndarray | float, z: np.ndarray | float, c: np.ndarray | float, s: np.ndarray | float
                   ) -> tuple[np.ndarray | float, np.ndarray | float]:
     """World components of a foot-frame vector (x, z), the foot turned by an angle of cosine c and sine s."""

@@ -5,16 +5,16 @@ and the scenario that wires them. Depends on :mod:`falldet.robots.model` and :mo
 
 from falldet.errors import DiagramError
 from falldet.schema import ContactMode
-from falldet.sim.compliant_contact import CompliantContact
-from falldet.sim.controller import PDController
-from falldet.sim.detector import DetectorRecord, FallDetector, StreamingDetector
-from falldet.sim.disturbance import Disturbance, Pulse
-from falldet.sim.framework import Context, Diagram, DiagramBuilder, System
-from falldet.sim.logger import Logger
-from falldet.sim.monitor import FallMonitor, MonitorState
-from falldet.sim.plant import BipedPlant
-from falldet.sim.rigid_contact import RigidContact
-from falldet.sim.simulator import Simulator
+from falldet.sim.blocks.controller import PDController
+from falldet.sim.blocks.detector import DetectorRecord, FallDetector, StreamingDetector
+from falldet.sim.blocks.disturbance import Disturbance, Pulse
+from falldet.sim.blocks.logger import Logger
+from falldet.sim.blocks.monitor import FallMonitor, MonitorState
+from falldet.sim.blocks.plant import BipedPlant
+from falldet.sim.contact.compliant import CompliantContact
+from falldet.sim.contact.rigid import RigidContact
+from falldet.sim.engine.framework import Context, Diagram, DiagramBuilder, System
+from falldet.sim.engine.simulator import Simulator
 
 __all__ = [
     "BipedPlant", "CompliantContact", "ContactMode", "Context", "DetectorRecord", "Diagram", "DiagramBuilder",

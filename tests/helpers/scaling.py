@@ -17,7 +17,7 @@ import numpy as np
 
 from falldet.robots.gains import Gains, similar_gains
 from falldet.robots.model import Robot, standing_state
-from falldet.sim.scenario import ScenarioConfig
+from falldet.sim.config import ScenarioConfig
 
 LAM, MU = 0.5, 0.2  # a 0.875 m, 15 kg biped4
 

@@ -5,7 +5,7 @@ so the last ``n_window`` samples are always one contiguous slice, oldest first: 
 copy, no allocation per sample beyond the detector's own arithmetic. A window is faulty
 when its decision value is <= 0 (the sign convention of both detectors); the
 declaration latches after ``n_monitor`` consecutive faulty windows, until :meth:`reset`.
-This reproduces the offline path (:func:`falldet.learn.metrics.declaration_index`) exactly.
+This reproduces the offline path (:func:`falldet.learn.metrics.outcomes.declaration_index`) exactly.
 With a time-to-fall regressor (``ttf``, e.g. :class:`falldet.learn.ttf.TimeToFallRegressor`)
 each full window's prediction is ``last_ttf`` (s; NaN before the first full window), the
 value the regressor's ``predict`` gives offline.

@@ -1,0 +1,85 @@
+"""The detectors an experiment can name (``detectors=[...]``), how the run config sets them, and its checks.
+
+:data:`DETECTOR_SETTINGS` maps each detector parameter to the run-config key that sets it,
+so :func:`make_detector` builds an unfitted detector from the config and
+:func:`validate_detector` reports a bad setting by its key, before any data is loaded.
+:data:`SIGNAL_DETECTORS` read windows of raw signals instead of features (:func:`input_names`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from falldet.errors import ConfigError
+from falldet.experiments.app.config import RunConfig
+from falldet.learn.detectors import CNNDetector, SVMDetector, ThresholdDetector, WardEffortDetector
+from falldet.learn.signals import signal_columns
+from falldet.learn.sklearn_compat import InvalidParameterError, validate_params
+
+Detector = SVMDetector | WardEffortDetector | ThresholdDetector | CNNDetector
+
+DETECTOR_CLASSES: dict[str, type[Detector]] = {
+    "svm": SVMDetector, "ward": WardEffortDetector, "threshold": ThresholdDetector, "cnn": CNNDetector}
+#: The detectors that read windows of raw signals (falldet.learn.signals) rather than of ``features.names``.
+SIGNAL_DETECTORS: frozenset[str] = frozenset({"cnn"})
+#: The one-feature baseline the paper's detectors are compared with (``results.json["baseline"]``).
+BASELINE = "threshold"
+DETECTORS: tuple[str, ...] = tuple(DETECTOR_CLASSES)
+#: Each detector parameter the run config sets, and its key there (the detector's group, or a shared setting).
+DETECTOR_SETTINGS: dict[str, dict[str, str]] = {
+    "svm": {"C": "svm.C", "gamma": "svm.gamma"},
+    "ward": {"n_window": "features.n_window", "ridge": "ward.ridge", "floor": "ward.floor",
+             "max_dcor_samples": "ward.max_dcor_samples",
+             "random_state": "eval.seed"},
+    "threshold": {"n_window": "features.n_window", "span": "threshold.span"},
+    "cnn": {"n_window": "features.n_window", "n_conv": "cnn.n_conv", "n_filters": "cnn.n_filters",
+            "kernel_size": "cnn.kernel_size", "hidden": "cnn.hidden", "n_epochs": "cnn.n_epochs",
+            "batch_size": "cnn.batch_size", "learning_rate": "cnn.learning_rate", "alpha": "cnn.alpha",
+            "class_weight": "cnn.class_weight", "random_state": "eval.seed"},
+}
+
+
+def _setting(cfg: RunConfig, key: str) -> Any:
+    """The value of a dotted run-config key such as ``svm.C``."""
+    group, name = key.split(".")
+    return getattr(getattr(cfg, group), name)
+
+
+def make_detector(name: str, cfg: RunConfig) -> Detector:
+    """An unfitted detector, its parameters read from the run config as :data:`DETECTOR_SETTINGS` says."""
+    if name not in DETECTOR_CLASSES:
+        raise ConfigError(f"unknown detector '{name}'; known: {list(DETECTORS)}")
+    return DETECTOR_CLASSES[name](**{param: _setting(cfg, key) for param, key in DETECTOR_SETTINGS[name].items()})
+
+
+def input_names(name: str, cfg: RunConfig) -> tuple[str, ...]:
+    """The per-sample columns a detector's windows hold: the raw signals of ``sensors.kind``, or ``features.names``."""
+    return signal_columns(cfg.sensors.kind) if name in SIGNAL_DETECTORS else tuple(cfg.features.names)
+
+
+def validate_detector(name: str, cfg: RunConfig) -> None:
+    """Check the detector's settings against its own constraints (``_parameter_constraints``), without fitting.
+
+    Each setting is validated alone, on an otherwise default detector, by the validation
+    ``fit`` runs, so that scikit-learn's InvalidParameterError becomes a ConfigError naming
+    the config key.
+    """
+    cls = DETECTOR_CLASSES[name]
+    for param, key in DETECTOR_SETTINGS[name].items():
+        try:
+            validate_params(cls(**{param: _setting(cfg, key)}))
+        except InvalidParameterError as exc:
+            raise ConfigError(f"{key}: {exc}") from None
+
+
+__all__ = [
+    "BASELINE",
+    "DETECTORS",
+    "DETECTOR_CLASSES",
+    "DETECTOR_SETTINGS",
+    "Detector",
+    "SIGNAL_DETECTORS",
+    "input_names",
+    "make_detector",
+    "validate_detector",
+]

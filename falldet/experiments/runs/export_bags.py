@@ -1,0 +1,62 @@
+"""``+experiment=export``: a falldet data set written as ROS 2 bags (docs/logs.md, "ROS 2 bags"), one per trajectory,
+with the topics of the map ``ros=NAME`` (falldet's own by default), to see what a bag should hold and to feed
+``+experiment=detect detect.logs=<run dir>/bags``.
+
+The data set of the config (``dataset.*`` with ``sensors=realistic``; generated when missing) becomes
+``bags/trajectory_NNNNN/`` in the run directory (``export.storage=mcap|sqlite3``), holding the measured signals
+of :func:`falldet.logs.tables.samples_to_logs` (joint rates included), every message stamped with its row's ``t``;
+``outcomes.parquet`` beside them. Each bag is written under a temporary name and renamed when complete.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+from falldet.data.store import write_table_atomic
+from falldet.errors import ConfigError
+from falldet.experiments.app.config import RunConfig
+from falldet.logs.tables import outcomes_of, samples_to_logs
+from falldet.schema import MEASURED_COLUMNS
+
+
+def run_export_bags(cfg: RunConfig, run_dir: Path, config_yaml: str = "") -> Path:
+    """The ``export`` job: the data set as bags in ``run_dir/bags``; returns that folder."""
+    from falldet.data.generate import generate_dataset
+    from falldet.data.store import read_dataset
+    from falldet.logs.ros.bags import write_bag
+    from falldet.logs.ros.topic_map import validate_ros_map
+
+    validate_ros_map(cfg.ros)
+    if str(cfg.sensors.kind) != "realistic":
+        raise ConfigError("+experiment=export writes the measured signals of sensors=realistic: add sensors=realistic")
+    directory = generate_dataset(cfg.scenario(), cfg.dataset, config_yaml, variability=cfg.variability)
+    trajectories, samples = read_dataset(directory)
+    missing = [c for c in MEASURED_COLUMNS if c not in samples.columns]
+    if missing:
+        raise ConfigError(f"the data set {directory} has no measured columns {missing[:3]}...: use sensors=realistic")
+    heel, toe = cfg.robot.load().foot_points()
+    logs = samples_to_logs(samples, "realistic")
+    folder = Path(run_dir) / "bags"
+    folder.mkdir(parents=True, exist_ok=True)
+    storage = str(cfg.export.storage)
+    staging = folder / ".partial"  # a bag is written here (its storage file named after it), then moved in place
+    for tid, log in logs.groupby("trajectory_id", sort=True):
+        target = folder / f"trajectory_{tid:05d}"
+        partial = staging / target.name
+        for stale in (partial, target):
+            if stale.exists():
+                shutil.rmtree(stale)
+        staging.mkdir(exist_ok=True)
+        write_bag(partial, log, cfg.ros, storage=storage, foot_points=(float(heel[0]), float(toe[0])))
+        partial.rename(target)
+    shutil.rmtree(staging, ignore_errors=True)
+    write_table_atomic(outcomes_of(trajectories), folder / "outcomes.parquet")
+    topics = [cfg.ros.joint_states, cfg.ros.imu.topic, *(s.topic for s in cfg.ros.force_sensors())]
+    print(f"{len(trajectories)} trajectories of {directory.resolve()} as {storage} bags of map ros={cfg.ros.name} "
+          f"({len(logs)} samples a topic, topics {topics})")
+    print(f"bags: {folder.resolve()}")
+    return folder
+
+
+__all__ = ["run_export_bags"]

@@ -1,0 +1,185 @@
+"""The ``ros`` group: a topic map from a robot's ROS 2 topics to falldet's measured signals (docs/logs.md).
+
+``ros=NAME`` picks ``conf/ros/NAME.yaml``; :class:`RosMapConfig` fixes its keys and types. A map names
+
+- the ``sensor_msgs/JointState`` topic and, for each planar joint (ankle, knee, hip), the robot's joint
+  names that make it: planar angle ``sign * (mean of the named joints' angles - offset)``, rate
+  ``sign * mean of their rates`` (a 3D robot's left and right pitch joints: the mean of the two legs, as the
+  reduction of :mod:`falldet.robots.reduce.reduction` puts the planar joint at the mean of the two);
+- the ``sensor_msgs/Imu`` topic and which of its frame's axes is the robot's pitch axis (pointing to the
+  robot's left) and which points up with the torso upright; the torso pitch is the pitch of that frame in
+  the world frame of the IMU's orientation (z up), minus ``offset``; its rate the angular velocity about the
+  pitch axis;
+- the foot force sensors (``geometry_msgs/WrenchStamped``): either heel and toe force topics (``kind: points``,
+  each list summed: one entry per foot of a two-footed robot), or one 6-axis wrench per foot at the ankle
+  (``kind: wrench``), turned into heel and toe normal and tangential forces by the two-point decomposition
+  along the sole, both feet summed.
+
+Standard library only, like :mod:`falldet.learn.config`: the CLI imports it with the structured config. The
+conversions themselves are :mod:`falldet.logs.ros.bags`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+from falldet.errors import ConfigError
+
+#: The axis names a map may use for a frame's axis: the frame's own x, y, z, or their opposites.
+AXES: tuple[str, ...] = ("x", "y", "z", "-x", "-y", "-z")
+#: The ROS 2 message types the map's topics must carry.
+JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
+IMU_TYPE = "sensor_msgs/msg/Imu"
+WRENCH_TYPE = "geometry_msgs/msg/WrenchStamped"
+
+
+class FootSensors(StrEnum):
+    """``ros.feet.kind``: how the foot forces are recorded."""
+
+    points = "points"  # heel and toe force topics (force x along the sole, z normal), in the foot frame
+    wrench = "wrench"  # one 6-axis force/torque sensor per foot at the ankle (two-point decomposition)
+
+
+class TimeOrigin(StrEnum):
+    """``ros.time_origin``: where a bag's ``t = 0`` is."""
+
+    first = "first"  # the earliest header stamp of the map's topics (a robot's wall-clock stamps)
+    zero = "zero"  # the stamps themselves (a simulation clock from 0, as falldet's own bags)
+
+
+@dataclass
+class JointMap:
+    """One planar joint: ``sign * (mean of the named joints' angles - offset)`` (rad), rate ``sign * mean rate``."""
+
+    names: list[str] = field(default_factory=list)  # the robot's joint names (JointState.name) that make it
+    sign: float = 1.0  # +1 or -1: a 3D chain runs pelvis -> foot, the planar one foot -> torso (see docs)
+    offset: float = 0.0  # rad, in the robot's own angles: the angle (mean) that is the planar joint's 0
+
+
+@dataclass
+class ImuMap:
+    """The torso IMU: ``pitch = pitch of the (axis, up) frame in the IMU's world - offset`` (rad)."""
+
+    topic: str = ""
+    axis: str = "y"  # the IMU frame's axis pointing to the robot's left: a positive turn about it leans forward
+    up: str = "z"  # the IMU frame's axis pointing up when the torso is upright
+    offset: float = 0.0  # rad: the pitch the IMU reads when the planar torso angle is 0 (its mounting)
+
+
+@dataclass
+class ForceSensorMap:
+    """One force sensor topic (``geometry_msgs/WrenchStamped``) and how its frame lies in the foot frame."""
+
+    topic: str = ""
+    forward: str = "x"  # the sensor frame's axis along the sole, towards the toe
+    up: str = "z"  # the sensor frame's axis normal to the sole, out of the ground
+    sign: float = 1.0  # +1: the reading is the ground's wrench on the foot; -1: the sensor reports the opposite
+    #: kind wrench: the sensor frame's origin in the foot frame (x along the sole from the foot frame's origin,
+    #: z above the sole), m; the wrench's moment is about that point
+    position: list[float] = field(default_factory=lambda: [0.0, 0.0])
+
+
+@dataclass
+class FeetMap:
+    """The foot force sensors: heel and toe topics (each list summed), or one wrench per foot."""
+
+    kind: FootSensors = FootSensors.points
+    heel: list[ForceSensorMap] = field(default_factory=list)
+    toe: list[ForceSensorMap] = field(default_factory=list)
+    wrenches: list[ForceSensorMap] = field(default_factory=list)
+
+
+@dataclass
+class RosMapConfig:
+    """``ros.*`` (group ``ros=NAME``, conf/ros/NAME.yaml): the topic map of ROS 2 bags (docs/logs.md)."""
+
+    name: str = ""  # the map's name (its file's)
+    robot: str = ""  # the planar robot the map is for (a packaged robot's name): the logs' robot; "": any
+    time_origin: TimeOrigin = TimeOrigin.first
+    joint_states: str = "/joint_states"  # the sensor_msgs/JointState topic
+    #: true: the JointState velocities are the joint rates (when every message has them); false: left out, and
+    #: computed from the encoders held at the model's period as the Sensors block does (what the model learnt)
+    velocities: bool = True
+    ankle: JointMap = field(default_factory=JointMap)
+    knee: JointMap = field(default_factory=JointMap)
+    hip: JointMap = field(default_factory=JointMap)
+    imu: ImuMap = field(default_factory=ImuMap)
+    feet: FeetMap = field(default_factory=FeetMap)
+
+    def joint_maps(self) -> dict[str, JointMap]:
+        """The planar joints' maps, in falldet's order (ankle, knee, hip)."""
+        return {"ankle": self.ankle, "knee": self.knee, "hip": self.hip}
+
+    def force_sensors(self) -> list[ForceSensorMap]:
+        """The force topics of the map's kind of foot sensors."""
+        f = self.feet
+        return [*f.heel, *f.toe] if f.kind == FootSensors.points else list(f.wrenches)
+
+
+def axis_vector(name: str, key: str) -> tuple[float, float, float]:
+    """``"x"`` -> (1, 0, 0), ``"-z"`` -> (0, 0, -1); a ConfigError naming ``key`` for anything else."""
+    if name not in AXES:
+        raise ConfigError(f"{key}={name!r}: an axis is one of {list(AXES)}")
+    vector = [0.0, 0.0, 0.0]
+    vector["xyz".index(name[-1])] = -1.0 if name.startswith("-") else 1.0
+    return vector[0], vector[1], vector[2]
+
+
+def _check_frame(first: str, second: str, key: str, names: tuple[str, str]) -> None:
+    a, b = axis_vector(first, f"{key}.{names[0]}"), axis_vector(second, f"{key}.{names[1]}")
+    if any(x * y for x, y in zip(a, b, strict=True)):
+        raise ConfigError(f"{key}.{names[0]}={first} and {key}.{names[1]}={second} are not perpendicular axes")
+
+
+def validate_ros_map(cfg: RosMapConfig) -> None:
+    """Every check of a topic map, before any bag is read (ConfigError naming the key: one line)."""
+    label = f"ros={cfg.name or '<unnamed>'}"
+    if not cfg.joint_states:
+        raise ConfigError(f"{label} names no JointState topic (ros.joint_states)")
+    for joint, jmap in cfg.joint_maps().items():
+        if not jmap.names:
+            raise ConfigError(f"{label} names no joint for the planar {joint} (ros.{joint}.names)")
+        if jmap.sign not in (1.0, -1.0):
+            raise ConfigError(f"ros.{joint}.sign must be 1 or -1, got {jmap.sign}")
+    if not cfg.imu.topic:
+        raise ConfigError(f"{label} names no IMU (ros.imu.topic): the torso pitch and its rate come from a "
+                          "sensor_msgs/Imu topic")
+    _check_frame(cfg.imu.axis, cfg.imu.up, "ros.imu", ("axis", "up"))
+    feet = cfg.feet
+    if feet.kind == FootSensors.points:
+        for point in ("heel", "toe"):
+            if not getattr(feet, point):
+                raise ConfigError(f"{label} names no {point} force topic (ros.feet.{point}, ros.feet.kind=points)")
+    elif not feet.wrenches:
+        raise ConfigError(f"{label} names no foot wrench topic (ros.feet.wrenches, ros.feet.kind=wrench)")
+    for i, sensor in enumerate(cfg.force_sensors()):
+        key = f"ros.feet sensor {i} ({sensor.topic or 'no topic'})"
+        if not sensor.topic:
+            raise ConfigError(f"{key}: no topic")
+        _check_frame(sensor.forward, sensor.up, key, ("forward", "up"))
+        if sensor.sign not in (1.0, -1.0):
+            raise ConfigError(f"{key}: sign must be 1 or -1, got {sensor.sign}")
+        if len(sensor.position) != 2:
+            raise ConfigError(f"{key}: position is [x, z] in the foot frame (m), got {list(sensor.position)}")
+    topics = [cfg.joint_states, cfg.imu.topic, *(s.topic for s in cfg.force_sensors())]
+    repeated = sorted({t for t in topics if topics.count(t) > 1})
+    if repeated:
+        raise ConfigError(f"{label} maps topics {repeated} to more than one signal")
+
+
+__all__ = [
+    "AXES",
+    "IMU_TYPE",
+    "JOINT_STATE_TYPE",
+    "WRENCH_TYPE",
+    "FeetMap",
+    "FootSensors",
+    "ForceSensorMap",
+    "ImuMap",
+    "JointMap",
+    "RosMapConfig",
+    "TimeOrigin",
+    "axis_vector",
+    "validate_ros_map",
+]

@@ -22,7 +22,7 @@ imu:
   axis: x  # the robot's left
   up: -z   # z points down
   # half_sitting has torso_2_joint at 0.006761 rad (leaning forward), so the IMU reads that pitch when the planar
-  # torso angle is 0 (tests/test_ros.py checks it with Pinocchio on the 3D model)
+  # torso angle is 0 (tests/logs/test_ros.py checks it with Pinocchio on the 3D model)
   offset: 0.006761
 feet:
   kind: wrench

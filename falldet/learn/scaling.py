@@ -1,7 +1,7 @@
 """Dimensionless features (``features.dimensionless=true``): each feature over its robot's scale of its unit.
 
 Two robots of one shape but other sizes and masses fall alike on their own clocks (dynamic
-similarity: the rule of :mod:`falldet.robots.gains`, checked by ``tests/test_gains.py``). Their
+similarity: the rule of :mod:`falldet.robots.gains`, checked by ``tests/robots/test_gains.py``). Their
 features then differ by constant factors, a length by the ratio of the robots' lengths, a
 velocity by the square root of it, and so on; divided by each robot's own scales they agree.
 A detector trained on one robot can read another's features only in such common units.

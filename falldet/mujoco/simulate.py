@@ -113,7 +113,7 @@ class FallCheck:
 
     The values are :class:`~falldet.sim.blocks.monitor.FallMonitor`'s (link points' heights, the foot's lift-off
     margin, the heel and toe lift margins, in its witness order), read from the sites ``mj_step1`` has
-    placed, which are Pinocchio's frames to round-off (tests/test_mujoco_source.py checks both against
+    placed, which are Pinocchio's frames to round-off (tests/mujoco/test_mujoco_source.py checks both against
     the monitor's own witness function); a falling zero crossing between two steps is located by linear
     interpolation and the monitor's handler records it (fall, its time and cause; heel or toe lift).
     """

@@ -2,7 +2,7 @@
 
 Every length times lam and every mass times mu; pushed by mu times the force for sqrt(lam) times
 as long, with the gains of :func:`falldet.robots.gains.similar_gains`, it moves as biped4 does on a
-clock slowed by sqrt(lam) (``tests/test_gains.py`` checks it; ``tests/test_transfer.py`` uses it
+clock slowed by sqrt(lam) (``tests/robots/test_gains.py`` checks it; ``tests/experiments/test_transfer.py`` uses it
 for the dimensionless features).
 """
 

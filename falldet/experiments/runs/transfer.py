@@ -22,7 +22,7 @@ so its rates and lead read beside B's, against B's oracle
   detector is invariant to a positive rescaling of each feature (:data:`SCALE_INVARIANT`: the
   SVM and Ward min-max scale their inputs, the threshold baseline thresholds one feature), so a
   detector fitted on A's dimensionless features is A's raw detector composed with A's scales,
-  with the same in-domain figures (``tests/test_transfer.py`` checks both). So A's detectors
+  with the same in-domain figures (``tests/experiments/test_transfer.py`` checks both). So A's detectors
   score B's features in A's units, ``x_B s_A / s_B`` (:func:`~falldet.learn.scaling.in_units_of`),
   which is the same as fitting and testing on dimensionless features, without fitting twice.
 

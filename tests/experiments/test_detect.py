@@ -232,7 +232,7 @@ def test_end_to_end_on_mujoco_logs_scores_as_recomputed_and_online_equals_offlin
     of 2 + 2 new draws (a fall and a safe one of each type): the CLI's FPR, FNR, early alarms, lead and oracle equal
     those recomputed here from declarations.parquet and the outcomes, and the online FallDetector block declares as
     the offline job."""
-    from falldet.mujoco.logs import generate_logs  # the mujoco extra, as in tests/test_mujoco_source.py
+    from falldet.mujoco.logs import generate_logs  # the mujoco extra, as in tests/mujoco/test_mujoco_source.py
 
     overrides = [o for o in REALISTIC[1:] if not o.startswith("dataset.n_per_fault")]
     cfg = OmegaConf.to_object(compose_config(*overrides, "dataset.n_per_fault=2", "dataset.chunk_size=2",

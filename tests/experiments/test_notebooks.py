@@ -9,7 +9,7 @@ from pathlib import Path
 import matplotlib
 import pytest
 
-NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
+NOTEBOOKS = Path(__file__).resolve().parents[2] / "notebooks"
 
 
 def run_notebook(path: Path) -> dict:

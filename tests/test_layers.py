@@ -1,6 +1,6 @@
 """The import rule (docs/ARCHITECTURE.md): experiments -> learn, logs, data, viz, mujoco; logs -> learn;
 mujoco -> data, sim; data -> sim; sim, learn, viz -> robots; every layer -> the shared base (falldet/__init__,
-errors, schema, parallel); the base imports no layer.
+errors, checks, schema, parallel); the base imports no layer.
 
 Checked statically: every module under falldet/ is parsed with ``ast`` and every ``import`` and
 ``from ... import`` in it (absolute or relative, at module level or inside a function, a class, a
@@ -29,6 +29,7 @@ ROOT = Path(falldet.__file__).resolve().parent
 BASE: frozenset[str] = frozenset({
     "falldet",
     "falldet.errors",
+    "falldet.checks",
     "falldet.schema",
     "falldet.parallel",
 })

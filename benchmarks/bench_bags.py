@@ -24,7 +24,9 @@ from omegaconf import OmegaConf
 
 from falldet import CONF_DIR
 from falldet.experiments.app.config import register_configs
-from falldet.logs.ros.bags import pitch_to_quaternion, read_bags, read_raw, typestore
+from falldet.logs.ros.frames import pitch_to_quaternion
+from falldet.logs.ros.read import read_bags, read_raw
+from falldet.logs.ros.rosbags_lib import typestore
 from falldet.logs.ros.topic_map import IMU_TYPE, JOINT_STATE_TYPE, WRENCH_TYPE
 from falldet.robots.model import Robot
 from falldet.robots.packaged import packaged_urdf

@@ -31,8 +31,11 @@ from falldet.data.store import read_dataset  # noqa: E402
 from falldet.errors import ConfigError, DatasetError, FalldetError  # noqa: E402
 from falldet.experiments.app.jobs import JOBS  # noqa: E402
 from falldet.logs.resample import model_samples, resample  # noqa: E402
-from falldet.logs.ros.bags import bag_paths, read_bags, typestore, write_bag  # noqa: E402
+from falldet.logs.ros.discover import bag_paths  # noqa: E402
+from falldet.logs.ros.read import read_bags  # noqa: E402
+from falldet.logs.ros.rosbags_lib import typestore  # noqa: E402
 from falldet.logs.ros.topic_map import IMU_TYPE, JOINT_STATE_TYPE, WRENCH_TYPE  # noqa: E402
+from falldet.logs.ros.write import write_bag  # noqa: E402
 from falldet.logs.tables import check_logs, outcomes_of, read_logs, samples_to_logs  # noqa: E402
 from falldet.robots.model import Robot  # noqa: E402
 from falldet.robots.packaged import packaged_urdf  # noqa: E402
@@ -142,12 +145,12 @@ def test_fast_and_per_message_decoding_agree(data, compose_config, tmp_path, cap
         return True
 
     shuffled = rewrite(fixed, tmp_path / "shuffled_1", shuffle)
-    with caplog.at_level("WARNING", logger="falldet.logs.ros.bags"):
+    with caplog.at_level("WARNING", logger="falldet.logs.ros.read"):
         a = read([fixed], cfg, data["feet"]).samples
         b = read([shuffled], cfg, data["feet"]).samples
     assert not caplog.records
     pd.testing.assert_frame_equal(a.drop(columns="_file"), b.drop(columns="_file"))
-    with caplog.at_level("WARNING", logger="falldet.logs.ros.bags"):
+    with caplog.at_level("WARNING", logger="falldet.logs.ros.read"):
         read([fixed], ros_map(compose_config, "falldet", "ros.imu.offset=0.3"), data["feet"])
     assert "yet the IMU pitch and the joints put the foot at -0.3" in caplog.text and "ros.imu.axis" in caplog.text
 
@@ -265,7 +268,7 @@ def test_a_3d_robots_bag_maps_to_the_planar_signals(data, compose_config, tmp_pa
     tid = int(data["trajectories"]["trajectory_id"].iloc[-1])
     source = samples_to_logs(data["samples"][data["samples"]["trajectory_id"] == tid], "realistic")
     stamps = talos_bag(tmp_path / "talos_7", source, feet, storage)
-    with caplog.at_level("WARNING", logger="falldet.logs.ros.bags"):
+    with caplog.at_level("WARNING", logger="falldet.logs.ros.read"):
         logs = read([tmp_path / "talos_7"], cfg, feet)
     assert not caplog.records  # its standing first sample agrees with the map's IMU axis, sign and offset
     assert logs.robot == "talos" and logs.trajectory_ids.tolist() == [7]
@@ -311,7 +314,7 @@ def test_the_talos_map_against_the_3d_model(compose_config) -> None:
     planar torso angle ankle + knee + hip."""
     import pinocchio as pin
 
-    from falldet.logs.ros.bags import quaternion_to_pitch
+    from falldet.logs.ros.frames import quaternion_to_pitch
     from falldet.robots.reduce.humanoids import PITCH_JOINTS, humanoid_spec, standing
 
     cfg = ros_map(compose_config, "talos")
@@ -423,9 +426,14 @@ def test_each_bad_bag_gives_its_one_line(data, compose_config, tmp_path) -> None
     assert "bag short is shorter than one window" in message
     assert "7 samples at the model's period 0.03 s from t = 2 s" in message
     assert "fewer than n_window=10 (0.3 s)" in message
-    # a map that names no IMU
+    # a map that names no IMU: refused when it is built (RosMapConfig.check), and by read_bags (check_all)
     with pytest.raises(ConfigError) as excinfo:
-        read([good], ros_map(compose_config, "falldet", "ros.imu.topic="), feet)
+        ros_map(compose_config, "falldet", "ros.imu.topic=")
+    assert one_line(excinfo, ConfigError).startswith("ros=falldet names no IMU (ros.imu.topic)")
+    no_imu = ros_map(compose_config)
+    no_imu.imu.topic = ""
+    with pytest.raises(ConfigError) as excinfo:
+        read([good], no_imu, feet)
     assert one_line(excinfo, ConfigError).startswith("ros=falldet names no IMU (ros.imu.topic)")
     # bags and tables in one folder
     mixed = tmp_path / "mixed"

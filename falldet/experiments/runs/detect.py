@@ -49,7 +49,7 @@ from falldet.learn.metrics.outcomes import (
 )
 from falldet.learn.windows import Windows, make_windows
 from falldet.logs.resample import model_samples
-from falldet.logs.ros.bags import bag_paths
+from falldet.logs.ros.discover import bag_paths
 from falldet.logs.tables import LogSet, check_logs, read_logs
 from falldet.schema import DECLARATION_COLUMNS, LOG_OPTIONAL_MEASURED_COLUMNS, PREDICTION_COLUMNS
 
@@ -185,7 +185,7 @@ def read_detect_logs(cfg: RunConfig, saved: SavedRun) -> LogSet:
     bags = bag_paths(d.logs)
     if bags is None:
         return read_logs(d.logs, d.outcomes or None)
-    from falldet.logs.ros.bags import read_bags
+    from falldet.logs.ros.read import read_bags
 
     heel, toe = saved.load_robot().foot_points()
     return read_bags(bags, cfg.ros, foot_points=(float(heel[0]), float(toe[0])), period=saved.period,

@@ -13,6 +13,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+from falldet.checks import check_all
 from falldet.data.store import write_table_atomic
 from falldet.errors import ConfigError
 from falldet.experiments.app.config import RunConfig
@@ -24,10 +25,9 @@ def run_export_bags(cfg: RunConfig, run_dir: Path, config_yaml: str = "") -> Pat
     """The ``export`` job: the data set as bags in ``run_dir/bags``; returns that folder."""
     from falldet.data.generate import generate_dataset
     from falldet.data.store import read_dataset
-    from falldet.logs.ros.bags import write_bag
-    from falldet.logs.ros.topic_map import validate_ros_map
+    from falldet.logs.ros.write import write_bag
 
-    validate_ros_map(cfg.ros)
+    check_all(cfg.ros)
     if str(cfg.sensors.kind) != "realistic":
         raise ConfigError("+experiment=export writes the measured signals of sensors=realistic: add sensors=realistic")
     directory = generate_dataset(cfg.scenario(), cfg.dataset, config_yaml, variability=cfg.variability)

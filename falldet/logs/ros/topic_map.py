@@ -16,7 +16,7 @@
   along the sole, both feet summed.
 
 Standard library only, like :mod:`falldet.learn.config`: the CLI imports it with the structured config. The
-conversions themselves are :mod:`falldet.logs.ros.bags`.
+conversions themselves are :mod:`falldet.logs.ros.read` and :mod:`falldet.logs.ros.write`.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import StrEnum
 
+from falldet.checks import Checked
 from falldet.errors import ConfigError
 
 #: The axis names a map may use for a frame's axis: the frame's own x, y, z, or their opposites.
@@ -91,7 +92,7 @@ class FeetMap:
 
 
 @dataclass
-class RosMapConfig:
+class RosMapConfig(Checked):
     """``ros.*`` (group ``ros=NAME``, conf/ros/NAME.yaml): the topic map of ROS 2 bags (docs/logs.md)."""
 
     name: str = ""  # the map's name (its file's)
@@ -116,6 +117,53 @@ class RosMapConfig:
         f = self.feet
         return [*f.heel, *f.toe] if f.kind == FootSensors.points else list(f.wrenches)
 
+    def __post_init__(self) -> None:
+        """Checked at construction, except the unset placeholder ``RosMapConfig()`` (the schema's default, which
+        ``ros=NAME`` replaces; Hydra's ConfigStore builds it): :func:`~falldet.checks.check_all` checks even that."""
+        if not self.is_unset():
+            self.check()
+
+    def is_unset(self) -> bool:
+        """True for a map that names nothing (no name, joint, IMU or force topic): the placeholder default."""
+        f = self.feet
+        return not (self.name or any(m.names for m in self.joint_maps().values()) or self.imu.topic or f.heel
+                    or f.toe or f.wrenches)
+
+    def check(self) -> None:
+        """Every check of a topic map, before any bag is read (ConfigError naming the key: one line)."""
+        label = f"ros={self.name or '<unnamed>'}"
+        if not self.joint_states:
+            raise ConfigError(f"{label} names no JointState topic (ros.joint_states)")
+        for joint, jmap in self.joint_maps().items():
+            if not jmap.names:
+                raise ConfigError(f"{label} names no joint for the planar {joint} (ros.{joint}.names)")
+            if jmap.sign not in (1.0, -1.0):
+                raise ConfigError(f"ros.{joint}.sign must be 1 or -1, got {jmap.sign}")
+        if not self.imu.topic:
+            raise ConfigError(f"{label} names no IMU (ros.imu.topic): the torso pitch and its rate come from a "
+                              "sensor_msgs/Imu topic")
+        _check_frame(self.imu.axis, self.imu.up, "ros.imu", ("axis", "up"))
+        feet = self.feet
+        if feet.kind == FootSensors.points:
+            for point in ("heel", "toe"):
+                if not getattr(feet, point):
+                    raise ConfigError(f"{label} names no {point} force topic (ros.feet.{point}, ros.feet.kind=points)")
+        elif not feet.wrenches:
+            raise ConfigError(f"{label} names no foot wrench topic (ros.feet.wrenches, ros.feet.kind=wrench)")
+        for i, sensor in enumerate(self.force_sensors()):
+            key = f"ros.feet sensor {i} ({sensor.topic or 'no topic'})"
+            if not sensor.topic:
+                raise ConfigError(f"{key}: no topic")
+            _check_frame(sensor.forward, sensor.up, key, ("forward", "up"))
+            if sensor.sign not in (1.0, -1.0):
+                raise ConfigError(f"{key}: sign must be 1 or -1, got {sensor.sign}")
+            if len(sensor.position) != 2:
+                raise ConfigError(f"{key}: position is [x, z] in the foot frame (m), got {list(sensor.position)}")
+        topics = [self.joint_states, self.imu.topic, *(s.topic for s in self.force_sensors())]
+        repeated = sorted({t for t in topics if topics.count(t) > 1})
+        if repeated:
+            raise ConfigError(f"{label} maps topics {repeated} to more than one signal")
+
 
 def axis_vector(name: str, key: str) -> tuple[float, float, float]:
     """``"x"`` -> (1, 0, 0), ``"-z"`` -> (0, 0, -1); a ConfigError naming ``key`` for anything else."""
@@ -127,45 +175,10 @@ def axis_vector(name: str, key: str) -> tuple[float, float, float]:
 
 
 def _check_frame(first: str, second: str, key: str, names: tuple[str, str]) -> None:
+    """Two axis names of one frame that are valid and perpendicular (a ConfigError naming both keys)."""
     a, b = axis_vector(first, f"{key}.{names[0]}"), axis_vector(second, f"{key}.{names[1]}")
     if any(x * y for x, y in zip(a, b, strict=True)):
         raise ConfigError(f"{key}.{names[0]}={first} and {key}.{names[1]}={second} are not perpendicular axes")
-
-
-def validate_ros_map(cfg: RosMapConfig) -> None:
-    """Every check of a topic map, before any bag is read (ConfigError naming the key: one line)."""
-    label = f"ros={cfg.name or '<unnamed>'}"
-    if not cfg.joint_states:
-        raise ConfigError(f"{label} names no JointState topic (ros.joint_states)")
-    for joint, jmap in cfg.joint_maps().items():
-        if not jmap.names:
-            raise ConfigError(f"{label} names no joint for the planar {joint} (ros.{joint}.names)")
-        if jmap.sign not in (1.0, -1.0):
-            raise ConfigError(f"ros.{joint}.sign must be 1 or -1, got {jmap.sign}")
-    if not cfg.imu.topic:
-        raise ConfigError(f"{label} names no IMU (ros.imu.topic): the torso pitch and its rate come from a "
-                          "sensor_msgs/Imu topic")
-    _check_frame(cfg.imu.axis, cfg.imu.up, "ros.imu", ("axis", "up"))
-    feet = cfg.feet
-    if feet.kind == FootSensors.points:
-        for point in ("heel", "toe"):
-            if not getattr(feet, point):
-                raise ConfigError(f"{label} names no {point} force topic (ros.feet.{point}, ros.feet.kind=points)")
-    elif not feet.wrenches:
-        raise ConfigError(f"{label} names no foot wrench topic (ros.feet.wrenches, ros.feet.kind=wrench)")
-    for i, sensor in enumerate(cfg.force_sensors()):
-        key = f"ros.feet sensor {i} ({sensor.topic or 'no topic'})"
-        if not sensor.topic:
-            raise ConfigError(f"{key}: no topic")
-        _check_frame(sensor.forward, sensor.up, key, ("forward", "up"))
-        if sensor.sign not in (1.0, -1.0):
-            raise ConfigError(f"{key}: sign must be 1 or -1, got {sensor.sign}")
-        if len(sensor.position) != 2:
-            raise ConfigError(f"{key}: position is [x, z] in the foot frame (m), got {list(sensor.position)}")
-    topics = [cfg.joint_states, cfg.imu.topic, *(s.topic for s in cfg.force_sensors())]
-    repeated = sorted({t for t in topics if topics.count(t) > 1})
-    if repeated:
-        raise ConfigError(f"{label} maps topics {repeated} to more than one signal")
 
 
 __all__ = [
@@ -181,5 +194,4 @@ __all__ = [
     "RosMapConfig",
     "TimeOrigin",
     "axis_vector",
-    "validate_ros_map",
 ]

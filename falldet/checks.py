@@ -23,12 +23,10 @@ class Checked:
         """Raise ConfigError for a value that makes no sense; the base accepts everything."""
 
 
-def check_all(config: Any) -> None:
-    """Check ``config`` and every config nested in it (depth first, so a parent's check sees checked parts)."""
-    if dataclasses.is_dataclass(config) and not isinstance(config, type):
-        for field in dataclasses.fields(config):
-            value = getattr(config, field.name)
-            if isinstance(value, Checked):
-                check_all(value)
-    if isinstance(config, Checked):
-        config.check()
+def check_all(*configs: Any) -> None:
+    """Check each config and every config nested in it (depth first, so a parent's check sees checked parts)."""
+    for config in configs:
+        if dataclasses.is_dataclass(config) and not isinstance(config, type):
+            check_all(*(getattr(config, field.name) for field in dataclasses.fields(config)))
+        if isinstance(config, Checked):
+            config.check()

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any
 
+from falldet.checks import Checked, check_all
 from falldet.errors import ConfigError
 
 log = logging.getLogger(__name__)
@@ -54,7 +55,7 @@ class Backend(StrEnum):
 
 
 @dataclass
-class ParallelConfig:
+class ParallelConfig(Checked):
     """``parallel.*``: the back end and its number of workers (never part of a data set's cache key)."""
 
     backend: Backend = Backend.loky
@@ -63,17 +64,17 @@ class ParallelConfig:
     #: loky: worker processes (-1: all cores); dask: LocalCluster workers (ignored with an address).
     n_jobs: int = 2
 
-
-def validate_parallel_config(cfg: ParallelConfig) -> None:
-    """Clear errors for settings that cannot work (OmegaConf already checks the backend choice)."""
-    backend = Backend(cfg.backend)
-    if cfg.n_jobs == 0 or cfg.n_jobs < -1:
-        raise ConfigError(f"parallel.n_jobs must be a number of workers (>= 1) or -1 for all cores, got {cfg.n_jobs}")
-    if cfg.address and backend is not Backend.dask:
-        raise ConfigError(f"parallel.address={cfg.address!r} needs parallel.backend=dask, got {backend.value}")
-    if cfg.address and not cfg.address.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
-        raise ConfigError(f"parallel.address must be a Dask scheduler address such as tcp://host:8786, "
-                          f"got {cfg.address!r}")
+    def check(self) -> None:
+        """Clear errors for settings that cannot work (OmegaConf already checks the backend choice)."""
+        backend = Backend(self.backend)
+        if self.n_jobs == 0 or self.n_jobs < -1:
+            raise ConfigError(f"parallel.n_jobs must be a number of workers (>= 1) or -1 for all cores, got "
+                              f"{self.n_jobs}")
+        if self.address and backend is not Backend.dask:
+            raise ConfigError(f"parallel.address={self.address!r} needs parallel.backend=dask, got {backend.value}")
+        if self.address and not self.address.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
+            raise ConfigError(f"parallel.address must be a Dask scheduler address such as tcp://host:8786, "
+                              f"got {self.address!r}")
 
 
 def _n_workers(n_jobs: int) -> int:
@@ -131,7 +132,7 @@ def _connect(cfg: ParallelConfig) -> Iterator[object]:
 def parallel_backend(cfg: ParallelConfig | None = None) -> Iterator[object | None]:
     """Make ``cfg``'s back end the one every ``joblib.Parallel()`` inside uses; yields the Dask client or None."""
     cfg = cfg if cfg is not None else ParallelConfig()
-    validate_parallel_config(cfg)
+    check_all(cfg)
     import joblib
 
     if Backend(cfg.backend) is Backend.loky:
@@ -189,4 +190,4 @@ def is_dask_error(exc: BaseException) -> bool:
 
 
 __all__ = ["Backend", "ParallelConfig", "active_client", "dask_client", "is_dask_error", "parallel_backend",
-           "run_jobs", "validate_parallel_config"]
+           "run_jobs"]

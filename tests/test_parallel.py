@@ -20,12 +20,13 @@ import distributed  # noqa: F401  (the test extra: a missing one fails, never sk
 import pandas as pd
 import pytest
 
+from falldet.checks import check_all
 from falldet.data.faults import DatasetConfig
 from falldet.data.generate import CHUNK_DELAY_ENV, generate_dataset
 from falldet.data.store import read_dataset
 from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.app import jobs
-from falldet.parallel import Backend, ParallelConfig, parallel_backend, validate_parallel_config
+from falldet.parallel import Backend, ParallelConfig, parallel_backend
 from falldet.sim.config import ScenarioConfig
 
 #: 2 fault types x 4 trajectories, 4 chunks of 2.
@@ -139,11 +140,11 @@ def test_killed_worker_leaves_no_half_chunk_and_the_rerun_equals_an_uninterrupte
 
 def test_bad_parallel_settings_are_clear_errors(monkeypatch) -> None:
     with pytest.raises(ConfigError, match="parallel.address='tcp://127.0.0.1:8786' needs parallel.backend=dask"):
-        validate_parallel_config(ParallelConfig(address="tcp://127.0.0.1:8786"))
+        check_all(ParallelConfig(address="tcp://127.0.0.1:8786"))
     with pytest.raises(ConfigError, match="parallel.n_jobs must be .* got -3"):
-        validate_parallel_config(ParallelConfig(n_jobs=-3))
+        check_all(ParallelConfig(n_jobs=-3))
     with pytest.raises(ConfigError, match="must be a Dask scheduler address such as tcp://host:8786, got '127"):
-        validate_parallel_config(ParallelConfig(backend=Backend.dask, address="127.0.0.1:8786"))
+        check_all(ParallelConfig(backend=Backend.dask, address="127.0.0.1:8786"))
     monkeypatch.setattr("falldet.parallel.CONNECT_TIMEOUT_S", 2.0)
     start = time.perf_counter()
     with pytest.raises(ConfigError, match=r"parallel.address='tcp://127.0.0.1:9': no Dask scheduler answered "

@@ -14,6 +14,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from falldet.checks import Checked
 from falldet.errors import ConfigError
 from falldet.schema import DATASET_FAULT_TYPES, FaultType
 
@@ -48,7 +49,7 @@ class IntermittentRanges(FaultRanges):
 
 
 @dataclass
-class DatasetConfig:
+class DatasetConfig(Checked):
     """What determines a data set (besides the scenario config)."""
 
     n_per_fault: int = 400
@@ -74,6 +75,45 @@ class DatasetConfig:
     prepush_duration: float = 0.075
     root: str = "outputs/datasets"  # cache directory, relative to the working directory
 
+    def check(self) -> None:
+        """Clear errors for counts and ranges that make no sense (OmegaConf checks the enum choices)."""
+        if self.n_per_fault < 1:
+            raise ConfigError(f"dataset.n_per_fault must be >= 1, got {self.n_per_fault}")
+        if self.chunk_size < 1:
+            raise ConfigError(f"dataset.chunk_size must be >= 1, got {self.chunk_size}")
+        if self.t_final <= 0:
+            raise ConfigError(f"dataset.t_final must be > 0, got {self.t_final}")
+        if self.seed < 0:
+            raise ConfigError(f"dataset.seed must be >= 0, got {self.seed}")
+        kinds = [str(kind) for kind in self.fault_types]
+        if not kinds or any(kind not in DATASET_FAULT_TYPES for kind in kinds):
+            raise ConfigError(f"dataset.fault_types must be a non-empty list of {list(DATASET_FAULT_TYPES)}, "
+                              f"got {kinds}")
+        ranges = {"dataset.prepush_magnitude": self.prepush_magnitude}
+        for kind in ("abrupt", "incipient", "intermittent"):
+            r: FaultRanges = getattr(self, kind)
+            ranges[f"dataset.{kind}.magnitude"] = r.magnitude
+            ranges[f"dataset.{kind}.onset"] = r.onset
+            if r.duration <= 0:
+                raise ConfigError(f"dataset.{kind}.duration must be > 0, got {r.duration}")
+        i = self.intermittent
+        ranges["dataset.intermittent.first_magnitude"] = i.first_magnitude
+        ranges["dataset.intermittent.first_onset"] = i.first_onset
+        for key, values in ranges.items():
+            if len(values) != 2:
+                raise ConfigError(f"{key} needs 2 values [min, max], got {list(values)}")
+            low, high = values
+            if low > high:
+                raise ConfigError(f"{key}: range min {low} > max {high}")
+            if low < 0:
+                raise ConfigError(f"{key}: range must be >= 0, got [{low}, {high}]")
+        if i.first_onset[1] + i.duration > i.onset[0]:
+            raise ConfigError(f"dataset.intermittent.first_onset {list(i.first_onset)} must end (plus the "
+                              f"{i.duration} s push) before dataset.intermittent.onset {list(i.onset)} starts")
+        if FaultType.intermittent in kinds and not i.t_final > i.onset[1] + i.duration:
+            raise ConfigError(f"dataset.intermittent.t_final must be > the last second push's end "
+                              f"{i.onset[1] + i.duration}, got {i.t_final}")
+
 
 @dataclass(frozen=True)
 class FaultDraw:
@@ -90,45 +130,6 @@ class FaultDraw:
 def horizon(cfg: DatasetConfig, fault_type: FaultType | str) -> float:
     """The simulated horizon (s) of a trajectory of this fault type: ``t_final``, or intermittent's own."""
     return float(cfg.intermittent.t_final) if fault_type == FaultType.intermittent else float(cfg.t_final)
-
-
-def validate_dataset_config(cfg: DatasetConfig) -> None:
-    """Clear errors for counts and ranges that make no sense (OmegaConf checks the enum choices)."""
-    if cfg.n_per_fault < 1:
-        raise ConfigError(f"dataset.n_per_fault must be >= 1, got {cfg.n_per_fault}")
-    if cfg.chunk_size < 1:
-        raise ConfigError(f"dataset.chunk_size must be >= 1, got {cfg.chunk_size}")
-    if cfg.t_final <= 0:
-        raise ConfigError(f"dataset.t_final must be > 0, got {cfg.t_final}")
-    if cfg.seed < 0:
-        raise ConfigError(f"dataset.seed must be >= 0, got {cfg.seed}")
-    kinds = [str(kind) for kind in cfg.fault_types]
-    if not kinds or any(kind not in DATASET_FAULT_TYPES for kind in kinds):
-        raise ConfigError(f"dataset.fault_types must be a non-empty list of {list(DATASET_FAULT_TYPES)}, got {kinds}")
-    ranges = {"dataset.prepush_magnitude": cfg.prepush_magnitude}
-    for kind in ("abrupt", "incipient", "intermittent"):
-        r: FaultRanges = getattr(cfg, kind)
-        ranges[f"dataset.{kind}.magnitude"] = r.magnitude
-        ranges[f"dataset.{kind}.onset"] = r.onset
-        if r.duration <= 0:
-            raise ConfigError(f"dataset.{kind}.duration must be > 0, got {r.duration}")
-    i = cfg.intermittent
-    ranges["dataset.intermittent.first_magnitude"] = i.first_magnitude
-    ranges["dataset.intermittent.first_onset"] = i.first_onset
-    for key, values in ranges.items():
-        if len(values) != 2:
-            raise ConfigError(f"{key} needs 2 values [min, max], got {list(values)}")
-        low, high = values
-        if low > high:
-            raise ConfigError(f"{key}: range min {low} > max {high}")
-        if low < 0:
-            raise ConfigError(f"{key}: range must be >= 0, got [{low}, {high}]")
-    if i.first_onset[1] + i.duration > i.onset[0]:
-        raise ConfigError(f"dataset.intermittent.first_onset {list(i.first_onset)} must end (plus the "
-                          f"{i.duration} s push) before dataset.intermittent.onset {list(i.onset)} starts")
-    if FaultType.intermittent in kinds and not i.t_final > i.onset[1] + i.duration:
-        raise ConfigError(f"dataset.intermittent.t_final must be > the last second push's end "
-                          f"{i.onset[1] + i.duration}, got {i.t_final}")
 
 
 def sample_faults(cfg: DatasetConfig) -> list[FaultDraw]:

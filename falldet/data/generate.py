@@ -32,7 +32,8 @@ from joblib import delayed
 from tqdm import tqdm
 
 from falldet import PACKAGE_DIR
-from falldet.data.faults import DatasetConfig, FaultDraw, horizon, sample_faults, validate_dataset_config
+from falldet.checks import check_all
+from falldet.data.faults import DatasetConfig, FaultDraw, horizon, sample_faults
 from falldet.data.lock import SharedFileLock
 from falldet.data.store import (
     read_table,
@@ -48,12 +49,11 @@ from falldet.data.variability import (
     apply_variation,
     draw_variation,
     nominal_variation,
-    validate_variability,
 )
 from falldet.errors import DatasetError
 from falldet.robots.model import Robot
 from falldet.schema import SAMPLES_COLUMNS, TRAJECTORY_COLUMNS, FaultType
-from falldet.sim.config import ScenarioConfig, fault_duration, validate
+from falldet.sim.config import ScenarioConfig, fault_duration
 from falldet.sim.scenario import simulate
 from falldet.sim.trajectory import Trajectory
 
@@ -191,10 +191,8 @@ def generate_dataset(scenario: ScenarioConfig, dataset: DatasetConfig, config_ya
     Checks both configs first (nothing is created on bad settings). Holds the data set's lock
     throughout: a second process asking for the same data waits, then finds it cached.
     """
-    validate(scenario)
-    validate_dataset_config(dataset)
     variability = variability or VariabilityConfig()
-    validate_variability(variability)
+    check_all(scenario, dataset, variability)
     root = Path(dataset.root)
     key = dataset_key(scenario, dataset, variability)
     with dataset_lock(root, key):

@@ -23,6 +23,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from falldet.checks import Checked
 from falldet.errors import ConfigError
 from falldet.robots.model import Robot, standing_state
 from falldet.schema import FIRST_ACTUATED, LINK_NAMES, VARIATION_COLUMNS
@@ -42,7 +43,7 @@ class VariabilityKind(StrEnum):
 
 
 @dataclass
-class VariabilityConfig:
+class VariabilityConfig(Checked):
     """Uniform ranges ``[min, max]`` of the per-trajectory variation (used only when ``kind=randomized``)."""
 
     kind: VariabilityKind = VariabilityKind.none
@@ -53,6 +54,18 @@ class VariabilityConfig:
     kp_scale: list[float] = field(default_factory=lambda: [0.9, 1.1])  # times controller.kp (all joints)
     kd_scale: list[float] = field(default_factory=lambda: [0.9, 1.1])  # times controller.kd (all joints)
     lean: list[float] = field(default_factory=lambda: [-0.02, 0.02])  # rad added to the initial ankle angle
+
+    def check(self) -> None:
+        """Clear errors for ranges that make no sense (OmegaConf checks ``kind``)."""
+        for name in RANGES:
+            values = list(getattr(self, name))
+            if len(values) != 2:
+                raise ConfigError(f"variability.{name} needs 2 values [min, max], got {values}")
+            low, high = values
+            if low > high:
+                raise ConfigError(f"variability.{name}: range min {low} > max {high}")
+            if name in POSITIVE_RANGES and not low > 0:
+                raise ConfigError(f"variability.{name} must be > 0, got [{low}, {high}]")
 
 
 #: Ranges that must stay strictly positive (scales and the friction coefficient).
@@ -87,19 +100,6 @@ def nominal_variation(scenario: ScenarioConfig) -> Variation:
     """The values ``variability=none`` records: unit scales, no offsets or lean, the configured friction."""
     n = len(LINK_NAMES)
     return Variation((1.0,) * n, (0.0,) * n, float(scenario.plant.friction), 1.0, 1.0, 1.0, 0.0)
-
-
-def validate_variability(cfg: VariabilityConfig) -> None:
-    """Clear errors for ranges that make no sense (OmegaConf checks ``kind``)."""
-    for name in RANGES:
-        values = list(getattr(cfg, name))
-        if len(values) != 2:
-            raise ConfigError(f"variability.{name} needs 2 values [min, max], got {values}")
-        low, high = values
-        if low > high:
-            raise ConfigError(f"variability.{name}: range min {low} > max {high}")
-        if name in POSITIVE_RANGES and not low > 0:
-            raise ConfigError(f"variability.{name} must be > 0, got [{low}, {high}]")
 
 
 def draw_variation(cfg: VariabilityConfig, scenario: ScenarioConfig, seed: int, trajectory_id: int) -> Variation:

@@ -22,8 +22,8 @@ config, long before anything needs scikit-learn (the default feature list is rea
 :mod:`falldet.learn.features` only when a :class:`FeaturesConfig` is built). Written for OmegaConf 2.3: a choice is
 a str Enum (OmegaConf rejects any other value when the config is composed, listing the
 allowed ones; it has no ``Literal``), ``float | None`` is an optional float. The range
-checks are in ``__post_init__``, which runs when ``OmegaConf.to_object`` instantiates
-the config and whenever Python code builds one.
+checks are each config's ``check()`` (:class:`falldet.checks.Checked`), which runs when ``OmegaConf.to_object``
+instantiates the config and whenever Python code builds one.
 """
 
 from __future__ import annotations
@@ -32,11 +32,13 @@ from dataclasses import asdict, dataclass, field
 from enum import Enum, StrEnum
 from typing import Any
 
+from falldet.checks import Checked
 from falldet.errors import ConfigError
 
 
 class SearchStrategy(StrEnum):
-    """``eval.search``: how the training-lead-time grid is searched (see :mod:`falldet.learn.model_selection.tlt_search`)."""
+    """``eval.search``: how the training-lead-time grid is searched (see "
+                                                                     ":mod:`falldet.learn.model_selection.tlt_search`)."""
 
     top_down = "top_down"  # from the top, stop at the first feasible TLT (exact)
     grid = "grid"  # every TLT (exact, and the whole FPR/FNR curve)
@@ -44,7 +46,7 @@ class SearchStrategy(StrEnum):
 
 
 @dataclass
-class EvalConfig:
+class EvalConfig(Checked):
     """Folds, FPR/FNR bounds, the training-lead-time search and the sample selection (Sections II.D, III.C)."""
 
     n_monitor: int = 1  # consecutive faulty windows that make a declaration
@@ -70,7 +72,7 @@ class EvalConfig:
     #: (falldet/learn/metrics/ttf.py; docs/results.md "Time to fall"). Off: the outputs are as before.
     ttf: bool = False
 
-    def __post_init__(self) -> None:
+    def check(self) -> None:
         try:
             self.search = SearchStrategy(self.search)
         except ValueError:
@@ -102,7 +104,8 @@ class FeatureSelection(StrEnum):
     """``features.selection`` (group ``features=default|sfs``): the multi-class detectors' features."""
 
     none = "none"  # features.names (or multiclass.*_features)
-    sfs = "sfs"  # sequential forward selection per fold and detector (falldet/learn/model_selection/feature_selection.py)
+    #: sequential forward selection per fold and detector (falldet/learn/model_selection/feature_selection.py)
+    sfs = "sfs"
 
 
 @dataclass
@@ -167,7 +170,7 @@ class ThresholdConfig:
 
 
 @dataclass
-class TTFConfig:
+class TTFConfig(Checked):
     """The ``ttf`` group: :class:`~falldet.learn.ttf.TimeToFallRegressor`'s settings (used with ``eval.ttf=true``)."""
 
     #: s: targets clipped there (the fall taken as not yet decided further out; docs/results.md "Time to fall")
@@ -181,7 +184,7 @@ class TTFConfig:
     #: raw-signal windows, scored at the same declarations beside the trees (results.json ttf_cnn_head)
     cnn_head: bool = True
 
-    def __post_init__(self) -> None:
+    def check(self) -> None:
         bounds = {"horizon": self.horizon > 0, "max_iter": self.max_iter >= 1, "learning_rate": self.learning_rate > 0,
                   "max_depth": self.max_depth >= 1, "max_leaf_nodes": self.max_leaf_nodes >= 2,
                   "bin_width": self.bin_width > 0}

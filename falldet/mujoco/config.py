@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import StrEnum
 
+from falldet.checks import Checked
 from falldet.errors import ConfigError
 
 
@@ -27,7 +28,7 @@ class MujocoCone(StrEnum):
 
 
 @dataclass
-class MujocoConfig:
+class MujocoConfig(Checked):
     """``mujoco.*``: the MuJoCo model's contact, limits and step (defaults documented in docs/mujoco.md)."""
 
     #: s: MuJoCo's time step, also the control period (torques held over it)
@@ -48,28 +49,27 @@ class MujocoConfig:
     #: s: the robot settles on the soft ground (no push, controller on) before t = 0; then foot_x and t restart at 0
     settle_time: float = 1.0
 
+    def check(self) -> None:
+        """Reject settings MuJoCo cannot run, naming the setting."""
+        positive = {"mujoco.timestep": self.timestep, "mujoco.contact_radius": self.contact_radius,
+                    "mujoco.impratio": self.impratio}
+        for key, value in positive.items():
+            if not value > 0:
+                raise ConfigError(f"{key} must be > 0, got {value}")
+        if not self.settle_time >= 0:
+            raise ConfigError(f"mujoco.settle_time must be >= 0, got {self.settle_time}")
+        for key, n in (("solref", 2), ("solref_limit", 2), ("solimp", 5)):
+            values = list(getattr(self, key))
+            if len(values) != n:
+                raise ConfigError(f"mujoco.{key} needs {n} values, got {values}")
+        for key in ("solref", "solref_limit"):
+            timeconst, ratio = getattr(self, key)
+            if not timeconst >= 2 * self.timestep or not ratio > 0:
+                raise ConfigError(f"mujoco.{key} = {list(getattr(self, key))}: the time constant must be >= 2 x "
+                                  f"mujoco.timestep ({2 * self.timestep}) and the damping ratio > 0")
+        d0, dwidth, width = self.solimp[:3]
+        if not (0 < d0 < 1 and 0 < dwidth < 1 and width > 0):
+            raise ConfigError(f"mujoco.solimp = {list(self.solimp)}: d0 and dwidth must be in (0, 1), width > 0")
 
-def validate_mujoco(cfg: MujocoConfig) -> None:
-    """Reject settings MuJoCo cannot run, naming the setting."""
-    positive = {"mujoco.timestep": cfg.timestep, "mujoco.contact_radius": cfg.contact_radius,
-                "mujoco.impratio": cfg.impratio}
-    for key, value in positive.items():
-        if not value > 0:
-            raise ConfigError(f"{key} must be > 0, got {value}")
-    if not cfg.settle_time >= 0:
-        raise ConfigError(f"mujoco.settle_time must be >= 0, got {cfg.settle_time}")
-    for key, n in (("solref", 2), ("solref_limit", 2), ("solimp", 5)):
-        values = list(getattr(cfg, key))
-        if len(values) != n:
-            raise ConfigError(f"mujoco.{key} needs {n} values, got {values}")
-    for key in ("solref", "solref_limit"):
-        timeconst, ratio = getattr(cfg, key)
-        if not timeconst >= 2 * cfg.timestep or not ratio > 0:
-            raise ConfigError(f"mujoco.{key} = {list(getattr(cfg, key))}: the time constant must be >= 2 x "
-                              f"mujoco.timestep ({2 * cfg.timestep}) and the damping ratio > 0")
-    d0, dwidth, width = cfg.solimp[:3]
-    if not (0 < d0 < 1 and 0 < dwidth < 1 and width > 0):
-        raise ConfigError(f"mujoco.solimp = {list(cfg.solimp)}: d0 and dwidth must be in (0, 1), width > 0")
 
-
-__all__ = ["MujocoCone", "MujocoConfig", "MujocoIntegrator", "validate_mujoco"]
+__all__ = ["MujocoCone", "MujocoConfig", "MujocoIntegrator"]

@@ -30,11 +30,12 @@ import pandas as pd
 from joblib import delayed
 from tqdm import tqdm
 
-from falldet.data.faults import DatasetConfig, FaultDraw, sample_faults, validate_dataset_config
+from falldet.checks import check_all
+from falldet.data.faults import DatasetConfig, FaultDraw, sample_faults
 from falldet.data.generate import data_report, draw_scenario, trajectory_row
 from falldet.data.store import write_table_atomic, write_text_atomic
-from falldet.data.variability import VariabilityConfig, apply_variation, draw_variation, validate_variability
-from falldet.mujoco.config import MujocoConfig, validate_mujoco
+from falldet.data.variability import VariabilityConfig, apply_variation, draw_variation
+from falldet.mujoco.config import MujocoConfig
 from falldet.mujoco.model import require_mujoco
 from falldet.mujoco.simulate import simulate_mujoco
 from falldet.parallel import run_jobs
@@ -47,7 +48,7 @@ from falldet.schema import (
     SAMPLE_COLUMNS,
     TRAJECTORY_COLUMNS,
 )
-from falldet.sim.config import ScenarioConfig, validate
+from falldet.sim.config import ScenarioConfig
 
 #: The columns of ``logs.parquet`` without measurements (``sensors=ideal``); with them, MEASURED_COLUMNS follow ``t``.
 TRUE_LOG_COLUMNS: tuple[str, ...] = (
@@ -103,10 +104,7 @@ def generate_logs(scenario: ScenarioConfig, dataset: DatasetConfig, directory: P
     mujoco = require_mujoco()
     settings = settings or MujocoConfig()
     variability = variability or VariabilityConfig()
-    validate(scenario)
-    validate_dataset_config(dataset)
-    validate_variability(variability)
-    validate_mujoco(settings)
+    check_all(scenario, dataset, variability, settings)
     start = time.perf_counter()
     draws = sample_faults(dataset)
     chunks = [draws[i: i + dataset.chunk_size] for i in range(0, len(draws), dataset.chunk_size)]

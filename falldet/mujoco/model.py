@@ -18,8 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from falldet.checks import check_all
 from falldet.errors import ConfigError, URDFError
-from falldet.mujoco.config import MujocoConfig, validate_mujoco
+from falldet.mujoco.config import MujocoConfig
 from falldet.robots.model import Robot
 from falldet.schema import FIRST_ACTUATED, JOINT_NAMES, Q_NAMES
 
@@ -72,7 +73,7 @@ def _add_site(spec_body, name: str, placement: pin.SE3) -> None:
 def build_spec(robot: Robot, friction: float, cfg: MujocoConfig):
     """The ``mujoco.MjSpec`` of ``robot`` standing on a plane of Coulomb friction ``friction``."""
     mujoco = require_mujoco()
-    validate_mujoco(cfg)
+    check_all(cfg)
     _check_base(robot)
     model = robot.model
     spec = mujoco.MjSpec()

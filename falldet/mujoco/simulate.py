@@ -18,6 +18,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from falldet.checks import check_all
 from falldet.errors import ConfigError, SimulationError
 from falldet.mujoco.config import MujocoConfig
 from falldet.mujoco.model import MujocoModel, compile_model, require_mujoco
@@ -27,7 +28,7 @@ from falldet.sim.blocks.controller import PDController
 from falldet.sim.blocks.disturbance import Pulse
 from falldet.sim.blocks.monitor import LINK_POINTS, FallMonitor, MonitorState
 from falldet.sim.blocks.sensors import Sensors
-from falldet.sim.config import FootPitchReference, ScenarioConfig, validate
+from falldet.sim.config import FootPitchReference, ScenarioConfig
 from falldet.sim.scenario import controller_from_config, pulses
 from falldet.sim.trajectory import Trajectory
 
@@ -159,7 +160,7 @@ def simulate_mujoco(cfg: ScenarioConfig, robot: Robot | None = None, *, settings
                     q0: np.ndarray | None = None, controller_robot: Robot | None = None) -> Trajectory:
     """Run ``cfg``'s scenario in MuJoCo to ``sim.t_final`` or the fall (arguments as falldet's ``simulate``)."""
     mujoco = require_mujoco()
-    validate(cfg)
+    check_all(cfg)
     settings = settings or MujocoConfig()
     robot = robot or cfg.robot.load()
     mm = compile_model(robot, float(cfg.plant.friction), settings)

@@ -1,6 +1,7 @@
 """The standing scenario's typed config: the ``robot``, ``plant``, ``controller``, ``fault``, ``prepush``,
 ``monitor``, ``sim`` and ``sensors`` groups of the app config (:mod:`falldet.experiments.app.config` assembles
-them). They fix the keys and types, so a mistyped override is an error; :func:`validate` checks the numbers.
+them). They fix the keys and types, so a mistyped override is an error;
+:meth:`ScenarioConfig.check` checks the numbers.
 """
 
 from __future__ import annotations
@@ -8,11 +9,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import StrEnum
 
+from falldet.checks import Checked
 from falldet.errors import ConfigError
 from falldet.robots.config import RobotConfig
 from falldet.robots.gains import Gains
 from falldet.schema import FaultType
-from falldet.sim.blocks.sensors import SensorsConfig, validate_sensors
+from falldet.sim.blocks.sensors import SensorsConfig
 
 DEFAULT_DURATION = {FaultType.abrupt: 0.075, FaultType.incipient: 1.0, FaultType.intermittent: 0.075,
                     FaultType.none: 0.0}
@@ -104,7 +106,7 @@ class SimConfig:
 
 
 @dataclass
-class ScenarioConfig:
+class ScenarioConfig(Checked):
     """Everything that determines one trajectory."""
 
     robot: RobotConfig = field(default_factory=RobotConfig)
@@ -115,6 +117,34 @@ class ScenarioConfig:
     monitor: MonitorConfig = field(default_factory=MonitorConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     sensors: SensorsConfig = field(default_factory=SensorsConfig)  # group sensors=ideal|realistic
+
+    def check(self) -> None:
+        """Reject settings that make no sense, with a message naming the setting.
+
+        The choices (``fault.type``, ``plant.contact``, ``sim.method``) are enums, checked by
+        OmegaConf when the config is composed; this checks the numbers.
+        """
+        checks = {
+            "fault.duration": fault_duration(self.fault), "fault.onset": self.fault.onset,
+            "prepush.duration": self.prepush.duration, "prepush.onset": self.prepush.onset, "sim.rtol": self.sim.rtol,
+            "plant.damping": self.plant.damping, "plant.tangential_damping": self.plant.tangential_damping,
+        }
+        for key, value in checks.items():
+            if value < 0:
+                raise ConfigError(f"{key} must be >= 0, got {value}")
+        positive = {"sim.t_final": self.sim.t_final, "sim.record_period": self.sim.record_period,
+                    "sim.max_step": self.sim.max_step, "sim.atol": self.sim.atol, "plant.friction": self.plant.friction,
+                    "plant.stiffness": self.plant.stiffness,
+                    "plant.tangential_stiffness": self.plant.tangential_stiffness}
+        for key, value in positive.items():
+            if not value > 0:
+                raise ConfigError(f"{key} must be > 0, got {value}")
+        for key in ("q_ref", "kp", "kd", "torque_limit"):
+            values = list(getattr(self.controller, key))
+            if len(values) != 3:
+                raise ConfigError(f"controller.{key} needs 3 values (ankle, knee, hip), got {values}")
+        if any(t <= 0 for t in self.controller.torque_limit):
+            raise ConfigError(f"controller.torque_limit must be > 0, got {list(self.controller.torque_limit)}")
 
 
 def tuned_gains(c: ControllerConfig) -> Gains:
@@ -127,31 +157,3 @@ def fault_duration(fault) -> float:
     return DEFAULT_DURATION[fault.type] if fault.duration is None else float(fault.duration)
 
 
-def validate(cfg: ScenarioConfig) -> None:
-    """Reject settings that make no sense, with a message naming the setting.
-
-    The choices (``fault.type``, ``plant.contact``, ``sim.method``) are enums, checked by
-    OmegaConf when the config is composed; this checks the numbers.
-    """
-    checks = {
-        "fault.duration": fault_duration(cfg.fault), "fault.onset": cfg.fault.onset,
-        "prepush.duration": cfg.prepush.duration, "prepush.onset": cfg.prepush.onset, "sim.rtol": cfg.sim.rtol,
-        "plant.damping": cfg.plant.damping, "plant.tangential_damping": cfg.plant.tangential_damping,
-    }
-    for key, value in checks.items():
-        if value < 0:
-            raise ConfigError(f"{key} must be >= 0, got {value}")
-    positive = {"sim.t_final": cfg.sim.t_final, "sim.record_period": cfg.sim.record_period,
-                "sim.max_step": cfg.sim.max_step, "sim.atol": cfg.sim.atol, "plant.friction": cfg.plant.friction,
-                "plant.stiffness": cfg.plant.stiffness, "plant.tangential_stiffness": cfg.plant.tangential_stiffness}
-    for key, value in positive.items():
-        if not value > 0:
-            raise ConfigError(f"{key} must be > 0, got {value}")
-    for key in ("q_ref", "kp", "kd", "torque_limit"):
-        values = list(getattr(cfg.controller, key))
-        if len(values) != 3:
-            raise ConfigError(f"controller.{key} needs 3 values (ankle, knee, hip), got {values}")
-    if any(t <= 0 for t in cfg.controller.torque_limit):
-        raise ConfigError(f"controller.torque_limit must be > 0, got {list(cfg.controller.torque_limit)}")
-    if cfg.sensors.kind == "realistic":
-        validate_sensors(cfg.sensors)

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from falldet.checks import check_all
 from falldet.errors import ConfigError
 from falldet.robots.model import Robot, standing_state
 from falldet.schema import FaultType
@@ -17,7 +18,7 @@ from falldet.sim.blocks.logger import Logger
 from falldet.sim.blocks.monitor import FallMonitor
 from falldet.sim.blocks.plant import BipedPlant
 from falldet.sim.blocks.sensors import Sensors
-from falldet.sim.config import FootPitchReference, ScenarioConfig, fault_duration, validate
+from falldet.sim.config import FootPitchReference, ScenarioConfig, fault_duration
 from falldet.sim.contact.compliant import CompliantContact
 from falldet.sim.contact.foot import FootDynamics
 from falldet.sim.contact.rigid import RigidContact
@@ -89,7 +90,7 @@ def build(cfg: ScenarioConfig, robot: Robot | None = None, q0: np.ndarray | None
     logger's ``measurements`` input; it is added before the logger, so at an instant where
     both sample, the sensors sample first (the simulator runs a shared instant's events in block order).
     """
-    validate(cfg)
+    check_all(cfg)
     robot = robot or cfg.robot.load()
     contact = make_contact(cfg)
     standing = initial_configuration(cfg, robot, contact)

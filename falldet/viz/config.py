@@ -4,18 +4,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from falldet.checks import Checked
 from falldet.errors import ConfigError
 
 
 @dataclass
-class VizConfig:
+class VizConfig(Checked):
     live: bool = False  # serve the animation on 127.0.0.1 and wait (Enter or hold_s) before closing the server
     hold_s: float = 600.0  # s the live view stays up when nobody presses Enter
     port: int = 0  # the live view's web port on 127.0.0.1; 0: any free port
     html: bool = True  # write animation.html (self-contained) into the run directory
     start_timeout_s: float = 30.0  # s to wait for the meshcat server process to listen
 
-    def __post_init__(self) -> None:
+    def check(self) -> None:
         if self.hold_s < 0:
             raise ConfigError(f"viz.hold_s must be >= 0, got {self.hold_s}")
         if not 0 <= self.port <= 65535:

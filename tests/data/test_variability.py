@@ -10,6 +10,7 @@ import pinocchio as pin
 import pytest
 from omegaconf import OmegaConf
 
+from falldet.checks import check_all
 from falldet.data.faults import DatasetConfig
 from falldet.data.generate import dataset_key, generate_dataset
 from falldet.data.store import read_dataset
@@ -20,7 +21,6 @@ from falldet.data.variability import (
     apply_variation,
     draw_variation,
     nominal_variation,
-    validate_variability,
 )
 from falldet.errors import ConfigError, URDFError
 from falldet.schema import LINK_NAMES, TRAJECTORY_COLUMNS, VARIATION_COLUMNS
@@ -74,11 +74,11 @@ def test_none_is_the_nominal_robot(robot) -> None:
 
 def test_bad_ranges_are_config_errors() -> None:
     with pytest.raises(ConfigError, match=r"variability.friction must be > 0"):
-        validate_variability(dataclasses.replace(RANDOMIZED, friction=[0.0, 1.0]))
+        check_all(dataclasses.replace(RANDOMIZED, friction=[0.0, 1.0]))
     with pytest.raises(ConfigError, match=r"variability.lean: range min 0.1 > max 0.0"):
-        validate_variability(dataclasses.replace(RANDOMIZED, lean=[0.1, 0.0]))
+        check_all(dataclasses.replace(RANDOMIZED, lean=[0.1, 0.0]))
     with pytest.raises(ConfigError, match=r"variability.kp_scale needs 2 values"):
-        validate_variability(dataclasses.replace(RANDOMIZED, kp_scale=[1.0]))
+        check_all(dataclasses.replace(RANDOMIZED, kp_scale=[1.0]))
 
 
 def test_varied_robot_mass_and_com_follow(robot) -> None:

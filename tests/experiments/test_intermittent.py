@@ -9,7 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from falldet.data.faults import DatasetConfig, sample_faults, validate_dataset_config
+from falldet.checks import check_all
+from falldet.data.faults import DatasetConfig, sample_faults
 from falldet.data.generate import generate_dataset
 from falldet.data.store import read_dataset
 from falldet.errors import ConfigError
@@ -91,13 +92,13 @@ def test_logged_force_has_exactly_two_pulses_at_the_recorded_onsets(tmp_path) ->
 
 def test_intermittent_config_errors() -> None:
     cfg = DatasetConfig(fault_types=["intermittent"])
-    validate_dataset_config(cfg)
-    bad = dataclasses.replace(cfg, intermittent=dataclasses.replace(cfg.intermittent, first_onset=[2.0, 4.5]))
+    check_all(cfg)
     with pytest.raises(ConfigError, match=r"dataset.intermittent.first_onset \[2.0, 4.5\] must end"):
-        validate_dataset_config(bad)
-    bad = dataclasses.replace(cfg, intermittent=dataclasses.replace(cfg.intermittent, t_final=5.0))
+        dataclasses.replace(cfg, intermittent=dataclasses.replace(cfg.intermittent, first_onset=[2.0, 4.5]))
+    edited = dataclasses.replace(cfg)
+    edited.intermittent.t_final = 5.0  # an edit after construction is caught by check_all at the entry points
     with pytest.raises(ConfigError, match="dataset.intermittent.t_final must be >"):
-        validate_dataset_config(bad)
+        check_all(edited)
     scenario = ScenarioConfig()
     scenario.fault.type, scenario.fault.onset, scenario.fault.first_onset = FaultType.intermittent, 3.0, 2.95
     with pytest.raises(ConfigError, match="fault.first_onset must be >= 0 and end"):

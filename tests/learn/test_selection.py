@@ -1,4 +1,5 @@
-"""Feature selection (falldet/learn/model_selection/feature_selection.py): the lead-time scorer, the feature-level SFS on cached windows,
+"""Feature selection (falldet/learn/model_selection/feature_selection.py): the lead-time scorer, the "
+                      "feature-level SFS on cached windows,
 grouped folds, the cache of chosen sets, and that no test trajectory reaches the selection."""
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The planar reductions of example-robot-data's humanoids (falldet/robots/reduce/reduction.py), against Pinocchio on the 3D model.
+"""The planar reductions of example-robot-data's humanoids (falldet/robots/reduce/reduction.py), against "
+                                                            "Pinocchio on the 3D model.
 
 Every check compares the checked-in reduced URDF, loaded as falldet loads a robot, with Pinocchio's own
 quantities on the 3D model in its standing posture (total mass, centre of mass, subtree masses and CoMs),

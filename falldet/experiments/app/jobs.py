@@ -9,10 +9,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 from falldet import CONF_DIR
-from falldet.data.faults import DatasetConfig, validate_dataset_config
+from falldet.checks import check_all
+from falldet.data.faults import DatasetConfig
 from falldet.errors import ConfigError
 from falldet.experiments.app.config import RunConfig
-from falldet.sim.config import validate
 
 
 def job_simulate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
@@ -48,8 +48,7 @@ def job_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     from falldet.data.calibrate import PAPER_RANGES, calibrate, calibration_yaml
     from falldet.data.store import write_text_atomic
 
-    validate(cfg.scenario())
-    validate_dataset_config(cfg.dataset)
+    check_all(cfg.scenario(), cfg.dataset)
     proposal, measured = calibrate(cfg.scenario(), cfg.dataset)
     target = run_dir / "calibrated.yaml"
     write_text_atomic(calibration_yaml(proposal, measured), target)
@@ -164,12 +163,9 @@ def job_mujoco_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> Non
 
     from falldet.data.calibrate import calibrate, calibration_yaml
     from falldet.data.store import write_text_atomic
-    from falldet.mujoco.config import validate_mujoco
     from falldet.mujoco.simulate import simulate_mujoco
 
-    validate(cfg.scenario())
-    validate_dataset_config(cfg.dataset)
-    validate_mujoco(cfg.mujoco)
+    check_all(cfg.scenario(), cfg.dataset, cfg.mujoco)
     simulator = functools.partial(simulate_mujoco, settings=cfg.mujoco)
     start = time.perf_counter()
     proposal, measured = calibrate(cfg.scenario(), cfg.dataset, simulator=simulator)

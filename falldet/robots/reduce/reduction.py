@@ -22,7 +22,8 @@ legs' limits mapped so and intersected; torque limits the sum of the two legs' U
 the smaller of the two.
 
 Points: heel and toe on the sole (z = 0 in the foot frame), at the lowest and highest x of both feet's
-collision geometry (or, for a spec with ``sole_frames``, see :class:`falldet.robots.reduce.humanoids.HumanoidSpec`); push at
+collision geometry (or, for a spec with ``sole_frames``, see :class:`falldet.robots.reduce.humanoids.HumanoidSpec`);
+push at
 the torso's CoM; knee and hip frames are the planar joints; head at the highest point of the torso segment's
 collision geometry (its z) above the highest joint of the torso segment (its x).
 """
@@ -165,7 +166,8 @@ def head_point(st: Standing, torso: set[int]) -> np.ndarray:
 
 
 def reduce_humanoid(name: str | HumanoidSpec, directory: Path | None = None) -> Reduction:
-    """The planar reduction of a known humanoid (a name of :data:`falldet.robots.reduce.humanoids.HUMANOIDS`, or a spec)."""
+    """The planar reduction of a known humanoid (a name of :data:`falldet.robots.reduce.humanoids.HUMANOIDS`, or a
+    spec)."""
     spec = humanoid_spec(name) if isinstance(name, str) else name
     st = standing(spec, directory)
     parts = segment_joints(st)

@@ -10,7 +10,8 @@ The block samples the plant every ``sensors.period`` s and publishes, one sample
 - a torso IMU: pitch (the torso's absolute angle, ``foot_angle + ankle + knee + hip``) and
   pitch rate, each with white noise and a bias that starts from a per-trajectory draw and
   drifts as a random walk;
-- heel and toe force sensors: the ground reaction on the foot in the *foot* frame (:func:`falldet.robots.model.world_to_foot`)
+- heel and toe force sensors: the ground reaction on the foot in the *foot* frame
+(:func:`falldet.robots.model.world_to_foot`)
   (``x`` tangential along the sole, ``z`` normal to it), plus white noise and a constant
   offset drawn per trajectory.
 
@@ -33,6 +34,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from falldet.checks import Checked
 from falldet.errors import ConfigError, SimulationError
 from falldet.robots.model import world_to_foot
 from falldet.schema import CONTACT_FORCE_COLUMNS, FIRST_ACTUATED, MEASURED_COLUMNS, Q_NAMES
@@ -55,7 +57,7 @@ class SensorKind(StrEnum):
 
 
 @dataclass
-class SensorsConfig:
+class SensorsConfig(Checked):
     """The ``sensors`` group. The defaults are the ``realistic`` numbers (conf/sensors/realistic.yaml cites them).
 
     Noise levels are standard deviations of one sample, in SI units; a 0 switches the effect off.
@@ -78,24 +80,23 @@ class SensorsConfig:
     force_noise: float = 1.0  # N, per axis, strain-gauge load cell
     force_offset: float = 2.0  # N, per axis, zero offset left after taring, per trajectory
 
-
-def validate_sensors(cfg: SensorsConfig) -> None:
-    """Reject sensor settings that make no sense, naming the setting."""
-    if not cfg.period > 0:
-        raise ConfigError(f"sensors.period must be > 0, got {cfg.period}")
-    if cfg.delay < 0:
-        raise ConfigError(f"sensors.delay must be >= 0 samples, got {cfg.delay}")
-    if not 0 <= cfg.encoder_bits <= 40:
-        raise ConfigError(f"sensors.encoder_bits must be in [0, 40] (0: no quantisation), got {cfg.encoder_bits}")
-    if not cfg.velocity_cutoff > 0:
-        raise ConfigError(f"sensors.velocity_cutoff must be > 0 Hz, got {cfg.velocity_cutoff}")
-    for key in ("encoder_noise", "imu_pitch_noise", "imu_pitch_bias", "imu_pitch_bias_walk", "imu_rate_noise",
-                "imu_rate_bias", "imu_rate_bias_walk", "force_noise", "force_offset"):
-        value = getattr(cfg, key)
-        if not value >= 0:
-            raise ConfigError(f"sensors.{key} must be >= 0, got {value}")
-    if len(cfg.seed) == 0 or any(int(s) < 0 for s in cfg.seed):
-        raise ConfigError(f"sensors.seed must be a non-empty list of non-negative integers, got {list(cfg.seed)}")
+    def check(self) -> None:
+        """Reject sensor settings that make no sense, naming the setting."""
+        if not self.period > 0:
+            raise ConfigError(f"sensors.period must be > 0, got {self.period}")
+        if self.delay < 0:
+            raise ConfigError(f"sensors.delay must be >= 0 samples, got {self.delay}")
+        if not 0 <= self.encoder_bits <= 40:
+            raise ConfigError(f"sensors.encoder_bits must be in [0, 40] (0: no quantisation), got {self.encoder_bits}")
+        if not self.velocity_cutoff > 0:
+            raise ConfigError(f"sensors.velocity_cutoff must be > 0 Hz, got {self.velocity_cutoff}")
+        for key in ("encoder_noise", "imu_pitch_noise", "imu_pitch_bias", "imu_pitch_bias_walk", "imu_rate_noise",
+                    "imu_rate_bias", "imu_rate_bias_walk", "force_noise", "force_offset"):
+            value = getattr(self, key)
+            if not value >= 0:
+                raise ConfigError(f"sensors.{key} must be >= 0, got {value}")
+        if len(self.seed) == 0 or any(int(s) < 0 for s in self.seed):
+            raise ConfigError(f"sensors.seed must be a non-empty list of non-negative integers, got {list(self.seed)}")
 
 
 @dataclass
@@ -127,7 +128,7 @@ class Sensors(System):
 
     def __init__(self, cfg: SensorsConfig, name: str = "sensors") -> None:
         super().__init__(name)
-        validate_sensors(cfg)
+        cfg.check()
         self.period = float(cfg.period)
         self.delay = int(cfg.delay)
         self.seed = tuple(int(s) for s in cfg.seed)
@@ -220,5 +221,4 @@ __all__ = [
     "SensorState",
     "Sensors",
     "SensorsConfig",
-    "validate_sensors",
 ]

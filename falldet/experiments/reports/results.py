@@ -17,6 +17,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from falldet.experiments.reports.numbers import MISSING, number
+
 SCENARIOS: tuple[str, ...] = ("abrupt", "incipient", "both")
 
 #: The paper's average test lead times (s) per fold 1-5, FPR = FNR = 0 (Tables I and II).
@@ -46,10 +48,6 @@ def paper_key(detector: str) -> str | None:
     return _ALIASES.get(detector.lower())
 
 
-def _fmt(value: Any, digits: int = 2) -> str:
-    if value is None or (isinstance(value, float) and not np.isfinite(value)):
-        return "–"
-    return f"{value:.{digits}f}"
 
 
 def lead_time_table(
@@ -75,11 +73,11 @@ def lead_time_table(
             fold = folds[folds["fold"] == k + 1].iloc[0] if len(folds) and (folds["fold"] == k + 1).any() else None
             paper = PAPER_LEAD_TIME.get(key, {}).get(s, ())
             row += [
-                _fmt(None if fold is None else fold["mean_lead_time"]),
-                _fmt(paper[k] if k < len(paper) else None),
-                _fmt(None if fold is None else fold["fpr"]),
-                _fmt(None if fold is None else fold["fnr"]),
-                _fmt(None if fold is None else fold["training_lead_time"]),
+                number(None if fold is None else fold["mean_lead_time"], 2),
+                number(paper[k] if k < len(paper) else None, 2),
+                number(None if fold is None else fold["fpr"], 2),
+                number(None if fold is None else fold["fnr"], 2),
+                number(None if fold is None else fold["training_lead_time"], 2),
             ]
         lines.append("| " + " | ".join(row) + " |")
     row = ["**Average**"]
@@ -88,11 +86,11 @@ def lead_time_table(
         columns = ("mean_lead_time", "fpr", "fnr", "training_lead_time")
         means = {c: float(folds[c].mean()) if len(folds) else None for c in columns}
         row += [
-            _fmt(means["mean_lead_time"]),
-            _fmt(PAPER_AVERAGE.get(key, {}).get(s)),
-            _fmt(means["fpr"]),
-            _fmt(means["fnr"]),
-            _fmt(means["training_lead_time"]),
+            number(means["mean_lead_time"], 2),
+            number(PAPER_AVERAGE.get(key, {}).get(s), 2),
+            number(means["fpr"], 2),
+            number(means["fnr"], 2),
+            number(means["training_lead_time"], 2),
         ]
     lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
@@ -112,9 +110,10 @@ def comparison_table(results: Mapping[str, Mapping[str, Sequence[Mapping[str, An
             paper = PAPER_AVERAGE.get(paper_key(detector) or "", {}).get(scenario)
             feasible = bool(f["tlt_feasible"].all()) if "tlt_feasible" in f else True
             lines.append(
-                f"| {scenario} | {detector} | {_fmt(f['mean_lead_time'].mean())} | {_fmt(paper)} | "
-                f"{_fmt(f['fpr'].mean(), 3)} | {_fmt(f['fnr'].mean(), 3)} | {_fmt(f['early_alarm_rate'].mean(), 3)} | "
-                f"{_fmt(f['training_lead_time'].mean())} | {'yes' if feasible else 'no'} |"
+                f"| {scenario} | {detector} | {number(f['mean_lead_time'].mean(), 2)} | {number(paper, 2)} | "
+                f"{number(f['fpr'].mean(), 3)} | {number(f['fnr'].mean(), 3)} | "
+                f"{number(f['early_alarm_rate'].mean(), 3)} | "
+                f"{number(f['training_lead_time'].mean(), 2)} | {'yes' if feasible else 'no'} |"
             )
     return "\n".join(lines)
 
@@ -135,10 +134,11 @@ def bounds_table(results_json: Mapping[str, Any]) -> str:
     for name, entry in results_json["detectors"].items():
         summary = entry["summary"]
         verdict = "(the baseline)" if name == baseline.get("detector") else (
-            "yes" if beaten.get(name) else "**no**" if name in beaten else "–")
-        lines.append(f"| {name} | {_fmt(summary['mean_lead_time'])} | {_fmt(oracle['lead_fraction'].get(name))} | "
-                     f"{_fmt(summary['fpr'], 3)} | {_fmt(summary['fnr'], 3)} | {verdict} |")
-    lines.append(f"| oracle | {_fmt(oracle['mean_lead_time'])} | 1.00 | 0.000 | 0.000 | |")
+            "yes" if beaten.get(name) else "**no**" if name in beaten else MISSING)
+        lines.append(f"| {name} | {number(summary['mean_lead_time'], 2)} | "
+                     f"{number(oracle['lead_fraction'].get(name), 2)} | "
+                     f"{number(summary['fpr'], 3)} | {number(summary['fnr'], 3)} | {verdict} |")
+    lines.append(f"| oracle | {number(oracle['mean_lead_time'], 2)} | 1.00 | 0.000 | 0.000 | |")
     return "\n".join(lines)
 
 
@@ -236,28 +236,30 @@ def multiclass_table(detectors: Mapping[str, Sequence[Mapping[str, Any]]], famil
         return frame[frame["fold"] == k].iloc[0] if len(frame) and (frame["fold"] == k).any() else None
 
     def rates(f: Any) -> str:
-        return "–" if f is None else f"{_fmt(f['fpr'], 3)} / {_fmt(f['fnr'], 3)}"
+        return MISSING if f is None else f"{number(f['fpr'], 3)} / {number(f['fnr'], 3)}"
 
     n_folds = max(len(multi), len(binary), len(paper))
     for k in range(1, n_folds + 1):
         m, b = pick(multi, k), pick(binary, k)
         p = paper[k - 1] if k <= len(paper) else (None, None)
-        tlts = ("–" if m is None else
-                f"{_fmt(m['training_lead_time_abrupt'])} / {_fmt(m['training_lead_time_incipient'])}")
-        lines.append(f"| {k} | {_fmt(None if m is None else m['mean_lead_time'])} | {_fmt(p[0])} "
-                     f"| {_fmt(None if b is None else b['mean_lead_time'])} | {_fmt(p[1])} | {rates(m)} | {rates(b)} "
-                     f"| {tlts} | {_fmt(None if b is None else b['training_lead_time'])} |")
+        tlts = (MISSING if m is None else
+                f"{number(m['training_lead_time_abrupt'], 2)} / {number(m['training_lead_time_incipient'], 2)}")
+        lines.append(f"| {k} | {number(None if m is None else m['mean_lead_time'], 2)} | {number(p[0], 2)} "
+                     f"| {number(None if b is None else b['mean_lead_time'], 2)} | {number(p[1], 2)} "
+                     f"| {rates(m)} | {rates(b)} "
+                     f"| {tlts} | {number(None if b is None else b['training_lead_time'], 2)} |")
     avg = PAPER_MULTICLASS_AVERAGE.get(key, (None, None))
 
     def mean(frame: pd.DataFrame, column: str) -> float | None:
         return float(frame[column].mean()) if len(frame) else None
 
-    m_rates = f"{_fmt(mean(multi, 'fpr'), 3)} / {_fmt(mean(multi, 'fnr'), 3)}"
-    b_rates = f"{_fmt(mean(binary, 'fpr'), 3)} / {_fmt(mean(binary, 'fnr'), 3)}"
-    lines.append(f"| **Average** | {_fmt(mean(multi, 'mean_lead_time'))} | {_fmt(avg[0])} "
-                 f"| {_fmt(mean(binary, 'mean_lead_time'))} | {_fmt(avg[1])} | {m_rates} | {b_rates} "
-                 f"| {_fmt(mean(multi, 'training_lead_time_abrupt'))} / "
-                 f"{_fmt(mean(multi, 'training_lead_time_incipient'))} | {_fmt(mean(binary, 'training_lead_time'))} |")
+    m_rates = f"{number(mean(multi, 'fpr'), 3)} / {number(mean(multi, 'fnr'), 3)}"
+    b_rates = f"{number(mean(binary, 'fpr'), 3)} / {number(mean(binary, 'fnr'), 3)}"
+    lines.append(f"| **Average** | {number(mean(multi, 'mean_lead_time'), 2)} | {number(avg[0], 2)} "
+                 f"| {number(mean(binary, 'mean_lead_time'), 2)} | {number(avg[1], 2)} | {m_rates} | {b_rates} "
+                 f"| {number(mean(multi, 'training_lead_time_abrupt'), 2)} / "
+                 f"{number(mean(multi, 'training_lead_time_incipient'), 2)} "
+                 f"| {number(mean(binary, 'training_lead_time'), 2)} |")
     return "\n".join(lines)
 
 
@@ -275,8 +277,9 @@ def identifier_table(summary: Mapping[str, Mapping[str, Any]]) -> str:
     lines = ["| composite | val accuracy | test accuracy | delay mean (s) | delay max (s) | delay mean (samples) "
              "| delay max (samples) | abrupt missed / early | incipient switched |", "|" + "---|" * 9]
     for name, s in summary.items():
-        lines.append(f"| {name} | {_fmt(s['val_accuracy'], 4)} | {_fmt(s['test_accuracy'], 4)} "
-                     f"| {_fmt(s['delay_mean_s'], 3)} | {_fmt(s['delay_max_s'], 3)} | {_fmt(s['delay_mean_samples'])} "
+        lines.append(f"| {name} | {number(s['val_accuracy'], 4)} | {number(s['test_accuracy'], 4)} "
+                     f"| {number(s['delay_mean_s'], 3)} | {number(s['delay_max_s'], 3)} "
+                     f"| {number(s['delay_mean_samples'], 2)} "
                      f"| {s['delay_max_samples']} | {s['n_abrupt_missed']} / {s['n_abrupt_early']} "
                      f"| {s['n_incipient_switched']} of {s['n_incipient']} |")
     lines.append("| paper (SVM identifier) | – | – | 0.07 | – | 3 | – | – | – |")

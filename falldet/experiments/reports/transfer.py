@@ -11,6 +11,7 @@ import pandas as pd
 
 from falldet.data.store import write_text_atomic
 from falldet.experiments.app.config import RunConfig
+from falldet.experiments.reports.numbers import number
 from falldet.learn.scaling import FEATURE_UNITS, RobotScale
 from falldet.learn.windows import select_samples
 
@@ -51,15 +52,13 @@ def robot_summary(dataset_dir: Path, trajectories: pd.DataFrame, scale: RobotSca
     }
 
 
-def _cell(value: Any, digits: int = 3) -> str:
-    return "-" if value is None or not np.isfinite(value) else f"{value:.{digits}f}"
 
 
 def _rates(entry: dict[str, Any], fraction: bool = True) -> str:
     """``FPR / FNR / lead (s)`` (and ``/ of the oracle``) of one evaluation entry."""
     s = entry["summary"]
-    cells = [_cell(s["fpr"]), _cell(s["fnr"]), _cell(s["mean_lead_time"])]
-    return " / ".join(cells + ([_cell(entry["lead_fraction"], 2)] if fraction else []))
+    cells = [number(s["fpr"]), number(s["fnr"]), number(s["mean_lead_time"])]
+    return " / ".join(cells + ([number(entry["lead_fraction"], 2)] if fraction else []))
 
 
 def evaluation_rows(summary: dict[str, Any]) -> list[str]:
@@ -85,13 +84,13 @@ def robot_rows(summary: dict[str, Any]) -> list[str]:
              "|---|---|---|---|---|---|---|---|" + "---|" * len(detectors)]
     for name, r in summary["robots"].items():
         fell, fall = r["fell_fraction"], r["onset_to_fall_median"]
-        leads = [f"{_cell(e['summary']['mean_lead_time'])}, {_cell(e['summary']['training_lead_time'], 2)}"
+        leads = [f"{number(e['summary']['mean_lead_time'])}, {number(e['summary']['training_lead_time'], 2)}"
                  for e in r["in_domain"].values()]
         lines.append(f"| {name} | {r['n_trajectories']} ({r['n_fell']}) | "
-                     f"{' / '.join(_cell(fell.get(k), 2) for k in ('abrupt', 'incipient'))} | "
-                     f"{' / '.join(_cell(fall.get(k), 2) for k in ('abrupt', 'incipient'))} | "
+                     f"{' / '.join(number(fell.get(k), 2) for k in ('abrupt', 'incipient'))} | "
+                     f"{' / '.join(number(fall.get(k), 2) for k in ('abrupt', 'incipient'))} | "
                      f"{r['scale']['length']:.3f} | {r['scale']['mass']:.2f} | {r['scale']['time']:.3f} | "
-                     f"{_cell(r['oracle_lead_time'])} | " + " | ".join(leads) + " |")
+                     f"{number(r['oracle_lead_time'])} | " + " | ".join(leads) + " |")
     return lines
 
 
@@ -157,8 +156,8 @@ def summary_lines(summary: dict[str, Any]) -> list[str]:
             for name, entry in detectors.items():
                 s = entry["summary"]
                 lines.append(f"{label:<18}{scaling:<14}{name:<10}{s['fpr']:>7.3f}{s['fnr']:>7.3f}"
-                             f"{_cell(s['mean_lead_time']):>10}{_cell(entry['lead_fraction'], 2):>9}"
-                             f"{_cell(own[name]['summary']['mean_lead_time']):>17}")
+                             f"{number(s['mean_lead_time']):>10}{number(entry['lead_fraction'], 2):>9}"
+                             f"{number(own[name]['summary']['mean_lead_time']):>17}")
     return lines
 
 

@@ -20,6 +20,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from falldet.experiments.app.artifacts import save_model
+from falldet.experiments.reports.numbers import number
 from falldet.learn.metrics.ttf import TTFRun, after_declaration, attach_ttf, ttf_results
 
 #: One colour per fault type in the figures.
@@ -62,8 +63,6 @@ def plot_ttf(predictions: pd.DataFrame, window_table: pd.DataFrame, path: str | 
     return path
 
 
-def _f(value: Any, digits: int = 3) -> str:
-    return "-" if value is None or value != value else f"{value:.{digits}f}"
 
 
 def ttf_markdown(results: Mapping[str, Any], horizon: float, figures: list[str]) -> str:
@@ -78,19 +77,20 @@ def ttf_markdown(results: Mapping[str, Any], horizon: float, figures: list[str])
         for fold in [*entry["folds"], {"fold": "pooled", **entry["pooled"]}]:
             for kind, s in fold.items():
                 if isinstance(s, dict):
-                    cells = [s["n"], *(_f(s[k]) for k in ("mean_error", "mean_abs_error", "median_abs_error",
+                    cells = [s["n"], *(number(s[k]) for k in ("mean_error", "mean_abs_error", "median_abs_error",
                                                                "max_abs_error", "mean_predicted", "mean_actual"))]
                     parts.append(f"| {fold['fold']} | {kind} | " + " | ".join(str(c) for c in cells) + " |")
         s = entry["summary"]
-        parts += ["", f"Fold means: mean absolute error {_f(s['mean_abs_error'])} s, |lead error| "
-                  f"{_f(s['lead_error'])} s; largest absolute error {_f(s['max_abs_error'])} s.", "",
+        parts += ["", f"Fold means: mean absolute error {number(s['mean_abs_error'])} s, |lead error| "
+                  f"{number(s['lead_error'])} s; largest absolute error {number(s['max_abs_error'])} s.", "",
                   "After the declarations, per 0.1 s of actual remaining time (all folds, all fault types):", "",
                   "| remaining (s) | n | mean error | mean abs | median abs | max abs |", "|---|---|---|---|---|---|"]
         for row in entry["rest_of_fall"]:
             if row["fault_type"] == "all":
-                parts.append(f"| {row['ttf_from']:.1f}-{row['ttf_to']:.1f} | {row['n']} | {_f(row['mean_error'])} | "
-                             f"{_f(row['mean_abs_error'])} | {_f(row['median_abs_error'])} | "
-                             f"{_f(row['max_abs_error'])} |")
+                parts.append(f"| {row['ttf_from']:.1f}-{row['ttf_to']:.1f} | {row['n']} | "
+                             f"{number(row['mean_error'])} | "
+                             f"{number(row['mean_abs_error'])} | {number(row['median_abs_error'])} | "
+                             f"{number(row['max_abs_error'])} |")
         parts.append("")
     parts += [f"![{Path(p).stem}]({p})" for p in figures] + [""]
     return "\n".join(parts)
@@ -130,7 +130,7 @@ def write_cnn_head(run_dir: Path, evaluations: Mapping[str, Any], head: TTFRun,
              "CNN head: lead error | CNN head: max abs |", "|---|---|---|---|---|---|---|"]
     for name, entry in results.items():
         t, c = trees[name]["summary"], entry["summary"]
-        parts.append(f"| {name} | " + " | ".join(_f(s[k]) for s in (t, c) for k in
+        parts.append(f"| {name} | " + " | ".join(number(s[k]) for s in (t, c) for k in
                                                   ("mean_abs_error", "lead_error", "max_abs_error")) + " |")
     return results, "\n".join([*parts, ""])
 

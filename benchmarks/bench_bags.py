@@ -2,7 +2,7 @@
 through the talos topic map, against the issue's 1 s.
 
 Writes the bag once per storage (sqlite3, MCAP) with rosbags' writer (the stamps of each topic offset and jittered,
-as separate drivers stamp them), then times ``falldet.logs.ros.bags.read_bags`` on it (read, decode, check, merge,
+as separate drivers stamp them), then times ``falldet.logs.ros.read.read_bags`` on it (read, decode, check, merge,
 combine the legs, IMU pitch, wrench decomposition) ``--repeats`` times and prints the median and the best, beside
 the two parts it is made of: rosbags' iteration over the raw messages alone, and the typestore's per-message
 decoding of the same messages (what reading costs without the fixed-layout numpy decoding).

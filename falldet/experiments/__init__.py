@@ -1,4 +1,3 @@
-"""The application layer: the typed config schema, the jobs and experiment runners, the
-reports and the sweep callback. Depends on :mod:`falldet.learn`, :mod:`falldet.data`
-(and through it :mod:`falldet.sim`).
+"""The application layer: ``app/`` (config schema, job table, registry, sweep, artifacts), ``runs/`` (what the jobs
+run) and ``reports/`` (the run's tables and plots). May import every layer below it.
 """

@@ -1,6 +1,7 @@
-"""The simulator layer: the block-diagram framework, the simulator, the blocks of the
-standing scenario (plant and contact, controller, disturbance, fall monitor, logger, online detector)
-and the scenario that wires them. Depends on :mod:`falldet.robots.model` and :mod:`falldet.schema` only.
+"""The simulator layer: ``engine/`` (the block-diagram framework and the simulator), ``contact/`` (foot-ground
+contact), ``blocks/`` (plant, controller, disturbance, sensors, fall monitor, logger, online detector), the
+scenario's config (:mod:`~falldet.sim.config`), the diagram that wires it (:mod:`~falldet.sim.scenario`) and the one
+:class:`~falldet.sim.trajectory.Trajectory` type. Depends on :mod:`falldet.robots` and the base only.
 """
 
 from falldet.errors import DiagramError

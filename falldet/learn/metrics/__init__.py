@@ -1,1 +1,2 @@
-"""metrics."""
+"""Scoring declarations: per-trajectory outcomes and rates, the honest bounds (oracle and baselines) and the
+time-to-fall metrics."""

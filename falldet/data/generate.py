@@ -1,9 +1,15 @@
 """Simulated data sets: one trajectory as a one-row data set, and the parallel, cached,
 resumable generation of a data set of pushed trajectories.
 
+Every trajectory is simulated by a :class:`~falldet.sim.trajectory.SimulateFn` (falldet's own
+:func:`~falldet.sim.scenario.simulate` by default; the experiments layer passes MuJoCo's), so every engine's
+data sets are drawn, chunked, cached and resumed by this one path. The simulate function must pickle for
+the parallel workers: a module-level function or a :func:`functools.partial` of one.
+
 The data set lives in ``<root>/<key>/`` where ``key`` hashes everything that determines
-the data (scenario config, data set config without ``n_jobs``, and the simulator's
-source and URDF). Trajectories are simulated in chunks on the active
+the data (scenario config, data set config without ``n_jobs`` and ``root``, the variability config, the
+simulate function with the arguments a partial binds, and the source of every module the simulation
+imports with the URDF: :mod:`falldet.data.key`). Trajectories are simulated in chunks on the active
 :func:`falldet.parallel.parallel_backend` (loky or Dask workers); each chunk is written
 atomically to ``chunks/`` (samples first, the trajectories file last marks it complete),
 so a killed run or worker loses at most the chunks in flight and a rerun simulates only
@@ -31,9 +37,9 @@ import pandas as pd
 from joblib import delayed
 from tqdm import tqdm
 
-from falldet import PACKAGE_DIR
 from falldet.checks import check_all
 from falldet.data.faults import DatasetConfig, FaultDraw, horizon, sample_faults
+from falldet.data.key import code_version, engine_identity
 from falldet.data.lock import SharedFileLock
 from falldet.data.store import (
     read_table,
@@ -55,27 +61,17 @@ from falldet.robots.model import Robot
 from falldet.schema import SAMPLES_COLUMNS, TRAJECTORY_COLUMNS, FaultType
 from falldet.sim.config import ScenarioConfig, fault_duration
 from falldet.sim.scenario import simulate
-from falldet.sim.trajectory import Trajectory
+from falldet.sim.trajectory import SimulateFn, Trajectory
 
 log = logging.getLogger(__name__)
-SIMULATOR_SOURCES = ("robots/model.py", "schema.py", "sim", "data/faults.py", "data/generate.py", "data/variability.py")
 #: Test hook: seconds a worker sleeps between writing a chunk's samples and its trajectories file (the
 #: window in which a killed worker leaves a half chunk); unset or 0 in normal use.
 CHUNK_DELAY_ENV = "FALLDET_TEST_CHUNK_DELAY_S"
 
 
-def code_version(urdf: Path) -> str:
-    """Hash of the simulator's source files and the URDF: new physics, new data set."""
-    digest = hashlib.sha256()
-    for name in SIMULATOR_SOURCES:
-        path = PACKAGE_DIR / name
-        for file in sorted(path.rglob("*.py")) if path.is_dir() else [path]:
-            digest.update(file.read_bytes())
-    digest.update(Path(urdf).read_bytes())
-    return digest.hexdigest()[:16]
-
-
-def dataset_key(scenario: ScenarioConfig, dataset: DatasetConfig, variability: VariabilityConfig | None = None) -> str:
+def dataset_key(scenario: ScenarioConfig, dataset: DatasetConfig, variability: VariabilityConfig | None = None,
+                simulate_fn: SimulateFn = simulate) -> str:
+    """The data set's cache key: a hash of everything that determines its data (module docstring)."""
     robot = scenario.robot.load()
     scenario_identity = {k: asdict(v) for k, v in vars(scenario).items() if k not in ("fault", "prepush")}
     # ideal sensors: no block, so their settings do not matter; the seed is set per trajectory (draw_scenario)
@@ -86,7 +82,8 @@ def dataset_key(scenario: ScenarioConfig, dataset: DatasetConfig, variability: V
         "scenario": scenario_identity,
         "dataset": {k: v for k, v in asdict(dataset).items() if k not in ("n_jobs", "root")},
         "variability": asdict(variability or VariabilityConfig()),
-        "code": code_version(robot.urdf_path),
+        "engine": engine_identity(simulate_fn),
+        "code": code_version(simulate_fn, robot.urdf_path),
     }
     return hashlib.sha256(json.dumps(identity, sort_keys=True, default=str).encode()).hexdigest()[:12]
 
@@ -107,9 +104,10 @@ def trajectory_row(cfg: ScenarioConfig, traj: Trajectory, trajectory_id: int = 0
     }
 
 
-def simulate_to_dataset(cfg: ScenarioConfig, directory: Path, config_yaml: str) -> str:
+def simulate_to_dataset(cfg: ScenarioConfig, directory: Path, config_yaml: str,
+                        simulate_fn: SimulateFn = simulate) -> str:
     """Simulate one trajectory, write it as a one-trajectory data set directory, return the summary line."""
-    traj = simulate(cfg)
+    traj = simulate_fn(cfg)
     samples = traj.samples.copy()
     samples.insert(0, "trajectory_id", 0)
     write_dataset(directory, pd.DataFrame([trajectory_row(cfg, traj)]), samples, config_yaml)
@@ -131,21 +129,24 @@ def draw_scenario(scenario: ScenarioConfig, dataset: DatasetConfig, draw: FaultD
 
 
 def simulate_draw(scenario: ScenarioConfig, dataset: DatasetConfig, draw: FaultDraw, robot: Robot,
-                  variability: VariabilityConfig | None = None) -> tuple[dict, Trajectory]:
-    """Simulate one data set trajectory (its fault, pre-push and robot variation): its row and trajectory."""
+                  variability: VariabilityConfig | None = None,
+                  simulate_fn: SimulateFn = simulate) -> tuple[dict, Trajectory]:
+    """Simulate one data set trajectory (its fault, pre-push and robot variation) with ``simulate_fn``: its row and
+    trajectory. The controller believes the nominal ``robot`` (a real controller knows only its URDF)."""
     variation = draw_variation(variability or VariabilityConfig(), scenario, dataset.seed, draw.trajectory_id)
     cfg, varied, q0 = apply_variation(draw_scenario(scenario, dataset, draw), robot, variation)
-    traj = simulate(cfg, varied, q0=q0, controller_robot=robot)  # the controller knows the URDF
+    traj = simulate_fn(cfg, varied, q0=q0, controller_robot=robot)
     return trajectory_row(cfg, traj, draw.trajectory_id, dataset.seed, variation), traj
 
 
-def _simulate_chunk(scenario: ScenarioConfig, dataset: DatasetConfig, draws: list[FaultDraw],
-                    directory: Path, index: int, variability: VariabilityConfig | None = None) -> int:
-    """Simulate one chunk and write it atomically (samples first; the trajectories file marks completion)."""
+def simulate_chunk(scenario: ScenarioConfig, dataset: DatasetConfig, draws: list[FaultDraw], directory: Path,
+                   index: int, variability: VariabilityConfig | None = None, simulate_fn: SimulateFn = simulate) -> int:
+    """Simulate one chunk (the parallel job) and write it atomically (samples first; the trajectories file marks
+    completion)."""
     robot = scenario.robot.load()
     rows, samples = [], []
     for draw in draws:
-        row, traj = simulate_draw(scenario, dataset, draw, robot, variability)
+        row, traj = simulate_draw(scenario, dataset, draw, robot, variability, simulate_fn)
         rows.append(row)
         s = traj.samples
         s.insert(0, "trajectory_id", draw.trajectory_id)
@@ -185,22 +186,24 @@ def dataset_lock(root: Path, key: str) -> Iterator[None]:
 
 
 def generate_dataset(scenario: ScenarioConfig, dataset: DatasetConfig, config_yaml: str = "",
-                     progress: bool = True, variability: VariabilityConfig | None = None) -> Path:
-    """Return the data set directory, simulating whatever is not already cached.
+                     progress: bool = True, variability: VariabilityConfig | None = None,
+                     simulate_fn: SimulateFn = simulate) -> Path:
+    """Return the data set directory, simulating with ``simulate_fn`` whatever is not already cached.
 
-    Checks both configs first (nothing is created on bad settings). Holds the data set's lock
-    throughout: a second process asking for the same data waits, then finds it cached.
+    Checks the configs first (nothing is created on bad settings; the caller checks what a partial
+    binds, e.g. MuJoCo's settings). Holds the data set's lock throughout: a second process asking
+    for the same data waits, then finds it cached.
     """
     variability = variability or VariabilityConfig()
     check_all(scenario, dataset, variability)
     root = Path(dataset.root)
-    key = dataset_key(scenario, dataset, variability)
+    key = dataset_key(scenario, dataset, variability, simulate_fn)
     with dataset_lock(root, key):
-        return _generate_locked(scenario, dataset, root / key, config_yaml, progress, variability)
+        return _generate_locked(scenario, dataset, root / key, config_yaml, progress, variability, simulate_fn)
 
 
 def _generate_locked(scenario: ScenarioConfig, dataset: DatasetConfig, directory: Path, config_yaml: str,
-                     progress: bool, variability: VariabilityConfig) -> Path:
+                     progress: bool, variability: VariabilityConfig, simulate_fn: SimulateFn) -> Path:
     final = directory / "trajectories.parquet"
     if final.exists() and (directory / "samples.parquet").exists():
         return directory
@@ -212,7 +215,7 @@ def _generate_locked(scenario: ScenarioConfig, dataset: DatasetConfig, directory
             if not _chunk_ok(chunks_dir, i, [d.trajectory_id for d in chunk])]
     if todo:
         log.info("simulating %d of %d chunks into %s", len(todo), len(chunks), directory)
-        _simulate_chunks(scenario, dataset, chunks, todo, chunks_dir.resolve(), progress, variability)
+        _simulate_chunks(scenario, dataset, chunks, todo, chunks_dir.resolve(), progress, variability, simulate_fn)
     trajectories = pd.concat([pd.read_parquet(chunks_dir / f"chunk_{i:05d}.trajectories.parquet")
                               for i in range(len(chunks))], ignore_index=True)
     write_tables_streamed((_stored(pd.read_parquet(chunks_dir / f"chunk_{i:05d}.samples.parquet"))
@@ -230,11 +233,13 @@ def _stored(samples: pd.DataFrame) -> pd.DataFrame:
 
 
 def _simulate_chunks(scenario: ScenarioConfig, dataset: DatasetConfig, chunks: list[list[FaultDraw]],
-                     todo: list[int], chunks_dir: Path, progress: bool, variability: VariabilityConfig) -> None:
+                     todo: list[int], chunks_dir: Path, progress: bool, variability: VariabilityConfig,
+                     simulate_fn: SimulateFn) -> None:
     """The missing chunks on the active back end; a Dask worker that died (beyond Dask's retries) is a clear error."""
     from falldet.parallel import is_dask_error, run_jobs
 
-    jobs = (delayed(_simulate_chunk)(scenario, dataset, chunks[i], chunks_dir, i, variability) for i in todo)
+    jobs = (delayed(simulate_chunk)(scenario, dataset, chunks[i], chunks_dir, i, variability, simulate_fn)
+            for i in todo)
     bar = tqdm(total=sum(len(chunks[i]) for i in todo), unit="traj", desc="simulating", disable=not progress)
     try:
         for index in run_jobs(jobs, ordered=False):

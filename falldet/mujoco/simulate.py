@@ -13,6 +13,7 @@ located by linear interpolation of the witness values.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -30,7 +31,7 @@ from falldet.sim.blocks.monitor import LINK_POINTS, FallMonitor, MonitorState
 from falldet.sim.blocks.sensors import Sensors
 from falldet.sim.config import FootPitchReference, ScenarioConfig
 from falldet.sim.scenario import controller_from_config, pulses
-from falldet.sim.trajectory import Trajectory
+from falldet.sim.trajectory import SimulateFn, Trajectory
 
 
 def make_controller(cfg: ScenarioConfig, robot: Robot) -> PDController:
@@ -173,6 +174,12 @@ def simulate_mujoco(cfg: ScenarioConfig, robot: Robot | None = None, *, settings
     return loop.run(ticks(cfg.sim.record_period, dt, "sim.record_period"), round(float(cfg.sim.t_final) / dt))
 
 
+def mujoco_simulate_fn(settings: MujocoConfig) -> SimulateFn:
+    """:func:`simulate_mujoco` with ``settings`` bound: the SimulateFn data generation and calibration take (a
+    partial of a module-level function, so it pickles to the workers and the data set key records the settings)."""
+    return functools.partial(simulate_mujoco, settings=settings)
+
+
 class _Loop:
     """The state of one run: MuJoCo's data, the blocks' contexts, the recorded rows."""
 
@@ -249,8 +256,8 @@ class _Loop:
         samples = pd.DataFrame(self.rows, columns=columns)
         samples["contact_mode"] = samples["contact_mode"].astype(np.int8)
         return Trajectory(state.fell, state.t_fall if state.fell else math.nan, state.heel_lift,
-                                state.toe_lift, state.cause, samples, steps=k + (0 if stopped else 1))
+                          state.toe_lift, state.cause, samples, steps=k + (0 if stopped else 1))
 
 
-__all__ = ["ContactReader", "FallCheck", "make_controller", "settle", "simulate_mujoco",
+__all__ = ["ContactReader", "FallCheck", "make_controller", "mujoco_simulate_fn", "settle", "simulate_mujoco",
            "step_force", "ticks"]

@@ -232,13 +232,15 @@ def test_end_to_end_on_mujoco_logs_scores_as_recomputed_and_online_equals_offlin
     of 2 + 2 new draws (a fall and a safe one of each type): the CLI's FPR, FNR, early alarms, lead and oracle equal
     those recomputed here from declarations.parquet and the outcomes, and the online FallDetector block declares as
     the offline job."""
-    from falldet.mujoco.logs import generate_logs  # the mujoco extra, as in tests/mujoco/test_mujoco_source.py
+    from dataclasses import replace
+
+    from falldet.experiments.runs.mujoco_logs import generate_logs  # the mujoco extra, as in tests/mujoco/
 
     overrides = [o for o in REALISTIC[1:] if not o.startswith("dataset.n_per_fault")]
     cfg = OmegaConf.to_object(compose_config(*overrides, "dataset.n_per_fault=2", "dataset.chunk_size=2",
                                              "dataset.seed=66"))
-    logs = generate_logs(cfg.scenario(), cfg.dataset, tmp_path / "logs", settings=cfg.mujoco,
-                         variability=cfg.variability, progress=False)
+    logs = generate_logs(cfg.scenario(), replace(cfg.dataset, root=str(tmp_path / "mujoco")), tmp_path / "logs",
+                         settings=cfg.mujoco, variability=cfg.variability, progress=False)
     outcomes = pd.read_parquet(logs / "outcomes.parquet")
     assert outcomes.groupby("fault_type")["fell"].agg(["any", "all"]).eq([True, False]).all().all(), outcomes
     result = run_app(tmp_path, "+experiment=detect", f"detect.logs={logs}", f"detect.model={realistic['dir']}",

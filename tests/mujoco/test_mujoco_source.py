@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import functools
+from pathlib import Path
 
 import mujoco  # in the test extra: a missing MuJoCo fails these tests rather than skipping them
 import numpy as np
@@ -18,14 +19,14 @@ from helpers.cli import run_main
 
 from falldet.data.calibrate import thresholds_at
 from falldet.data.faults import DatasetConfig, sample_faults
-from falldet.data.generate import generate_dataset
+from falldet.data.generate import dataset_key, generate_dataset
 from falldet.data.store import read_dataset
 from falldet.data.variability import VariabilityConfig
 from falldet.errors import ConfigError
+from falldet.experiments.runs.mujoco_logs import OUTCOMES_COLUMNS, generate_logs
 from falldet.mujoco.config import MujocoConfig
-from falldet.mujoco.logs import OUTCOMES_COLUMNS, generate_logs
 from falldet.mujoco.model import compile_model
-from falldet.mujoco.simulate import FallCheck, make_controller, simulate_mujoco, step_force
+from falldet.mujoco.simulate import FallCheck, make_controller, mujoco_simulate_fn, simulate_mujoco, step_force
 from falldet.robots.model import Robot, to_foot_frame
 from falldet.robots.packaged import packaged_urdf
 from falldet.schema import (
@@ -148,15 +149,16 @@ def test_a_push_keeps_its_impulse_whatever_its_onset():
         assert impulse == pytest.approx(600.0 * 0.075, rel=1e-9)
 
 
-def _tiny(n: int = 2, t_final: float = 0.6, seed: int = 3) -> DatasetConfig:
-    return DatasetConfig(n_per_fault=n, seed=seed, chunk_size=2, t_final=t_final)
+def _tiny(root: Path, n: int = 2, t_final: float = 0.6, seed: int = 3) -> DatasetConfig:
+    """A tiny data set config whose MuJoCo data sets are cached under ``root``."""
+    return DatasetConfig(n_per_fault=n, seed=seed, chunk_size=2, t_final=t_final, root=str(root))
 
 
 def test_logs_follow_the_format_and_the_draws_are_falldet_s(tmp_path, robot):
     """The log folder's columns; each trajectory's fault, pre-push and robot are falldet's data set's."""
     scenario = ScenarioConfig()
     scenario.sensors.kind = "realistic"
-    dataset, variability = _tiny(), VariabilityConfig(kind="randomized")
+    dataset, variability = _tiny(tmp_path / "mujoco"), VariabilityConfig(kind="randomized")
     folder = generate_logs(scenario, dataset, tmp_path / "logs", "seed: 3\n", variability=variability)
     logs, outcomes = pd.read_parquet(folder / "logs.parquet"), pd.read_parquet(folder / "outcomes.parquet")
     required = (*LOG_INDEX_COLUMNS, *LOG_MEASURED_COLUMNS, *LOG_OPTIONAL_MEASURED_COLUMNS, *LOG_TRUE_STATE_COLUMNS)
@@ -178,7 +180,7 @@ def test_logs_follow_the_format_and_the_draws_are_falldet_s(tmp_path, robot):
 def test_the_sensors_measure_mujoco_s_state_one_sample_late(tmp_path):
     scenario = ScenarioConfig()
     scenario.sensors.kind = "realistic"
-    folder = generate_logs(scenario, _tiny(n=1, t_final=1.0), tmp_path / "logs")
+    folder = generate_logs(scenario, _tiny(tmp_path, n=1, t_final=1.0), tmp_path / "logs")
     log = pd.read_parquet(folder / "logs.parquet").query("trajectory_id == 0")
     now, before = log.iloc[1:], log.iloc[:-1]
     np.testing.assert_allclose(now["meas_knee"], before["knee"], atol=5e-4)
@@ -194,11 +196,35 @@ def test_same_seed_same_logs_and_another_seed_other_logs(tmp_path):
     scenario = ScenarioConfig()
     scenario.sensors.kind = "realistic"
     read = functools.partial(pd.read_parquet)
-    a = read(generate_logs(scenario, _tiny(n=1), tmp_path / "a") / "logs.parquet")
-    b = read(generate_logs(scenario, _tiny(n=1), tmp_path / "b") / "logs.parquet")
-    c = read(generate_logs(scenario, _tiny(n=1, seed=4), tmp_path / "c") / "logs.parquet")
+    a = read(generate_logs(scenario, _tiny(tmp_path / "ds_a", n=1), tmp_path / "a") / "logs.parquet")
+    b = read(generate_logs(scenario, _tiny(tmp_path / "ds_b", n=1), tmp_path / "b") / "logs.parquet")
+    c = read(generate_logs(scenario, _tiny(tmp_path / "ds_c", n=1, seed=4), tmp_path / "c") / "logs.parquet")
     pd.testing.assert_frame_equal(a, b)
     assert not np.allclose(a["meas_imu_pitch"].iloc[1:], c["meas_imu_pitch"].iloc[1:])
+
+
+def test_the_logs_are_a_cached_data_set_resumed_chunk_by_chunk_under_a_key_naming_engine_and_settings(tmp_path):
+    """A second run simulates nothing; a lost chunk alone is simulated again; the key names MuJoCo and its settings
+    (so falldet's data set and MuJoCo's of the same draws, or two MuJoCo settings, never share a cache entry)."""
+    scenario, dataset = ScenarioConfig(), _tiny(tmp_path / "datasets")
+    first = pd.read_parquet(generate_logs(scenario, dataset, tmp_path / "a", progress=False) / "logs.parquet")
+    (source,) = [p for p in (tmp_path / "datasets").iterdir() if p.is_dir()]
+    chunks = sorted((source / "chunks").glob("chunk_*.parquet"))
+    stamps = {p.name: p.stat().st_mtime_ns for p in chunks}
+    assert len(chunks) == 4  # 2 + 2 trajectories in chunks of 2
+    again = pd.read_parquet(generate_logs(scenario, dataset, tmp_path / "b", progress=False) / "logs.parquet")
+    assert {p.name: p.stat().st_mtime_ns for p in chunks} == stamps
+    pd.testing.assert_frame_equal(again, first)
+    (source / "chunks" / "chunk_00001.trajectories.parquet").unlink()
+    (source / "trajectories.parquet").unlink()
+    resumed = pd.read_parquet(generate_logs(scenario, dataset, tmp_path / "c", progress=False) / "logs.parquet")
+    after = {p.name: p.stat().st_mtime_ns for p in chunks}
+    assert {k: v for k, v in after.items() if "00000" in k} == {k: v for k, v in stamps.items() if "00000" in k}
+    assert after["chunk_00001.trajectories.parquet"] != stamps["chunk_00001.trajectories.parquet"]
+    pd.testing.assert_frame_equal(resumed, first)
+    keys = [dataset_key(scenario, dataset, VariabilityConfig(), fn) for fn in (
+        simulate, mujoco_simulate_fn(MujocoConfig()), mujoco_simulate_fn(MujocoConfig(timestep=0.0005)))]
+    assert len(set(keys)) == 3 and keys[1] == source.name
 
 
 def test_calibration_bisects_with_the_simulator_it_is_given():

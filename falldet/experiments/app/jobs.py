@@ -147,8 +147,9 @@ def job_export(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
 
 
 def job_mujoco_logs(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
-    """The data set's draws simulated in MuJoCo, written as a log folder ``logs/`` in the run directory."""
-    from falldet.mujoco.logs import generate_logs
+    """The data set's draws simulated in MuJoCo (a data set cached under ``dataset.root``, generated when missing),
+    written as a log folder ``logs/`` in the run directory."""
+    from falldet.experiments.runs.mujoco_logs import generate_logs
 
     directory = generate_logs(cfg.scenario(), cfg.dataset, run_dir / "logs", config_yaml, cfg.mujoco, cfg.variability)
     print((directory / "report.txt").read_text(), end="")
@@ -158,15 +159,14 @@ def job_mujoco_logs(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
 
 def job_mujoco_calibrate(cfg: RunConfig, config_yaml: str, run_dir: Path) -> None:
     """The lift and fall thresholds in MuJoCo, bisected as ``+experiment=calibrate`` does in falldet."""
-    import functools
     import time
 
     from falldet.data.calibrate import calibrate, calibration_yaml
     from falldet.data.store import write_text_atomic
-    from falldet.mujoco.simulate import simulate_mujoco
+    from falldet.mujoco.simulate import mujoco_simulate_fn
 
     check_all(cfg.scenario(), cfg.dataset, cfg.mujoco)
-    simulator = functools.partial(simulate_mujoco, settings=cfg.mujoco)
+    simulator = mujoco_simulate_fn(cfg.mujoco)
     start = time.perf_counter()
     proposal, measured = calibrate(cfg.scenario(), cfg.dataset, simulator=simulator)
     wall = time.perf_counter() - start

@@ -19,7 +19,8 @@ from falldet.data.faults import DatasetConfig, FaultDraw
 from falldet.data.generate import draw_scenario, generate_dataset
 from falldet.data.store import read_dataset
 from falldet.errors import ConfigError
-from falldet.experiments.runs.online import detector_block, first_sample_time
+from falldet.experiments.runs.online import chain_block, detector_block
+from falldet.learn.chain import ChainInputs, FittedChain, first_sample_time
 from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import SVMDetector, WardEffortDetector
 from falldet.learn.evaluation import prepare_windows
@@ -27,6 +28,7 @@ from falldet.learn.features import FEATURES_MAIN, compute_features
 from falldet.learn.labels import window_labels
 from falldet.learn.metrics.outcomes import declaration_index, faulty_from_decision
 from falldet.schema import Q_NAMES
+from falldet.sim.blocks.detector import FallDetector
 from falldet.sim.config import ScenarioConfig
 from falldet.sim.scenario import simulate
 
@@ -60,8 +62,9 @@ def rerun(small, row, name, robot):
     draw = FaultDraw(int(row.trajectory_id), row.fault_type, row.magnitude, row.onset, row.duration,
                      row.prepush_magnitude)
     cfg = draw_scenario(scenario, dataset, draw)
-    block = detector_block(models[name], FEATURES_MAIN, N_WINDOW, robot=robot, period=cfg.sim.record_period,
-                           t_start=first_sample_time(ECFG, row.fault_type, row.onset))
+    chain = FittedChain(ChainInputs(FEATURES_MAIN, robot), models[name], n_window=N_WINDOW,
+                        period=cfg.sim.record_period)
+    block = chain_block(chain, t_start=first_sample_time(ECFG, row.fault_type, row.onset))
     traj = simulate(cfg, robot, detector=block)
     return traj, traj.simulator.contexts["detector"].discrete
 
@@ -112,6 +115,8 @@ def test_block_outputs_and_bad_model(small, robot):
     assert math.isnan(ctx.eval_output("decision")[0]) and ctx.eval_output("declared")[0] == 0.0
     with pytest.raises(ConfigError, match="fitted on 70 columns"):
         detector_block(models["svm"], FEATURES_MAIN[:3], N_WINDOW, robot=robot, period=0.03, t_start=0.0)
+    with pytest.raises(ConfigError, match="needs measured=True"):
+        FallDetector(lambda *_: np.zeros(1), lambda: None, robot.model.nq, make_estimator=lambda: None, measured=False)
 
 
 def test_block_time_to_fall_matches_the_regressor_offline(small, robot):

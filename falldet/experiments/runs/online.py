@@ -1,117 +1,89 @@
-"""The online detector block built from the learning layer: what :class:`falldet.sim.blocks.detector.FallDetector` runs.
+"""The online detector block of a fitted chain: what :class:`falldet.sim.blocks.detector.FallDetector` runs.
 
-The simulator layer does not import the learning layer; this module (experiments may
-import both) injects a fitted detector wrapped in
-:class:`~falldet.learn.detectors.OnlineDetector` and the per-sample features of
-:class:`~falldet.learn.features.SampleFeatures` (the same code as the offline
-:func:`~falldet.learn.features.compute_features`) into the block; a raw-signal detector (the
-1D CNN) gets the raw input rows through :class:`~falldet.learn.signals.SignalSelector` instead
-(:func:`signal_detector_block`).
+The simulator layer does not import the learning layer; this module (experiments may import
+both) wires a :class:`~falldet.learn.chain.FittedChain` into the block: the chain's streaming
+detector (made per trajectory, in the block's context), its per-sample input function (the
+features of :class:`~falldet.learn.features.SampleFeatures`, the same code as the offline
+features) and, for features of measured signals, its state estimator. A raw-signal chain (the
+1D CNN) is fed through :class:`SignalFallDetector`, which overrides only the block's
+:meth:`~falldet.sim.blocks.detector.FallDetector.fed_sample` hook.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
-from falldet.learn.config import EvalConfig
+from falldet.learn.chain import ChainInputs, FittedChain, first_sample_time
 from falldet.learn.detectors import OnlineDetector
-from falldet.learn.estimation import StreamingEstimator
-from falldet.learn.features import SampleFeatures
 from falldet.learn.scaling import RobotScale
 from falldet.learn.signals import SignalSelector
 from falldet.robots.model import Robot
-from falldet.schema import Q_NAMES, FaultType
+from falldet.schema import Q_NAMES
 from falldet.sim.blocks.detector import DetectorRecord, FallDetector
 from falldet.sim.engine.framework import Context
-
-
-def first_sample_time(ecfg: EvalConfig, fault_type: str, onset: float) -> float:
-    """Where the offline selection starts a trajectory: the transient cut, or an incipient push's onset."""
-    if fault_type == FaultType.incipient and ecfg.incipient_from_onset:
-        return max(ecfg.t_transient, float(onset))
-    return ecfg.t_transient
-
-
-def detector_block(model: Any, feature_names: Sequence[str], n_window: int, *, robot: Robot, period: float,
-                   t_start: float, n_monitor: int = 1, measured: bool = False, ttf: Any = None,
-                   scale: RobotScale | None = None) -> FallDetector:
-    """A FallDetector running ``model`` (fitted on windows of ``n_window`` samples of ``feature_names``; with
-    ``scale``, of dimensionless features).
-
-    ``measured`` (``sensors=realistic``): the block reads the Sensors block's measurements
-    through a :class:`StreamingEstimator`, as the offline features of such a run do.
-    ``ttf``: a fitted time-to-fall regressor on the same windows, for the block's ``time_to_fall`` output.
-    """
-    names = tuple(feature_names)
-    OnlineDetector(model, n_window, len(names), n_monitor, ttf)  # checks the widths now, not inside the simulation
-
-    def make_stream() -> OnlineDetector:
-        return OnlineDetector(model, n_window, len(names), n_monitor, ttf)
-
-    def make_estimator() -> StreamingEstimator:
-        return StreamingEstimator(robot)
-
-    return FallDetector(SampleFeatures(names, robot, scale=scale), make_stream, robot.model.nq, period=period,
-                        t_start=t_start, make_estimator=make_estimator if measured else None)
 
 
 class SignalFallDetector(FallDetector):
     """The FallDetector block fed raw signals: ``select(row)`` of the plant's ``[state, contact_forces]`` (the order of
     :data:`~falldet.schema.LOG_TRUE_STATE_COLUMNS`) or, ``measured``, of the Sensors block's measurements.
 
-    No features and no state estimator. It is a subclass here rather than a mode of
-    :class:`~falldet.sim.blocks.detector.FallDetector` because every file under ``falldet/sim`` is hashed
-    into the data set key (``data/generate.py`` ``SIMULATOR_SOURCES``): editing the block there
-    would orphan every cached data set. The ports are the parent's; only what is fed differs.
+    No features and no state estimator; the ports, the stream and the record are the parent's.
     """
 
     def __init__(self, select: SignalSelector, make_stream: Callable[[], OnlineDetector], *, period: float,
                  t_start: float, measured: bool) -> None:
-        # The parent declares the measurements port when given an estimator factory; this one makes none.
-        super().__init__(select, make_stream, len(Q_NAMES), period=period, t_start=t_start,
-                         make_estimator=_no_estimator if measured else None)
+        super().__init__(select, make_stream, len(Q_NAMES), period=period, t_start=t_start, measured=measured)
         self.select = select
 
-    def _sample(self, ctx: Context) -> None:
+    def fed_sample(self, ctx: Context, record: DetectorRecord) -> np.ndarray | None:
+        """The chosen signals of this instant's row, from ``t_start`` on."""
         if ctx.time < self.t_start:  # the offline selection's rule, on the logger's sample times
-            return
+            return None
         if self.measured:
-            row = self.measurements_port.value(ctx)
-        else:
-            row = np.concatenate([self.state_port.value(ctx), self.forces_port.value(ctx)])
-        record: DetectorRecord = ctx.discrete
-        x = self.select(row)
-        declared = record.stream.update(x)
-        if declared and not math.isfinite(record.t_declare):
-            record.t_declare = ctx.time
-        record.t.append(ctx.time)
-        record.features.append(x)
-        record.decision.append(record.stream.last_decision)
-        record.declared.append(declared)
-        record.ttf.append(math.nan)  # no time-to-fall head on raw signals online
+            return self.select(self.measurements_port.value(ctx))
+        return self.select(np.concatenate([self.state_port.value(ctx), self.forces_port.value(ctx)]))
 
 
-def _no_estimator() -> None:
-    """The raw-signal block's 'estimator': none (the record's estimator stays None)."""
-    return None
+def chain_block(chain: FittedChain, *, t_start: float, period: float | None = None) -> FallDetector:
+    """The block running ``chain`` from ``t_start`` on, one sample every ``period`` s (default: the chain's).
+
+    A chain of measured signals reads the Sensors block's measurements (the diagram needs
+    ``sensors=realistic``), with the chain's state estimator for features; otherwise the
+    plant's true state, contact forces and mode.
+    """
+    period = chain.period if period is None else period
+    inputs = chain.inputs
+    if inputs.raw:
+        return SignalFallDetector(inputs.sample_function(), chain.new_stream, period=period, t_start=t_start,
+                                  measured=inputs.measured)
+    return FallDetector(inputs.sample_function(), chain.new_stream, inputs.robot.model.nq, period=period,
+                        t_start=t_start, make_estimator=inputs.new_estimator if inputs.estimates else None)
+
+
+def detector_block(model: Any, feature_names: Sequence[str], n_window: int, *, robot: Robot, period: float,
+                   t_start: float, n_monitor: int = 1, measured: bool = False, ttf: Any = None,
+                   scale: RobotScale | None = None) -> FallDetector:
+    """:func:`chain_block` of a bare fitted feature ``model`` (windows of ``n_window`` samples of
+    ``feature_names``; ``measured``: of the state estimate, ``scale``: dimensionless; ``ttf``: a time-to-fall
+    regressor on the same windows), for callers that hold a model rather than a chain."""
+    inputs = ChainInputs(tuple(feature_names), robot, sensing="realistic" if measured else "ideal", scale=scale)
+    chain = FittedChain(inputs, model, n_window=n_window, n_monitor=n_monitor, period=period, ttf=ttf)
+    return chain_block(chain, t_start=t_start)
 
 
 def signal_detector_block(model: Any, signal_names: Sequence[str], n_window: int, *, period: float, t_start: float,
-                          n_monitor: int = 1, measured: bool = False) -> SignalFallDetector:
-    """A block running a raw-signal ``model`` (fitted on windows of ``n_window`` samples of ``signal_names``).
+                          n_monitor: int = 1, measured: bool = False) -> FallDetector:
+    """:func:`chain_block` of a bare fitted raw-signal ``model`` (windows of ``n_window`` samples of
+    ``signal_names``; ``measured``: of the Sensors block's measurements)."""
+    from falldet.robots.model import Robot as _Robot  # the raw chain reads no robot; one is still named
 
-    The block reads the plant's state and contact forces, or with ``measured`` (``sensors=realistic``)
-    the Sensors block's measurements, with no estimator: the columns the offline windows were made of.
-    """
-    names = tuple(signal_names)
-    select = SignalSelector(names, "realistic" if measured else "ideal")
-    OnlineDetector(model, n_window, len(names), n_monitor)  # checks the model's width now, not inside the simulation
+    inputs = ChainInputs(tuple(signal_names), _Robot.from_urdf(), sensing="realistic" if measured else "ideal",
+                         raw=True)
+    return chain_block(FittedChain(inputs, model, n_window=n_window, n_monitor=n_monitor, period=period),
+                       t_start=t_start)
 
-    def make_stream() -> OnlineDetector:
-        return OnlineDetector(model, n_window, len(names), n_monitor)
 
-    return SignalFallDetector(select, make_stream, period=period, t_start=t_start, measured=measured)
+__all__ = ["SignalFallDetector", "chain_block", "detector_block", "first_sample_time", "signal_detector_block"]

@@ -5,15 +5,19 @@ block takes what it runs from its caller: a ``features`` function (state, heel a
 vertical forces, contact mode -> feature vector; the experiments layer passes
 :class:`falldet.learn.features.SampleFeatures`, the same code as the offline features)
 and a ``make_stream`` factory of a :class:`StreamingDetector` (the experiments layer
-passes a :class:`falldet.learn.detectors.OnlineDetector` around a fitted detector). The
+passes those of a :class:`falldet.learn.chain.FittedChain`). The
 stream is made in :meth:`FallDetector.initial_discrete_state`, so its window buffer and
 latch live in the context, not on the block.
 
 Every ``period`` s from ``t_start`` on (the offline selection's first kept sample: the
-transient cut, or an incipient push's onset) it feeds one feature sample to the stream
-at the logger's sample times, and records ``t``, the features, the decision value and
-the latched declaration. Outputs: ``decision`` (the last window's decision value, NaN
-before the first full window; <= 0 means faulty), ``declared`` (1 once a fall is
+transient cut, or an incipient push's onset) it feeds one sample to the stream at the
+logger's sample times, and records ``t``, the fed sample, the decision value and the
+latched declaration. What is fed is :meth:`FallDetector.fed_sample`'s: the features of the
+plant's (or the estimator's) state, forces and contact mode; a subclass feeding other inputs
+(the raw signals of a 1D CNN, :mod:`falldet.experiments.runs.online`) overrides that one hook.
+
+Outputs: ``decision`` (the last window's decision value, NaN before the first full window;
+<= 0 means faulty), ``declared`` (1 once a fall is
 declared, latched) and ``time_to_fall`` (the stream's ``last_ttf``, the predicted time to
 fall in s of the last window, when the stream has a time-to-fall regressor; NaN before the
 first full window and for a stream without one).
@@ -41,7 +45,8 @@ class StateEstimator(Protocol):
     """One measurement in (MEASURED_COLUMNS), the estimated sample out: ``[q, v, CONTACT_FORCE_COLUMNS, mode]``,
     or None while there is no measurement yet (what :class:`falldet.learn.estimation.StreamingEstimator` does)."""
 
-    def update(self, measurement: np.ndarray) -> np.ndarray | None: ...
+    def update(self, measurement: np.ndarray) -> np.ndarray | None:
+        """The estimated sample of one measurement, or None."""
 
 
 class StreamingDetector(Protocol):
@@ -52,7 +57,8 @@ class StreamingDetector(Protocol):
 
     last_decision: float
 
-    def update(self, x: np.ndarray) -> bool: ...
+    def update(self, x: np.ndarray) -> bool:
+        """Add one sample; True once a fall is declared (latched)."""
 
 
 @dataclass
@@ -91,19 +97,24 @@ class FallDetector(System):
 
     def __init__(self, features: FeatureFunction, make_stream: Callable[[], StreamingDetector], nq: int,
                  period: float = 0.03, t_start: float = 0.0, name: str = "detector",
-                 make_estimator: Callable[[], StateEstimator] | None = None) -> None:
+                 make_estimator: Callable[[], StateEstimator] | None = None, measured: bool | None = None) -> None:
+        """``measured`` (default: whether there is an estimator) declares the ``measurements`` input port instead
+        of the plant's ``state``, ``contact_forces`` and ``contact_mode`` (measured without an estimator: for a
+        subclass whose :meth:`fed_sample` reads the measurements itself)."""
         super().__init__(name)
         if not period > 0:
             raise ConfigError(f"sim.record_period must be > 0, got {period}")
         if t_start < 0:
             raise ConfigError(f"the detector's t_start must be >= 0, got {t_start}")
+        self.measured = make_estimator is not None if measured is None else bool(measured)
+        if make_estimator is not None and not self.measured:
+            raise ConfigError("the detector's state estimator reads measurements: it needs measured=True")
         self.features = features
         self.make_stream = make_stream
         self.nq = int(nq)
         self.period = float(period)
         self.t_start = float(t_start)
         self.make_estimator = make_estimator
-        self.measured = make_estimator is not None
         if self.measured:
             self.measurements_port = self.declare_input_port("measurements", len(MEASURED_COLUMNS))
         else:
@@ -116,15 +127,18 @@ class FallDetector(System):
         self.declare_periodic_event(self.period, self._sample)
 
     def initial_discrete_state(self) -> DetectorRecord:
+        """A fresh record per context: a new stream (and estimator), so their state lives in the context."""
         estimator = self.make_estimator() if self.make_estimator is not None else None
         return DetectorRecord(stream=self.make_stream(), estimator=estimator)
 
-    def _sample(self, ctx: Context) -> None:
-        record: DetectorRecord = ctx.discrete
+    def fed_sample(self, ctx: Context, record: DetectorRecord) -> np.ndarray | None:
+        """The sample fed to the stream at this instant, or None (no estimate yet, or before ``t_start``): the
+        features of the plant's state, heel and toe vertical forces and contact mode, or of the estimator's
+        (updated at every sample from the start: its odometry needs the whole history)."""
         if record.estimator is not None:
-            estimate = record.estimator.update(self.measurements_port.value(ctx))  # every sample: odometry
+            estimate = record.estimator.update(self.measurements_port.value(ctx))
             if estimate is None:
-                return
+                return None
             n = 2 * self.nq
             state, heel_z, toe_z, mode = estimate[:n], estimate[n + _HEEL_Z], estimate[n + _TOE_Z], int(estimate[-1])
         else:
@@ -132,8 +146,15 @@ class FallDetector(System):
             state, heel_z, toe_z = self.state_port.value(ctx), forces[_HEEL_Z], forces[_TOE_Z]
             mode = int(self.mode_port.value(ctx)[0])
         if ctx.time < self.t_start:  # the offline selection's rule (t >= t_transient), on the same sample times
+            return None
+        return self.features(state, heel_z, toe_z, mode)
+
+    def _sample(self, ctx: Context) -> None:
+        """Feed :meth:`fed_sample` to the stream and record what it said."""
+        record: DetectorRecord = ctx.discrete
+        x = self.fed_sample(ctx, record)
+        if x is None:
             return
-        x = self.features(state, heel_z, toe_z, mode)
         declared = record.stream.update(x)
         if declared and not math.isfinite(record.t_declare):
             record.t_declare = ctx.time

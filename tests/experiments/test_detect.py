@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -23,11 +24,8 @@ from omegaconf import OmegaConf
 from falldet.data.generate import generate_dataset
 from falldet.data.store import read_dataset
 from falldet.experiments.runs.detect import run_detect
-from falldet.experiments.runs.online import detector_block, first_sample_time
+from falldet.experiments.runs.online import chain_block
 from falldet.experiments.runs.saved_run import load_saved_run
-from falldet.learn.detectors.multiclass import MulticlassOnlineDetector
-from falldet.learn.estimation import StreamingEstimator
-from falldet.learn.features import SampleFeatures
 from falldet.logs.resample import model_samples
 from falldet.logs.tables import check_logs, outcomes_of, read_logs, samples_to_logs
 from falldet.schema import (
@@ -38,7 +36,6 @@ from falldet.schema import (
     Q_NAMES,
     V_NAMES,
 )
-from falldet.sim.blocks.detector import FallDetector
 
 #: The realistic training run: small, but both fault types, both outcomes and every detector.
 REALISTIC = ("+experiment=both", "sensors=realistic", "dataset.n_per_fault=20", "dataset.chunk_size=20",
@@ -83,6 +80,8 @@ def test_run_directory_layout_and_loaded_model(realistic) -> None:
     saved = load_saved_run(realistic["dir"], "ward", 2)
     assert saved.sensing == "realistic" and saved.period == 0.03 and saved.n_window == 10
     assert saved.robot_names == ("biped4",) and saved.eval.t_transient == 2.0 and saved.fold_result["fold"] == 2
+    assert saved.card is not None and saved.card.to_dict()["estimator"] == {"contact_on": 15.0, "contact_off": 8.0}
+    assert saved.chain.inputs.estimates and saved.chain.new_estimator() is not None
 
 
 @pytest.mark.parametrize("detector", ["svm", "ward", "threshold"])
@@ -111,8 +110,8 @@ def test_detect_on_the_runs_own_test_samples_gives_its_predictions(realistic, co
 def stream_through_block(saved, resampled: pd.DataFrame, t_start: float, robot) -> tuple[np.ndarray, float]:
     """The FallDetector block of the online path fed one trajectory's resampled rows at their instants."""
     measured = saved.sensing == "realistic"
-    block = detector_block(saved.model, saved.feature_names, saved.n_window, robot=robot, period=saved.period,
-                           t_start=t_start, n_monitor=saved.eval.n_monitor, measured=measured)
+    block = chain_block(saved.chain, t_start=t_start)  # the very chain detect ran, streamed
+    assert block.measured == measured and block.period == saved.period
     ctx = block.create_context()
     (event,) = block.periodic_events
     for row in resampled.itertuples(index=False):
@@ -138,7 +137,7 @@ def check_online_equals_offline(saved, logs_dir: Path, declarations: pd.DataFram
     outcomes = logs.outcomes.set_index("trajectory_id")
     n_declared = 0
     for tid, rows in resampled.groupby("trajectory_id"):
-        t_start = first_sample_time(saved.eval, outcomes.at[tid, "fault_type"], outcomes.at[tid, "onset"])
+        t_start = saved.chain.start_time(outcomes.at[tid, "fault_type"], outcomes.at[tid, "onset"])
         decision, t_declare = stream_through_block(saved, rows, t_start, robot)
         offline = declarations[declarations["trajectory_id"] == tid]
         np.testing.assert_allclose(decision, offline["decision"], rtol=1e-9, atol=1e-9)
@@ -290,6 +289,12 @@ def test_bad_inputs_are_one_line_exit_2_and_nothing_written(realistic, small_run
                                                            model, "detect.detector=multiclass-svm")
     assert "the run's folds are [1, 2]" in bad(monkeypatch, capsys, tmp_path, "e", f"detect.logs={logs}", model,
                                                "detect.fold=3")
+    carded = tmp_path / "carded"
+    shutil.copytree(realistic["dir"], carded)
+    card = carded / "models" / "svm_fold1.card.json"
+    card.write_text(card.read_text()[:100])
+    message = bad(monkeypatch, capsys, tmp_path, "truncated_card", f"detect.logs={logs}", f"detect.model={carded}")
+    assert f"the model card {card} cannot be read" in message
     message = bad(monkeypatch, capsys, tmp_path, "f", f"detect.logs={logs}", model, "detect.robot=talos")
     assert "trained a model for robot biped4, but the logs are of robot talos (detect.robot)" in message
     robot_logs = tmp_path / "talos"
@@ -338,18 +343,16 @@ def test_a_multiclass_composite_on_its_own_test_samples_gives_its_predictions(re
     assert results["trained_by"] == "multiclass" and results["metrics"]["n_tp"] > 0
     assert set(results["features"]) >= set(strict_json(base / "multiclass" / "results.json")["multiclass"]["features"]
                                            ["2"]["identifier"])
-    # online: the FallDetector block streaming the composite (MulticlassOnlineDetector) declares at the same times
+    # online: the FallDetector block streaming the composite's chain (a MulticlassOnlineDetector) declares alike
     saved = load_saved_run(base / "multiclass", "multiclass-svm", 2)
+    assert saved.card is None  # +experiment=multiclass writes no card for a composite: read from its results
     robot = saved.load_robot()
     read = read_logs(logs)
     resampled, _ = model_samples(read.samples, check_logs(read, "realistic", saved.period), sensing="realistic",
                                  period=saved.period, cutoff=saved.velocity_cutoff, robot=robot)
     declarations = pd.read_parquet(tmp_path / "out" / "declarations.parquet")
     for row in run.itertuples():
-        block = FallDetector(SampleFeatures(saved.feature_names, robot),
-                             lambda: MulticlassOnlineDetector(saved.model, saved.feature_names, saved.n_window),
-                             robot.model.nq, period=saved.period, make_estimator=lambda: StreamingEstimator(robot),
-                             t_start=first_sample_time(saved.eval, row.fault_type, row.onset))
+        block = chain_block(saved.chain, t_start=saved.chain.start_time(row.fault_type, row.onset))
         ctx = block.create_context()
         for sample in resampled[resampled["trajectory_id"] == row.Index].itertuples(index=False):
             ctx.time = sample.t

@@ -25,12 +25,13 @@ from helpers.cli import SMALL, run_app, strict_json
 from omegaconf import OmegaConf
 from sklearn.preprocessing import FunctionTransformer
 
+import falldet
 from falldet.data.generate import dataset_lock
 from falldet.data.store import read_dataset
 from falldet.errors import ConfigError
 from falldet.experiments.app.artifacts import TRUSTED_MODEL_TYPES, load_model, to_jsonable
 from falldet.experiments.app.config import RunConfig
-from falldet.experiments.app.jobs import JOBS
+from falldet.experiments.app.jobs import job_runner
 from falldet.experiments.runs.pipeline import check_config, run_experiment
 from falldet.learn.config import EvalConfig
 from falldet.learn.evaluation import prepare_windows
@@ -50,9 +51,9 @@ def test_small_configuration_writes_everything(small_run, workdir) -> None:
         assert (d / name).is_file(), name
     for png in d.glob("*.png"):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
-    assert sorted(p.name for p in (d / "models").iterdir()) == [
-        "svm_fold1.skops", "svm_fold2.skops", "threshold_fold1.skops", "threshold_fold2.skops",
-        "ward_fold1.skops", "ward_fold2.skops"]
+    models = [f"{name}_fold{fold}" for name in ("svm", "threshold", "ward") for fold in (1, 2)]
+    assert sorted(p.name for p in (d / "models").iterdir()) == sorted(
+        [f"{m}.skops" for m in models] + [f"{m}.card.json" for m in models])
     # The printed summary: a header, one line per detector, the oracle, the run dir.
     lines = small_run["stdout"].strip().splitlines()
     assert lines[-6].split()[:3] == ["detector", "FPR", "FNR"]
@@ -178,6 +179,28 @@ def test_models_reload_with_skops_and_reproduce_decisions(small_run) -> None:
         np.testing.assert_allclose(first.reindex(p.index).to_numpy(float), p["t_declare"].to_numpy(float))
 
 
+def test_each_saved_model_has_its_model_card(small_run) -> None:
+    """Beside every model, its card: what results.json says of the detector and fold, the run's settings and
+    robot, the data set it was trained on and the falldet version."""
+    d, r = small_run["dir"], small_run["results"]
+    run = OmegaConf.load(d / ".hydra" / "config.yaml")
+    for path in sorted((d / "models").glob("*.skops")):
+        detector, fold = path.stem.split("_fold")
+        card = json.loads(path.with_name(f"{path.stem}.card.json").read_text())
+        entry = r["detectors"][detector]
+        (fold_entry,) = [f for f in entry["folds"] if f["fold"] == int(fold)]
+        assert (card["model_card"], card["detector"], card["fold"], card["job"]) == (1, detector, int(fold), "abrupt")
+        assert card["features"] == entry["config"]["features"] and "signals" not in card
+        for key in ("n_window", "n_monitor", "t_transient", "incipient_from_onset"):
+            assert card[key] == entry["config"][key], key
+        assert card["training_lead_time"] == fold_entry["training_lead_time"]
+        assert card["period"] == run.sim.record_period and card["sensing"] == "ideal" == run.sensors.kind
+        assert card["robot"] == {"name": "biped4", "urdf": ""} and card["scale"] is None and card["estimator"] is None
+        assert card["sensors"] == {"velocity_cutoff": run.sensors.velocity_cutoff, "period": run.sensors.period}
+        assert card["dataset"] == {"directory": r["dataset"], "key": Path(r["dataset"]).name}
+        assert card["falldet_version"] == falldet.__version__
+
+
 def test_load_model_refuses_untrusted_types(tmp_path) -> None:
     path = tmp_path / "evil.skops"
     sio.dump(FunctionTransformer(func=os.system), path)
@@ -227,7 +250,7 @@ def test_bad_detector_name_is_a_clear_error(compose_config, tmp_path) -> None:
     cfg = compose_config("+experiment=abrupt", "detectors=[svm,knn]", f"dataset.root={tmp_path / 'datasets'}")
     message = "detectors must be a non-empty list of ['svm', 'ward', 'threshold', 'cnn']"
     with pytest.raises(ConfigError, match=re.escape(message)):
-        JOBS[cfg.job](OmegaConf.to_object(cfg), OmegaConf.to_yaml(cfg), tmp_path / "run")
+        job_runner(cfg.job)(OmegaConf.to_object(cfg), tmp_path / "run", OmegaConf.to_yaml(cfg))
     assert not (tmp_path / "datasets").exists()  # refused before any simulation
 
 
@@ -310,7 +333,7 @@ def test_tradeoff_evaluates_each_fpr_bound_on_the_same_folds(small_run, shared_d
     cfg = compose_config("+experiment=tradeoff", *SMALL, "eval.search=grid", f"dataset.root={shared_datasets}",
                          "detectors=[threshold,ward]", "tradeoff.max_fpr=[0.0,0.5]")
     run_dir = tmp_path / "tradeoff"
-    JOBS[cfg.job](OmegaConf.to_object(cfg), OmegaConf.to_yaml(cfg), run_dir)
+    job_runner(cfg.job)(OmegaConf.to_object(cfg), run_dir, OmegaConf.to_yaml(cfg))
     table = pd.read_csv(run_dir / "tradeoff.csv")
     assert sorted(zip(table["detector"], table["max_fpr"], strict=True)) == [
         ("threshold", 0.0), ("threshold", 0.5), ("ward", 0.0), ("ward", 0.5)]
@@ -324,4 +347,4 @@ def test_tradeoff_evaluates_each_fpr_bound_on_the_same_folds(small_run, shared_d
     bad = compose_config("+experiment=tradeoff", *SMALL, f"dataset.root={shared_datasets}",
                          "tradeoff.max_fpr=[1.5]")
     with pytest.raises(ConfigError, match=re.escape("tradeoff.max_fpr must be a non-empty list of rates in [0, 1]")):
-        JOBS[bad.job](OmegaConf.to_object(bad), OmegaConf.to_yaml(bad), tmp_path / "bad")
+        job_runner(bad.job)(OmegaConf.to_object(bad), tmp_path / "bad", OmegaConf.to_yaml(bad))

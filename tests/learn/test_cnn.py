@@ -15,8 +15,9 @@ from falldet.errors import ConfigError
 from falldet.experiments.app.artifacts import load_model, save_model
 from falldet.experiments.app.registry import validate_detector
 from falldet.experiments.runs.animate import run_animate
-from falldet.experiments.runs.online import first_sample_time, signal_detector_block
+from falldet.experiments.runs.online import chain_block
 from falldet.experiments.runs.pipeline import run_experiment
+from falldet.learn.chain import ChainInputs, FittedChain, first_sample_time
 from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import CNNDetector, CNNRegressor, OnlineDetector
 from falldet.learn.detectors.convnet import init_params, layer_kernels, loss_and_gradient
@@ -213,8 +214,9 @@ def test_block_runs_the_cnn_as_offline(make_cfg, robot, sensing):
         windows.X, window_labels(windows, table, 0.6))
     for i, (magnitude, _) in enumerate(PUSHES):
         cfg = pushed(make_cfg, magnitude, sensing)
-        block = signal_detector_block(model, windows.feature_names, N_WINDOW, period=cfg.sim.record_period,
-                                      t_start=first_sample_time(ECFG, "abrupt", 2.5), measured=sensing == "realistic")
+        chain = FittedChain(ChainInputs(windows.feature_names, robot, sensing=sensing, raw=True), model,
+                            n_window=N_WINDOW, period=cfg.sim.record_period)
+        block = chain_block(chain, t_start=first_sample_time(ECFG, "abrupt", 2.5))
         traj = simulate(cfg, robot, detector=block)
         record = traj.simulator.contexts["detector"].discrete
         online = record.table()
@@ -233,11 +235,11 @@ def test_block_runs_the_cnn_as_offline(make_cfg, robot, sensing):
             assert not online["declared"][:n].any()
 
 
-def test_signal_block_refuses_a_model_of_other_width(make_cfg):
+def test_signal_chain_refuses_a_model_of_other_width(robot):
     X, y = toy_windows(200, 6)
     model = CNNDetector(N_WINDOW, n_epochs=1, random_state=0).fit(X, y)  # 3 channels
     with pytest.raises(ConfigError, match="fitted on 30 columns"):
-        signal_detector_block(model, LOG_TRUE_STATE_COLUMNS, N_WINDOW, period=0.03, t_start=2.0)
+        FittedChain(ChainInputs(LOG_TRUE_STATE_COLUMNS, robot, raw=True), model, n_window=N_WINDOW)
 
 
 # --------------------------------------------------------------------------- the both run

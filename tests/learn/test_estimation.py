@@ -151,13 +151,13 @@ def test_realistic_experiment_runs_end_to_end_on_estimated_features(run_config, 
                      "dataset.t_final=6.0",
                      "eval.tlt_step=0.5", "detectors=[threshold,ward]", "sensors=realistic")
     seen: list[pd.DataFrame] = []
-    compute = pipeline.compute_features
+    compute = compute_features
 
     def spy(samples, robot=None, **kwargs):
         seen.append(samples)
         return compute(samples, robot, **kwargs)
 
-    monkeypatch.setattr(pipeline, "compute_features", spy)
+    monkeypatch.setattr("falldet.learn.chain.compute_features", spy)  # the run's chain computes them
     results = run_experiment(cfg, tmp_path / "run", "")
     assert set(results["detectors"]) == {"threshold", "ward"}
     assert results["n_trajectories"] == 10

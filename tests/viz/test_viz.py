@@ -12,6 +12,7 @@ port) are checked in-process.
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
 import socket
@@ -162,13 +163,11 @@ def test_model_trained_on_other_features_is_a_clear_error(run_config, small_run,
     cfg = animate_config(run_config, f"animate.model={small_run['dir']}", "features.names=[p_com_x,v_com_x]")
     with pytest.raises(ConfigError, match=r"trained on features \['L_cop_minus_L_com'.*not features.names=\['p_com_x'"):
         run_animate(cfg, tmp_path / "run", "")
-    # A run directory whose recorded features disagree with its model's width.
+    # A run directory whose model card records a window that disagrees with its model's width.
     fake = tmp_path / "fake_run"
-    shutil.copytree(small_run["dir"] / "models", fake / "models")
-    (fake / ".hydra").mkdir()
-    recorded = OmegaConf.load(small_run["dir"] / ".hydra" / "config.yaml")
-    recorded.features.n_window = 5
-    OmegaConf.save(recorded, fake / ".hydra" / "config.yaml")
+    shutil.copytree(small_run["dir"], fake)
+    card = fake / "models" / "svm_fold1.card.json"
+    card.write_text(json.dumps(json.loads(card.read_text()) | {"n_window": 5}))
     cfg = animate_config(run_config, f"animate.model={fake}", "features.n_window=5")
     with pytest.raises(ConfigError, match=r"fitted on 70 columns, not n_window \* features = 5 \* 7"):
         run_animate(cfg, tmp_path / "run", "")

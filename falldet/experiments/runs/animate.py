@@ -3,9 +3,11 @@
 What is shown: ``animate.trajectory_id=N`` re-simulates trajectory N of the data set
 (``dataset.*``, generated when missing) with its recorded fault and pre-push, or else
 the push of ``fault.*``. ``animate.model=RUN_DIR`` names an experiment run
-(``abrupt``, ``incipient``, ``both``); its ``models/<animate.detector>_fold<animate.fold>.skops``
-runs in the loop through the :class:`~falldet.sim.blocks.detector.FallDetector` block, with the
-run's own features, window and selection settings (read from ``RUN_DIR/.hydra/config.yaml``);
+(``abrupt``, ``incipient``, ``both``); its ``models/<animate.detector>_fold<animate.fold>.skops``,
+loaded as a fitted chain by :func:`~falldet.experiments.runs.saved_run.load_saved_run` (its model
+card, or the run's results.json and config.yaml), runs in the loop through the
+:class:`~falldet.sim.blocks.detector.FallDetector` block with the run's own features, window and
+selection settings;
 when the run saved a time-to-fall regressor of that fold (``eval.ttf=true``:
 ``models/ttf_fold<k>.skops``) the block predicts the time to fall too and the view shows it
 as a countdown beside the decision bar.
@@ -21,23 +23,21 @@ import math
 import select
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
-from omegaconf import OmegaConf
 
 from falldet.data.faults import FaultDraw
 from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.app.config import RunConfig
-from falldet.experiments.app.registry import SIGNAL_DETECTORS
-from falldet.experiments.runs.online import detector_block, first_sample_time, signal_detector_block
-from falldet.learn.config import EvalConfig
+from falldet.experiments.runs.online import chain_block
+from falldet.experiments.runs.saved_run import SavedRun, load_saved_run
+from falldet.learn.chain import FittedChain
 from falldet.learn.scaling import RobotScale
-from falldet.learn.signals import signal_columns
 from falldet.robots.model import Robot
 from falldet.schema import Q_NAMES, FaultType
+from falldet.sim.blocks.detector import DetectorRecord
 from falldet.sim.config import ScenarioConfig
 from falldet.sim.scenario import simulate
 from falldet.sim.trajectory import Trajectory
@@ -45,61 +45,36 @@ from falldet.viz.meshcat_view import FallAnimation, Recording
 from falldet.viz.server import MeshcatServer
 
 
-@dataclass(frozen=True)
-class SavedDetector:
-    """A fitted detector of an experiment run and the settings it was trained with."""
-
-    model: Any
-    path: Path
-    feature_names: tuple[str, ...]
-    n_window: int
-    eval: EvalConfig
-    ttf: Any = None  # the fold's time-to-fall regressor, when the run saved one
-    raw: bool = False  # a raw-signal detector (the CNN): feature_names are its signals
-
-
-def load_saved_detector(cfg: RunConfig) -> SavedDetector:
-    """The model ``animate.model`` / ``animate.detector`` / ``animate.fold`` names, checked against the config."""
-    from falldet.experiments.app.artifacts import load_model
-
+def load_animated_run(cfg: RunConfig) -> SavedRun:
+    """The saved run ``animate.model`` / ``animate.detector`` / ``animate.fold`` names (with its time-to-fall
+    regressor, if any), checked against the config's features and, for a raw-signal detector, sensing."""
     a = cfg.animate
-    run_dir = Path(a.model)
-    run_config = run_dir / ".hydra" / "config.yaml"
-    if not run_dir.is_dir():
-        raise ConfigError(f"animate.model={a.model}: no such directory")
-    if not run_config.is_file():
-        raise ConfigError(f"animate.model={a.model}: not an experiment run directory (no .hydra/config.yaml)")
-    path = run_dir / "models" / f"{a.detector}_fold{a.fold}.skops"
-    if not path.is_file():
-        saved = sorted(p.stem for p in (run_dir / "models").glob("*.skops"))
-        raise ConfigError(f"animate.model={a.model}: no model {path.name} (animate.detector={a.detector}, "
-                          f"animate.fold={a.fold}); saved: {saved or 'none'}")
-    run = OmegaConf.load(run_config)
-    raw = str(a.detector) in SIGNAL_DETECTORS
-    names, n_window = tuple(run.features.names), int(run.features.n_window)
-    scaled = bool(run.features.get("dimensionless", False))
-    if scaled != cfg.features.dimensionless:
+    saved = load_saved_run(a.model, str(a.detector), int(a.fold), key="animate.model", ttf=True)
+    inputs = saved.chain.inputs
+    scaled = inputs.scale is not None
+    if not inputs.raw and scaled != cfg.features.dimensionless:
         raise ConfigError(f"animate.model={a.model}: the model was trained with features.dimensionless={scaled}, "
                           f"not {cfg.features.dimensionless}; set the same features.* as that run")
-    if raw:
-        if run.sensors.kind != cfg.sensors.kind:
-            raise ConfigError(f"animate.model={a.model}: {a.detector} was trained on sensors={run.sensors.kind} "
-                              f"signals, not sensors={cfg.sensors.kind}; set sensors={run.sensors.kind}")
-        names = signal_columns(run.sensors.kind)
-    elif names != tuple(cfg.features.names) or n_window != cfg.features.n_window:
+    if inputs.raw:
+        if inputs.sensing != cfg.sensors.kind:
+            raise ConfigError(f"animate.model={a.model}: {a.detector} was trained on sensors={inputs.sensing} "
+                              f"signals, not sensors={cfg.sensors.kind}; set sensors={inputs.sensing}")
+    elif inputs.names != tuple(cfg.features.names) or saved.n_window != cfg.features.n_window:
         raise ConfigError(
-            f"animate.model={a.model}: the model was trained on features {list(names)} with n_window={n_window}, "
-            f"not features.names={list(cfg.features.names)} with features.n_window={cfg.features.n_window}; "
-            "set the same features.* as that run")
-    ecfg = EvalConfig(**{key: run.eval[key] for key in ("n_monitor", "t_transient", "incipient_from_onset")})
-    model = load_model(path)
-    width = getattr(model, "n_features_in_", None)
-    if width != n_window * len(names):
-        raise ConfigError(f"animate.model={a.model}: {path.name} was fitted on {width} columns, not "
-                          f"n_window * features = {n_window} * {len(names)}: trained on other features")
-    ttf_path = run_dir / "models" / f"ttf_fold{a.fold}.skops"
-    ttf = load_model(ttf_path) if ttf_path.is_file() else None
-    return SavedDetector(model, path, names, n_window, ecfg, ttf, raw)
+            f"animate.model={a.model}: the model was trained on features {list(inputs.names)} with "
+            f"n_window={saved.n_window}, not features.names={list(cfg.features.names)} with "
+            f"features.n_window={cfg.features.n_window}; set the same features.* as that run")
+    return saved
+
+
+def animated_chain(cfg: RunConfig, saved: SavedRun, robot: Robot) -> FittedChain:
+    """The saved chain as the animation runs it: on the scenario's nominal ``robot`` and sensing (a feature chain
+    of measured signals runs on the true state under ``sensors=ideal``), scaled by that robot if dimensionless."""
+    inputs = saved.chain.inputs
+    if inputs.raw:
+        return saved.chain
+    scale = RobotScale.standing(robot, cfg.controller.q_ref) if inputs.scale is not None else None
+    return replace(saved.chain, inputs=replace(inputs, robot=robot, sensing=cfg.sensors.kind, scale=scale))
 
 
 def scenario_to_show(cfg: RunConfig, config_yaml: str) -> tuple[ScenarioConfig, str]:
@@ -141,7 +116,7 @@ def robot_to_show(cfg: RunConfig, scenario: ScenarioConfig, robot: Robot
     return apply_variation(scenario, robot, variation)
 
 
-def recording(traj: Trajectory, title: str, detector_record=None) -> Recording:
+def recording(traj: Trajectory, title: str, detector_record: DetectorRecord | None = None) -> Recording:
     """What the animation shows of a simulated trajectory (and the online detector's record, if any)."""
     samples = traj.samples
     t = samples["t"].to_numpy(dtype=float)
@@ -200,23 +175,18 @@ def run_animate(cfg: RunConfig, run_dir: Path, config_yaml: str) -> Recording:
     run_dir.mkdir(parents=True, exist_ok=True)
     if cfg.animate.fold < 1:
         raise ConfigError(f"animate.fold must be >= 1 (folds are numbered from 1), got {cfg.animate.fold}")
-    saved = load_saved_detector(cfg) if cfg.animate.model else None
+    saved = load_animated_run(cfg) if cfg.animate.model else None
     scenario, title = scenario_to_show(cfg, config_yaml)
     robot = scenario.robot.load()
     block = None
     if saved is not None:
-        scale = RobotScale.standing(robot, cfg.controller.q_ref) if cfg.features.dimensionless else None
-        common = {"period": scenario.sim.record_period, "n_monitor": saved.eval.n_monitor,
-                  "t_start": first_sample_time(saved.eval, scenario.fault.type, scenario.fault.onset),
-                  "measured": scenario.sensors.kind == "realistic"}
-        # the time-to-fall regressor reads feature windows: a raw-signal detector's block has no countdown
-        block = (signal_detector_block(saved.model, saved.feature_names, saved.n_window, **common) if saved.raw
-                 else detector_block(saved.model, saved.feature_names, saved.n_window, robot=robot, ttf=saved.ttf,
-                                     scale=scale, **common))
+        # the time-to-fall regressor reads feature windows: a raw-signal chain has none, so no countdown
+        block = chain_block(animated_chain(cfg, saved, robot), period=scenario.sim.record_period,
+                            t_start=saved.chain.start_time(scenario.fault.type, scenario.fault.onset))
     plant_scenario, plant_robot, q0 = robot_to_show(cfg, scenario, robot)  # the detector keeps the nominal robot
     traj = simulate(plant_scenario, plant_robot, detector=block, q0=q0, controller_robot=robot)
     rec = recording(traj, title, traj.simulator.contexts["detector"].discrete if block is not None else None)
-    detector = f"{cfg.animate.detector} fold {cfg.animate.fold}, {saved.path}" if saved is not None else ""
+    detector = f"{cfg.animate.detector} fold {cfg.animate.fold}, {saved.model_path}" if saved is not None else ""
     for line in summary(rec, detector):
         print(line)
     if cfg.viz.html or cfg.viz.live:
@@ -235,8 +205,8 @@ def run_animate(cfg: RunConfig, run_dir: Path, config_yaml: str) -> Recording:
 
 
 __all__ = [
-    "SavedDetector",
-    "load_saved_detector",
+    "animated_chain",
+    "load_animated_run",
     "recording",
     "robot_to_show",
     "run_animate",

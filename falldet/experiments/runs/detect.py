@@ -2,16 +2,17 @@
 
 ``detect.logs=PATH`` (a log table or a folder of them, :mod:`falldet.logs.tables`; or ROS 2 bags read through the
 topic map ``ros=NAME``, :mod:`falldet.logs.ros.bags`),
-``detect.model=RUN_DIR`` (a finished training run, :mod:`falldet.experiments.runs.saved_run`),
-``detect.detector``, ``detect.fold``. The chain is the training run's own: every check of
-the logs first (nothing is written for a bad log), then each trajectory held at the
-model's sample instants (:mod:`falldet.logs.resample`), the state estimate for a model
-trained with ``sensors=realistic``, the features, the selection's first sample (the
-transient cut; an incipient fault's onset when the outcomes say so and ``detect.from_onset``),
-sliding windows, the model's decision values and the latched declaration
-(:mod:`falldet.learn.metrics.outcomes`). Windows end at a sample and hold only earlier ones, so
-scoring them at once gives the decisions a detector streaming the samples gives (the
-online :class:`~falldet.sim.blocks.detector.FallDetector` block, tested equal).
+``detect.model=RUN_DIR`` (a finished training run, loaded by :mod:`falldet.experiments.runs.saved_run`),
+``detect.detector``, ``detect.fold``. The chain is the training run's own
+(:class:`~falldet.learn.chain.FittedChain`): every check of the logs first (nothing is written
+for a bad log), then each trajectory held at the model's sample instants
+(:mod:`falldet.logs.resample`), and the chain's steps: the state estimate for a model trained
+with ``sensors=realistic``, the features (dimensionless if so trained), the selection's first
+sample (the transient cut; an incipient fault's onset when the outcomes say so and
+``detect.from_onset``), sliding windows, the model's decision values and the latched
+declaration. Windows end at a sample and hold only earlier ones, so scoring them at once gives
+the decisions a detector streaming the samples gives (the online
+:class:`~falldet.sim.blocks.detector.FallDetector` block, tested equal).
 
 The run directory gets ``declarations.parquet`` (:data:`~falldet.schema.DECLARATION_COLUMNS`)
 and ``results.json``; with outcomes also ``predictions.parquet`` (the run's
@@ -35,23 +36,13 @@ from falldet.data.store import write_table_atomic, write_text_atomic
 from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.app.artifacts import Timings, to_jsonable
 from falldet.experiments.app.config import RunConfig
-from falldet.experiments.runs.online import first_sample_time
 from falldet.experiments.runs.saved_run import SavedRun, load_saved_run
-from falldet.learn.detectors.multiclass import MulticlassDetector
-from falldet.learn.features import compute_features
 from falldet.learn.metrics.bounds import oracle_lead_times
-from falldet.learn.metrics.outcomes import (
-    classify_outcomes,
-    declaration_times,
-    faulty_from_decision,
-    faulty_run_lengths,
-    outcome_metrics,
-)
-from falldet.learn.windows import Windows, make_windows
-from falldet.logs.resample import model_samples
+from falldet.learn.metrics.outcomes import classify_outcomes, outcome_metrics
+from falldet.logs.resample import add_contact_modes, add_joint_rates, resample
 from falldet.logs.ros.discover import bag_paths
 from falldet.logs.tables import LogSet, check_logs, read_logs
-from falldet.schema import DECLARATION_COLUMNS, LOG_OPTIONAL_MEASURED_COLUMNS, PREDICTION_COLUMNS
+from falldet.schema import LOG_OPTIONAL_MEASURED_COLUMNS, PREDICTION_COLUMNS
 
 log = logging.getLogger(__name__)
 
@@ -69,58 +60,15 @@ def check_robot(saved: SavedRun, logs: LogSet, robot: str) -> str:
 
 
 def start_times(ids: np.ndarray, saved: SavedRun, outcomes: pd.DataFrame | None, from_onset: bool) -> pd.Series:
-    """Per trajectory, the first sample the detector sees: the run's selection (``first_sample_time``) where the
-    outcomes give the fault type and onset and ``from_onset``; else the transient cut."""
-    t0 = pd.Series(saved.eval.t_transient, index=pd.Index(ids, name="trajectory_id"), dtype=float)
+    """Per trajectory, the first sample the detector sees: the chain's selection start where the outcomes give
+    the fault type and onset and ``from_onset``; else the transient cut."""
+    chain = saved.chain
+    t0 = pd.Series(chain.t_transient, index=pd.Index(ids, name="trajectory_id"), dtype=float)
     if outcomes is None or not from_onset:
         return t0
     info = outcomes.set_index("trajectory_id").reindex(ids)
-    return pd.Series([first_sample_time(saved.eval, str(r.fault_type), float(r.onset)) for r in info.itertuples()],
+    return pd.Series([chain.start_time(str(r.fault_type), float(r.onset)) for r in info.itertuples()],
                      index=t0.index, dtype=float)
-
-
-def fed_samples(features: pd.DataFrame, t_start: pd.Series, n_window: int, period: float) -> pd.DataFrame:
-    """The samples fed to the detector (from each trajectory's start), sorted; DatasetError for one shorter than
-    a window."""
-    kept = features[features["t"].to_numpy() >= t_start.reindex(features["trajectory_id"]).to_numpy()]
-    kept = kept.sort_values(["trajectory_id", "t"], kind="stable")
-    counts = kept.groupby("trajectory_id").size().reindex(t_start.index, fill_value=0)
-    short = counts[counts < n_window]
-    if not short.empty:
-        tid = short.index[0]
-        raise DatasetError(f"trajectory {tid} has {short.iloc[0]} samples at the model's period {period:g} s from "
-                           f"t = {t_start[tid]:g} s, fewer than one window (n_window={n_window}, "
-                           f"{n_window * period:.3g} s){f'; {len(short)} such trajectories' if len(short) > 1 else ''}")
-    return kept
-
-
-def decisions(saved: SavedRun, windows: Windows) -> np.ndarray:
-    """The model's decision value of each window (> 0 safe)."""
-    if isinstance(saved.model, MulticlassDetector):
-        return saved.model.decision_function(windows)
-    return saved.model.decision_function(windows.X)
-
-
-def declaration_table(kept: pd.DataFrame, windows: Windows, decision: np.ndarray, n_monitor: int) -> pd.DataFrame:
-    """Per fed sample: ``trajectory_id, t``, the decision of the window ending there (NaN before the first full
-    window), the latched declaration, and the trajectory's ``t_declare`` (NaN: never)."""
-    tid = kept["trajectory_id"].to_numpy()
-    starts = np.flatnonzero(np.r_[True, tid[1:] != tid[:-1]])
-    ends = np.r_[starts[1:], len(tid)]
-    ends_of_windows = np.concatenate([np.arange(a + windows.n_window - 1, b) for a, b in zip(starts, ends,
-                                                                                            strict=True)])
-    value = np.full(len(kept), np.nan)
-    value[ends_of_windows] = decision
-    faulty = faulty_from_decision(decision)
-    hit = pd.Series(faulty_run_lengths(faulty, windows.trajectory_id) >= n_monitor)
-    latched = hit.groupby(windows.trajectory_id).cummax().to_numpy(dtype=bool)
-    declared = np.zeros(len(kept), dtype=bool)
-    declared[ends_of_windows] = latched
-    t_declare = declaration_times(windows, faulty, n_monitor)
-    table = pd.DataFrame({"trajectory_id": tid, "t": kept["t"].to_numpy(dtype=float), "decision": value,
-                          "declared": declared})
-    table["t_declare"] = t_declare.reindex(tid).to_numpy(dtype=float)
-    return table[list(DECLARATION_COLUMNS)]
 
 
 def per_trajectory(declarations: pd.DataFrame) -> pd.DataFrame:
@@ -169,6 +117,7 @@ def summary_lines(saved: SavedRun, n_logs: int, declared: pd.DataFrame, scores: 
 
 
 def check_detect_config(cfg: RunConfig) -> None:
+    """Clear errors for a detect job without logs or a model, or with a fold below 1 (before reading anything)."""
     d = cfg.detect
     if not d.logs:
         raise ConfigError("choose the logs: detect.logs=PATH (a Parquet or CSV log, a ROS 2 bag, or a folder of them)")
@@ -189,7 +138,16 @@ def read_detect_logs(cfg: RunConfig, saved: SavedRun) -> LogSet:
 
     heel, toe = saved.load_robot().foot_points()
     return read_bags(bags, cfg.ros, foot_points=(float(heel[0]), float(toe[0])), period=saved.period,
-                     n_window=saved.n_window, t_start=saved.eval.t_transient, outcomes=d.outcomes or None)
+                     n_window=saved.n_window, t_start=saved.chain.t_transient, outcomes=d.outcomes or None)
+
+
+def held_samples(saved: SavedRun, logs: LogSet, columns: tuple[str, ...]) -> pd.DataFrame:
+    """The logs held at the model's instants (:mod:`falldet.logs.resample`), completed as the run's samples were:
+    joint rates filtered from the encoders (realistic), or contact modes from the forces (ideal)."""
+    held = resample(logs.samples, saved.period, columns)
+    if saved.sensing == "realistic":
+        return add_joint_rates(held, saved.period, saved.velocity_cutoff)
+    return add_contact_modes(held)
 
 
 def detect_logs(saved: SavedRun, logs: LogSet, from_onset: bool, timings: Timings
@@ -201,17 +159,15 @@ def detect_logs(saved: SavedRun, logs: LogSet, from_onset: bool, timings: Timing
         raise DatasetError(f"the logs have no joint rates {list(LOG_OPTIONAL_MEASURED_COLUMNS)}, and this model's "
                            f"sensors differenced the encoders every sensors.period={saved.sensor_period:g} s, not at "
                            f"its {saved.period:g} s period: give the joint rates in the logs")
-    robot = saved.load_robot()
+    chain = saved.chain
     with timings.stage("resample"):
-        resampled, samples = model_samples(logs.samples, columns, sensing=saved.sensing, period=saved.period,
-                                           cutoff=saved.velocity_cutoff, robot=robot)
+        resampled = held_samples(saved, logs, tuple(columns))
     with timings.stage("features"):
-        features = compute_features(samples, robot)
+        inputs = chain.inputs.table(resampled)
     with timings.stage("detect"):
         starts = start_times(logs.trajectory_ids, saved, logs.outcomes, from_onset)
-        kept = fed_samples(features, starts, saved.n_window, saved.period)
-        windows = make_windows(kept, saved.feature_names, saved.n_window)
-        declarations = declaration_table(kept, windows, decisions(saved, windows), saved.eval.n_monitor)
+        kept = chain.fed_samples(inputs, starts)
+        declarations = chain.declarations(kept)
     return resampled, kept, declarations
 
 
@@ -230,7 +186,7 @@ def run_detect(cfg: RunConfig, run_dir: Path, config_yaml: str = "") -> dict[str
         "experiment": "detect", "logs": str(Path(d.logs).resolve()), "files": [p.name for p in logs.files],
         "model": str(saved.run_dir.resolve()), "trained_by": saved.job, "detector": saved.detector,
         "fold": saved.fold, "sensing": saved.sensing, "robot": robot_name, "period": saved.period,
-        "features": list(saved.feature_names), "n_window": saved.n_window, "n_monitor": saved.eval.n_monitor,
+        "features": list(saved.feature_names), "n_window": saved.n_window, "n_monitor": saved.chain.n_monitor,
         "from_onset": bool(d.from_onset and logs.outcomes is not None), "n_trajectories": int(len(declared)),
         "n_log_samples": int(len(logs.samples)), "n_samples": int(len(resampled)), "n_fed": int(len(kept)),
         "n_declared": int(np.isfinite(declared["t_declare"]).sum()),
@@ -261,10 +217,8 @@ def write_outputs(run_dir: Path, declarations: pd.DataFrame, predictions: pd.Dat
 __all__ = [
     "check_detect_config",
     "check_robot",
-    "declaration_table",
-    "decisions",
     "detect_logs",
-    "fed_samples",
+    "held_samples",
     "per_trajectory",
     "read_detect_logs",
     "run_detect",

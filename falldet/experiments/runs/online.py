@@ -74,16 +74,4 @@ def detector_block(model: Any, feature_names: Sequence[str], n_window: int, *, r
     return chain_block(chain, t_start=t_start)
 
 
-def signal_detector_block(model: Any, signal_names: Sequence[str], n_window: int, *, period: float, t_start: float,
-                          n_monitor: int = 1, measured: bool = False) -> FallDetector:
-    """:func:`chain_block` of a bare fitted raw-signal ``model`` (windows of ``n_window`` samples of
-    ``signal_names``; ``measured``: of the Sensors block's measurements)."""
-    from falldet.robots.model import Robot as _Robot  # the raw chain reads no robot; one is still named
-
-    inputs = ChainInputs(tuple(signal_names), _Robot.from_urdf(), sensing="realistic" if measured else "ideal",
-                         raw=True)
-    return chain_block(FittedChain(inputs, model, n_window=n_window, n_monitor=n_monitor, period=period),
-                       t_start=t_start)
-
-
-__all__ = ["SignalFallDetector", "chain_block", "detector_block", "first_sample_time", "signal_detector_block"]
+__all__ = ["SignalFallDetector", "chain_block", "detector_block", "first_sample_time"]

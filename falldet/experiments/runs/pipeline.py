@@ -3,9 +3,11 @@
 :func:`start_run` is what every experiment runner starts from (the config checked, the
 data set loaded or generated, its features, the folds and the oracle, timed);
 :func:`run_experiment` runs the whole chain of Sections II.D-III on it for
-``+experiment=abrupt|incipient|both|intermittent|all``; :func:`write_outputs` and
-:func:`finish_run` write what the binary and the multi-class experiments share. The run
-directory then holds:
+``+experiment=abrupt|incipient|both|intermittent|all``; :func:`write_outputs`
+(:mod:`falldet.experiments.runs.outputs`) and :func:`finish_run` write what the binary and the
+multi-class experiments share. The per-sample features (and raw signals) are those of the run's
+chain front (:func:`chain_inputs`, a :class:`~falldet.learn.chain.ChainInputs`), the same code
+that runs a saved model on logs and online. The run directory then holds:
 
 - ``results.json``: ``{"experiment", "dataset", "fault_types", "n_trajectories",
   "detectors": {name: {"folds": [...], "summary": {...}, "config": {...}}}}``, strict JSON
@@ -18,7 +20,9 @@ directory then holds:
 - ``feature_relevance.csv``: distance correlation of every candidate feature with the
   remaining lead time (falling trajectories, after the transient);
 - ``decisions_<detector>.png`` (the paper's Fig. 2) and ``lead_time_histogram.png``;
-- ``models/<detector>_fold<k>.skops`` (load with :func:`~falldet.experiments.app.artifacts.load_model`);
+- ``models/<detector>_fold<k>.skops`` and its model card ``<detector>_fold<k>.card.json``
+  (:mod:`falldet.experiments.runs.model_card`; load both as a fitted chain with
+  :func:`~falldet.experiments.runs.saved_run.load_saved_run`);
 
 A raw-signal detector (``detectors=[..., cnn]``, :data:`~falldet.experiments.app.registry.SIGNAL_DETECTORS`)
 gets windows of the samples' raw signals (:mod:`falldet.learn.signals`) on the same rows, folds and
@@ -38,7 +42,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -48,25 +52,24 @@ from tqdm import tqdm
 
 from falldet.data.horizon import horizon_warning, unsettled_at_horizon
 from falldet.errors import ConfigError, DatasetError
-from falldet.experiments.app.artifacts import Timings, save_model, write_json
+from falldet.experiments.app.artifacts import Timings, write_json
 from falldet.experiments.app.config import RunConfig
 from falldet.experiments.app.registry import (
-    BASELINE,
     DETECTORS,
     SIGNAL_DETECTORS,
     input_names,
     make_detector,
     validate_detector,
 )
-from falldet.experiments.reports.results import plot_decisions, plot_lead_time_histogram, write_results_md
-from falldet.learn.estimation import estimate_states
+from falldet.experiments.runs.outputs import summary_lines, write_outputs
+from falldet.learn.chain import ChainInputs
 from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
-from falldet.learn.features import FEATURES_ALL, compute_features, feature_relevance
-from falldet.learn.metrics.bounds import beats, oracle_lead_times, oracle_summary
-from falldet.learn.metrics.ttf import TTFRun, evaluate_ttf, make_cnn_head
+from falldet.learn.features import FEATURES_ALL, feature_relevance
+from falldet.learn.metrics.bounds import oracle_lead_times, oracle_summary
+from falldet.learn.metrics.ttf import evaluate_ttf, make_cnn_head
 from falldet.learn.model_selection.splits import FoldSplit, split_folds
-from falldet.learn.scaling import RobotScale, dimensionless
-from falldet.learn.signals import raw_signals
+from falldet.learn.scaling import RobotScale
+from falldet.learn.signals import signal_columns
 from falldet.learn.windows import Windows
 from falldet.schema import MEASURED_COLUMNS
 
@@ -117,21 +120,28 @@ def robot_scale(cfg: RunConfig) -> RobotScale:
     return RobotScale.standing(cfg.robot.load(), cfg.controller.q_ref)
 
 
-def sample_features(cfg: RunConfig, samples: pd.DataFrame, directory: Path) -> pd.DataFrame:
-    """The per-sample features; with ``sensors=realistic`` of the state estimate (measured columns only); with
-    ``features.dimensionless`` each over its robot's scale (:func:`robot_scale`).
+def chain_inputs(cfg: RunConfig, *, raw: bool = False) -> ChainInputs:
+    """The front of the run's fitted chains: ``features.names`` (or, ``raw``, the signals of ``sensors.kind``) of
+    the run's robot and sensing, over the robot's scales with ``features.dimensionless`` (features only)."""
+    names = signal_columns(cfg.sensors.kind) if raw else tuple(cfg.features.names)
+    scale = robot_scale(cfg) if cfg.features.dimensionless and not raw else None
+    return ChainInputs(names, cfg.robot.load(), sensing=cfg.sensors.kind, raw=raw, scale=scale)
+
+
+def sample_features(cfg: RunConfig, samples: pd.DataFrame, directory: Path,
+                    inputs: ChainInputs | None = None) -> pd.DataFrame:
+    """The per-sample features of the chain front ``inputs`` (default :func:`chain_inputs`): with
+    ``sensors=realistic`` of the state estimate (measured columns only); with ``features.dimensionless`` each
+    over its robot's scale (:func:`robot_scale`).
 
     Labels and outcomes still come from the true trajectories table.
     """
-    robot = cfg.robot.load()
     if cfg.sensors.kind == "realistic":
         missing = [c for c in MEASURED_COLUMNS if c not in samples.columns]
         if missing:
             raise DatasetError(f"sensors=realistic computes the features from measured signals, but the data set "
                                f"{directory} has no measured columns {missing} (it was made with ideal sensors)")
-        samples = estimate_states(samples, robot)
-    features_df = compute_features(samples, robot)
-    return dimensionless(features_df, robot_scale(cfg)) if cfg.features.dimensionless else features_df
+    return (inputs if inputs is not None else chain_inputs(cfg)).table(samples)
 
 
 @dataclass
@@ -149,6 +159,9 @@ class Run:
     oracle: dict[str, Any] = field(repr=False)  # oracle_summary over the folds
     #: per sample, the raw signals of cfg.sensors.kind (falldet.learn.signals), when a detector reads them
     signals: pd.DataFrame | None = field(default=None, repr=False)
+    #: the front of the feature detectors' chains (what ``features`` was computed with), and of the raw-signal ones'
+    inputs: ChainInputs | None = field(default=None, repr=False)
+    signal_inputs: ChainInputs | None = field(default=None, repr=False)
 
 
 def start_run(cfg: RunConfig, run_dir: Path, config_yaml: str) -> Run:
@@ -166,13 +179,16 @@ def start_run(cfg: RunConfig, run_dir: Path, config_yaml: str) -> Run:
     warning = horizon_warning(unsettled_at_horizon(trajectories, samples), cfg.dataset.t_final)
     if warning:
         log.warning("data set %s: %s", directory, warning)
+    inputs = chain_inputs(cfg)
+    signal_inputs = chain_inputs(cfg, raw=True) if SIGNAL_DETECTORS & set(cfg.detectors) else None
     with timings.stage("features"):
-        features_df = sample_features(cfg, samples, directory)
-        signals = raw_signals(samples, cfg.sensors.kind) if SIGNAL_DETECTORS & set(cfg.detectors) else None
+        features_df = sample_features(cfg, samples, directory, inputs)
+        signals = signal_inputs.table(samples) if signal_inputs is not None else None
     ecfg = cfg.eval
     folds = split_folds(trajectories, ecfg.n_folds, val_fraction=ecfg.val_fraction, seed=ecfg.seed)
     oracle = oracle_summary(oracle_lead_times(features_df, trajectories), folds)
-    return Run(cfg, run_dir, started, timings, directory, trajectories, features_df, folds, oracle, signals)
+    return Run(cfg, run_dir, started, timings, directory, trajectories, features_df, folds, oracle, signals, inputs,
+               signal_inputs)
 
 
 def finish_run(run: Run, evaluations: dict[str, Evaluation], n_windows: int, extra_lines: Sequence[str] = ()) -> None:
@@ -273,138 +289,19 @@ def run_experiment(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
     return results
 
 
-# ----------------------------------------------------------------------------- outputs
-def results_dict(run: Run, evaluations: dict[str, Evaluation]) -> dict[str, Any]:
-    """results.json's content: the experiment, its data, each detector's folds and summary, the bounds."""
-    cfg, trajectories = run.cfg, run.trajectories
-    results = {
-        "experiment": cfg.job,
-        "dataset": str(Path(run.dataset_dir).resolve()),
-        "fault_types": list(cfg.fault_types),
-        "n_trajectories": int(len(trajectories)),
-        "n_fell": int(trajectories["fell"].sum()),
-        "detectors": {name: ev.to_dict() for name, ev in evaluations.items()},
-        "oracle": honest_bounds(evaluations, run.oracle),
-        "svm": asdict(cfg.svm),
-        "ward": asdict(cfg.ward),
-        "threshold": asdict(cfg.threshold),
-    }
-    if "cnn" in evaluations:
-        results["cnn"] = asdict(cfg.cnn)
-    if BASELINE in evaluations:
-        baseline = evaluations[BASELINE].summary.to_dict()
-        results["baseline"] = {"detector": BASELINE, "beaten_by": {
-            name: beats(ev.summary.to_dict(), baseline) for name, ev in evaluations.items() if name != BASELINE}}
-    return results
-
-
-def write_tables(run_dir: Path, evaluations: dict[str, Evaluation]) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """predictions.parquet, decisions.parquet and tlt_search.csv (when a TLT was searched); returns the first two."""
-    predictions = pd.concat([ev.predictions for ev in evaluations.values()], ignore_index=True)
-    predictions.to_parquet(run_dir / "predictions.parquet", index=False)
-    decisions = pd.concat([ev.decisions for ev in evaluations.values()], ignore_index=True)
-    decisions.to_parquet(run_dir / "decisions.parquet", index=False)
-    searches = [ev.tlt_search.assign(detector=name) for name, ev in evaluations.items() if not ev.tlt_search.empty]
-    if searches:
-        pd.concat(searches, ignore_index=True).to_csv(run_dir / "tlt_search.csv", index=False)
-    return predictions, decisions
-
-
-def results_notes(cfg: RunConfig, dataset_dir: Path, trajectories: pd.DataFrame) -> str:
-    """The paragraph under results.md's title: the data, the folds and how the training lead time was set."""
-    e, tlt = cfg.eval, cfg.eval.training_lead_time
-    return (
-        f"Experiment `{cfg.job}`: fault types {list(cfg.fault_types)}, {len(trajectories)} trajectories "
-        f"({int(trajectories['fell'].sum())} fell), {e.n_folds} folds, "
-        + (f"training lead time fixed at {tlt} s." if tlt is not None else
-           f"training lead time searched on [0, {e.tlt_max}] s in steps of {e.tlt_step} s "
-           f"({e.search}), bounds FPR <= {e.max_fpr}, FNR <= {e.max_fnr}.")
-        + f"\n\nData set: `{Path(dataset_dir).resolve()}`."
-    )
-
-
-def write_outputs(run: Run, evaluations: dict[str, Evaluation], ttf: TTFRun | None = None,
-                  cnn_head: TTFRun | None = None) -> dict[str, Any]:
-    """results.json, results.md, predictions / decisions / TLT-search tables, figures and models (and, given
-    ``ttf``, the time-to-fall outputs; given ``cnn_head`` too, the CNN time-to-fall head's)."""
-    from falldet.experiments.reports.ttf import attach_all, write_cnn_head, write_ttf
-
-    cfg, run_dir = run.cfg, run.run_dir
-    results = results_dict(run, evaluations)
-    ttf_section = ""
-    if ttf is not None:
-        attach_all(evaluations, ttf)
-        results["ttf"], ttf_section = write_ttf(run_dir, evaluations, ttf)
-        results["ttf_regressor"] = asdict(cfg.ttf) | {
-            "fit_s": [f.fit_s for f in ttf.folds], "n_train_windows": [f.n_train for f in ttf.folds]}
-        if cnn_head is not None:
-            results["ttf_cnn_head"], head_section = write_cnn_head(run_dir, evaluations, cnn_head, results["ttf"])
-            results["ttf_cnn_head_regressor"] = asdict(cfg.cnn) | {
-                "fit_s": [f.fit_s for f in cnn_head.folds], "n_train_windows": [f.n_train for f in cnn_head.folds]}
-            ttf_section += "\n" + head_section
-    write_json(results, run_dir / "results.json")
-    predictions, decisions = write_tables(run_dir, evaluations)
-    figures = [plot_decisions(decisions, predictions, run_dir / f"decisions_{name}.png", detector=name,
-                              seed=cfg.eval.seed).name for name in evaluations]
-    figures.append(plot_lead_time_histogram(predictions, run_dir / "lead_time_histogram.png").name)
-    for name, ev in evaluations.items():
-        for fold, model in ev.models.items():
-            save_model(model, run_dir / "models" / f"{name}_fold{fold}.skops")
-    write_results_md(
-        run_dir / "results.md",
-        {cfg.job: {name: [f.to_dict() for f in ev.folds] for name, ev in evaluations.items()}},
-        title=f"Fall prediction results: {cfg.job}",
-        notes=results_notes(cfg, run.dataset_dir, run.trajectories),
-        figures=figures,
-        bounds=results,
-    )
-    if ttf_section:
-        with open(run_dir / "results.md", "a", encoding="utf-8") as md:
-            md.write("\n" + ttf_section)
-    return results
-
-
-def honest_bounds(evaluations: dict[str, Evaluation], oracle: dict[str, Any]) -> dict[str, Any]:
-    """The oracle summary with each detector's mean lead as a fraction of the oracle's (fold means)."""
-    bound = oracle["mean_lead_time"]
-    fraction = {name: ev.summary.mean_lead_time / bound if bound > 0 else float("nan")
-                for name, ev in evaluations.items()}
-    return oracle | {"lead_fraction": fraction}
-
-
-def summary_lines(evaluations: dict[str, Evaluation], oracle: dict[str, Any]) -> list[str]:
-    """One line per detector (fold-mean FPR, FNR, early-alarm rate, lead time, its fraction of the oracle's, TLT),
-    then the oracle's lead time."""
-    bound = oracle["mean_lead_time"]
-    width = max([10] + [len(name) + 1 for name in evaluations])
-    lines = [f"{'detector':<{width}}{'FPR':>8}{'FNR':>8}{'early':>8}{'lead (s)':>10}{'/oracle':>9}{'TLT (s)':>9}"
-             "  feasible"]
-    for name, ev in evaluations.items():
-        s = ev.summary
-        lines.append(
-            f"{name:<{width}}{s.fpr:>8.3f}{s.fnr:>8.3f}{s.early_alarm_rate:>8.3f}{s.mean_lead_time:>10.3f}"
-            f"{s.mean_lead_time / bound:>9.2f}{s.training_lead_time:>9.2f}  {'yes' if s.all_feasible else 'no'}"
-        )
-    lines.append(f"{'oracle':<{width}}{'':>24}{bound:>10.3f}{1.0:>9.2f}   (first sample at or after the onset)")
-    return lines
-
-
 __all__ = [
     "MAX_RELEVANCE_SAMPLES",
     "Run",
+    "chain_inputs",
     "check_config",
     "detector_windows",
     "finish_run",
-    "honest_bounds",
     "load_dataset",
     "relevance_table",
-    "results_dict",
-    "results_notes",
     "robot_scale",
     "run_experiment",
     "sample_features",
     "start_run",
     "summary_lines",
     "write_outputs",
-    "write_tables",
 ]

@@ -56,7 +56,7 @@ def main(cfg: DictConfig) -> None:
         fail(f"{key} must be a finite number, got {value}")
     try:
         run_config: RunConfig = OmegaConf.to_object(cfg)
-        run_job(run_config, OmegaConf.to_yaml(cfg), Path(HydraConfig.get().runtime.output_dir))
+        run_job(run_config, Path(HydraConfig.get().runtime.output_dir), OmegaConf.to_yaml(cfg))
     except FalldetError as exc:
         fail(str(exc))
 

@@ -1,5 +1,5 @@
 """The import rule (docs/ARCHITECTURE.md): experiments -> learn, logs, data, viz, mujoco; logs -> learn;
-mujoco -> data, sim; data -> sim; sim, learn, viz -> robots; every layer -> the shared base (falldet/__init__,
+mujoco -> sim; data -> sim; sim, learn, viz -> robots; every layer -> the shared base (falldet/__init__,
 errors, checks, schema, parallel); the base imports no layer.
 
 Checked statically: every module under falldet/ is parsed with ``ast`` and every ``import`` and
@@ -37,7 +37,7 @@ BASE: frozenset[str] = frozenset({
 LAYERS: dict[str, tuple[str, ...]] = {
     "falldet.experiments": ("falldet.learn", "falldet.logs", "falldet.data", "falldet.viz", "falldet.mujoco"),
     "falldet.logs": ("falldet.learn",),
-    "falldet.mujoco": ("falldet.data", "falldet.sim"),
+    "falldet.mujoco": ("falldet.sim",),
     "falldet.data": ("falldet.sim",),
     "falldet.sim": ("falldet.robots",),
     "falldet.learn": ("falldet.robots",),
@@ -215,5 +215,5 @@ def test_light_modules_do_not_load_scikit_learn(module):
     assert not [m for m in loaded if m.startswith("sklearn")], f"import {module} loads scikit-learn"
     assert not [m for m in loaded if m.split(".")[0] in ("dask", "distributed")], f"import {module} loads Dask"
     if module == "falldet.learn.config":
-        assert [m for m in loaded if m.split(".")[0] == "falldet"] == ["falldet", "falldet.errors", "falldet.learn",
-                                                                         "falldet.learn.config"]
+        assert [m for m in loaded if m.split(".")[0] == "falldet"] == ["falldet", "falldet.checks", "falldet.errors",
+                                                                         "falldet.learn", "falldet.learn.config"]

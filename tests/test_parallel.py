@@ -81,7 +81,7 @@ def test_tiny_experiment_results_are_identical_under_both_back_ends(run_config, 
                          "eval.n_folds=2", "eval.tlt_step=0.3", f"dataset.root={tmp_path / backend}",
                          f"parallel.backend={backend}", "parallel.n_jobs=2")
         run_dir = tmp_path / f"run_{backend}"
-        jobs.run_job(cfg, "", run_dir)
+        jobs.run_job(cfg, run_dir, "")
         results[backend] = json.loads((run_dir / "results.json").read_text())
     loky, dask_ = results["loky"], results["dask"]
     assert Path(loky.pop("dataset")).name == Path(dask_.pop("dataset")).name

@@ -57,13 +57,14 @@ def test_bad_input_is_one_line_and_exit_status_2(monkeypatch, capsys, tmp_path) 
     assert err.splitlines() == ["error: URDF file not found: /nonexistent/robot.urdf"]
 
 
+def broken_job(cfg, run_dir, config_yaml) -> None:
+    """A job with a bug (the job table names it by module:function)."""
+    raise RuntimeError("a bug in a job")
+
+
 def test_a_bug_keeps_its_traceback(monkeypatch, capsys, tmp_path) -> None:
     """Any exception that is not a FalldetError is not turned into a one-line message."""
-
-    def broken_job(cfg, config_yaml, run_dir) -> None:
-        raise RuntimeError("a bug in a job")
-
-    monkeypatch.setitem(JOBS, "simulate", broken_job)
+    monkeypatch.setitem(JOBS, "simulate", f"{broken_job.__module__}:broken_job")
     with pytest.raises(RuntimeError, match="a bug in a job") as info:
         run_main(monkeypatch, capsys, tmp_path, "+experiment=simulate")
     assert info.traceback[-1].name == "broken_job"  # the traceback reaches the frame that raised

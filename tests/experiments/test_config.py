@@ -62,7 +62,7 @@ def composition_error(compose_config, *overrides: str) -> str:
 
 def run_job(cfg: DictConfig, run_dir: Path) -> None:
     """What ``falldet.run.main`` does with a composed config, minus Hydra's run directory and error printing."""
-    jobs.run_job(OmegaConf.to_object(cfg), OmegaConf.to_yaml(cfg), run_dir)
+    jobs.run_job(OmegaConf.to_object(cfg), run_dir, OmegaConf.to_yaml(cfg))
 
 
 def setting(cfg, dotted: str):
@@ -225,7 +225,7 @@ def test_calibrate_writes_into_the_run_dir_only(compose_config, monkeypatch, tmp
         proposal.prepush_magnitude = [0.0, 200.5]
         return proposal, [Thresholds("abrupt", 2.5, 0.0, 500.0, 610.0), Thresholds("incipient", 2.0, 0.0, 52.0, 61.0)]
 
-    monkeypatch.setattr("falldet.data.calibrate.calibrate", stand_in)
+    monkeypatch.setattr("falldet.experiments.runs.calibrate.calibrate", stand_in)
     cfg = compose_config("+experiment=calibrate")
     run_dir = tmp_path / "run"
     run_dir.mkdir()
@@ -246,7 +246,7 @@ def test_calibrating_a_reduced_robot_points_at_its_own_ranges(compose_config, mo
         proposal.abrupt.magnitude, proposal.incipient.magnitude = [187.89, 192.85], [19.427, 19.972]
         return proposal, [Thresholds("abrupt", 2.5, 0.0, 189.8, 191.2)]
 
-    monkeypatch.setattr("falldet.data.calibrate.calibrate", stand_in)
+    monkeypatch.setattr("falldet.experiments.runs.calibrate.calibrate", stand_in)
     for overrides, copy_target in ((["robot=romeo"], CONF_DIR / "dataset" / "romeo.yaml"),
                                    ([f"robot.urdf={CONF_DIR.parent / 'urdf' / 'reduced' / 'romeo.urdf'}"], None)):
         run_dir = tmp_path / str(len(overrides[0]))

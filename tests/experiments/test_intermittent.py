@@ -14,7 +14,7 @@ from falldet.data.faults import DatasetConfig, sample_faults
 from falldet.data.generate import generate_dataset
 from falldet.data.store import read_dataset
 from falldet.errors import ConfigError
-from falldet.experiments.app.jobs import JOBS
+from falldet.experiments.app.jobs import JOBS, job_runner
 from falldet.learn.identifier import ABRUPT, INCIPIENT, UNLABELLED, identifier_labels
 from falldet.learn.labels import FAULTY, window_labels
 from falldet.learn.metrics.outcomes import trajectory_outcomes
@@ -180,7 +180,7 @@ def test_intermittent_experiment_runs_end_to_end(run_config, tmp_path) -> None:
     assert cfg.job == "intermittent" and list(cfg.dataset.fault_types) == ["intermittent"]
     run_dir = tmp_path / "run"
     run_dir.mkdir()
-    JOBS[cfg.job](cfg, "", run_dir)
+    job_runner(cfg.job)(cfg, run_dir, "")
     results = json.loads((run_dir / "results.json").read_text())
     assert results["fault_types"] == ["intermittent"] and results["n_trajectories"] == 20
     predictions = pd.read_parquet(run_dir / "predictions.parquet")

@@ -10,7 +10,7 @@ import json
 import pytest
 
 from falldet.data.store import read_dataset
-from falldet.experiments.app.jobs import JOBS
+from falldet.experiments.app.jobs import job_runner
 from falldet.robots.packaged import packaged_robots
 
 REDUCED = [name for name in packaged_robots() if name != "biped4"]
@@ -21,7 +21,7 @@ def run(run_config, tmp_path, *overrides: str) -> tuple[dict, object]:
     cfg = run_config(*overrides, *QUICK)
     run_dir = tmp_path / "run"
     run_dir.mkdir()
-    JOBS[cfg.job](cfg, "", run_dir)
+    job_runner(cfg.job)(cfg, run_dir, "")
     (directory,) = [d for d in (tmp_path / "datasets").iterdir() if d.is_dir()]
     return json.loads((run_dir / "results.json").read_text()), read_dataset(directory)[0]
 

@@ -29,7 +29,7 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer  # noqa: E402
 from falldet.data.generate import generate_dataset  # noqa: E402
 from falldet.data.store import read_dataset  # noqa: E402
 from falldet.errors import ConfigError, DatasetError, FalldetError  # noqa: E402
-from falldet.experiments.app.jobs import JOBS  # noqa: E402
+from falldet.experiments.app.jobs import job_runner  # noqa: E402
 from falldet.logs.resample import model_samples, resample  # noqa: E402
 from falldet.logs.ros.discover import bag_paths  # noqa: E402
 from falldet.logs.ros.read import read_bags  # noqa: E402
@@ -75,7 +75,7 @@ def test_exported_bags_read_back_as_the_parquet_logs(data, compose_config, tmp_p
     to 1e-14 rad through its quaternion), the same resampled samples and state estimate, the same outcomes."""
     cfg = OmegaConf.to_object(compose_config("+experiment=export", *SMALL_REALISTIC, f"dataset.root={data['root']}",
                                              f"export.storage={storage}"))
-    JOBS["export"](cfg, "", tmp_path / "run")
+    job_runner("export")(cfg, tmp_path / "run", "")
     folder = tmp_path / "run" / "bags"
     bags = bag_paths(folder)
     ids = data["trajectories"]["trajectory_id"].tolist()

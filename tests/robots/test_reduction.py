@@ -109,8 +109,8 @@ def test_unknown_source_names_the_known_ones() -> None:
 
 def test_reduce_job_writes_into_the_output_directory(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from falldet.experiments.app.config import ReduceConfig, RunConfig
-    from falldet.experiments.app.jobs import job_reduce
+    from falldet.experiments.runs.reduce import run_reduce
 
-    job_reduce(RunConfig(job="reduce", reduce=ReduceConfig(source="g1", output=str(tmp_path))), "", tmp_path)
+    run_reduce(RunConfig(job="reduce", reduce=ReduceConfig(source="g1", output=str(tmp_path))), tmp_path, "")
     assert (tmp_path / "g1.urdf").read_text() == (REDUCED_DIR / "g1.urdf").read_text()
     assert capsys.readouterr().out.startswith("g1: mass 33.341 kg, CoM height 0.6970 m, foot length 0.1800 m")

@@ -39,6 +39,7 @@ from falldet.data.faults import DatasetConfig
 from falldet.data.generate import data_report, generate_dataset
 from falldet.data.store import read_dataset, write_table_atomic, write_text_atomic
 from falldet.data.variability import VariabilityConfig
+from falldet.experiments.app.config import RunConfig
 from falldet.mujoco.config import MujocoConfig
 from falldet.mujoco.model import require_mujoco
 from falldet.mujoco.simulate import mujoco_simulate_fn
@@ -125,3 +126,11 @@ def generate_logs(scenario: ScenarioConfig, dataset: DatasetConfig, directory: P
 
 
 __all__ = ["OUTCOMES_COLUMNS", "TRUE_LOG_COLUMNS", "generate_logs", "log_columns", "logs_of", "manifest"]
+
+
+def run_mujoco_logs(cfg: RunConfig, run_dir: Path, config_yaml: str) -> None:
+    """``+experiment=mujoco_logs``: the log folder ``logs/`` in the run directory; prints its report and wall time."""
+    directory = generate_logs(cfg.scenario(), cfg.dataset, run_dir / "logs", config_yaml, cfg.mujoco, cfg.variability)
+    print((directory / "report.txt").read_text(), end="")
+    wall = json.loads((directory / "manifest.json").read_text())["wall_time_s"]
+    print(f"logs: {directory.resolve()} ({wall:.1f} s)")

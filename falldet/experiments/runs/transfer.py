@@ -245,15 +245,26 @@ def results_dict(cfg: RunConfig, robots: dict[str, RobotData],
     }
 
 
-def run_transfer(cfg: RunConfig, run_dir: Path, config_yaml: str, overrides: list[str]) -> dict[str, Any]:
-    """The transfer job: every robot's data and in-domain evaluation, every pair's transfer, the outputs."""
+def command_line_overrides() -> list[str]:
+    """The overrides of the running Hydra app (none outside one)."""
+    from hydra.core.hydra_config import HydraConfig
+
+    return list(HydraConfig.get().overrides.task) if HydraConfig.initialized() else []
+
+
+def run_transfer(cfg: RunConfig, run_dir: Path, config_yaml: str, overrides: list[str] | None = None
+                 ) -> dict[str, Any]:
+    """The transfer job: every robot's data and in-domain evaluation, every pair's transfer, the outputs.
+
+    Each robot's config is composed from ``overrides`` (default: this Hydra run's command-line overrides)."""
     started = time.perf_counter()
     check_transfer(cfg)
     check_config(cfg)
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     timings = Timings()
-    overrides = [o for o in overrides if not o.startswith("hydra.")]
+    overrides = [o for o in (command_line_overrides() if overrides is None else overrides)
+                 if not o.startswith("hydra.")]
     pairs = robot_pairs(cfg)
     names = list(dict.fromkeys(n for pair in pairs for n in pair))
     composed = {name: compose_robot(name, overrides) for name in names}  # every robot checked before any data

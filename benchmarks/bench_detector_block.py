@@ -18,8 +18,9 @@ import time
 
 import numpy as np
 
+from falldet.data.draws import draw_scenario
 from falldet.data.faults import DatasetConfig, FaultDraw
-from falldet.data.generate import draw_scenario, generate_dataset
+from falldet.data.generate import generate_dataset
 from falldet.data.store import read_dataset
 from falldet.experiments.runs.online import detector_block, first_sample_time
 from falldet.learn.config import EvalConfig

@@ -22,8 +22,8 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from falldet import CONF_DIR
+from falldet.data.draws import draw_scenario
 from falldet.data.faults import sample_faults
-from falldet.data.generate import draw_scenario
 from falldet.experiments.app.config import register_configs
 from falldet.learn.estimation import estimate_states
 from falldet.robots.model import Robot

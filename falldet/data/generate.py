@@ -21,11 +21,9 @@ several machines sharing ``dataset.root`` simulate a missing data set once.
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import json
 import logging
-import math
 import os
 import time
 from collections.abc import Iterator
@@ -38,7 +36,8 @@ from joblib import delayed
 from tqdm import tqdm
 
 from falldet.checks import check_all
-from falldet.data.faults import DatasetConfig, FaultDraw, horizon, sample_faults
+from falldet.data.draws import simulate_draw, trajectory_row
+from falldet.data.faults import DatasetConfig, FaultDraw, sample_faults
 from falldet.data.key import code_version, engine_identity
 from falldet.data.lock import SharedFileLock
 from falldet.data.store import (
@@ -49,19 +48,12 @@ from falldet.data.store import (
     write_tables_streamed,
     write_text_atomic,
 )
-from falldet.data.variability import (
-    VariabilityConfig,
-    Variation,
-    apply_variation,
-    draw_variation,
-    nominal_variation,
-)
+from falldet.data.variability import VariabilityConfig
 from falldet.errors import DatasetError
-from falldet.robots.model import Robot
-from falldet.schema import SAMPLES_COLUMNS, TRAJECTORY_COLUMNS, FaultType
-from falldet.sim.config import ScenarioConfig, fault_duration
+from falldet.schema import SAMPLES_COLUMNS, TRAJECTORY_COLUMNS
+from falldet.sim.config import ScenarioConfig
 from falldet.sim.scenario import simulate
-from falldet.sim.trajectory import SimulateFn, Trajectory
+from falldet.sim.trajectory import SimulateFn
 
 log = logging.getLogger(__name__)
 #: Test hook: seconds a worker sleeps between writing a chunk's samples and its trajectories file (the
@@ -88,22 +80,6 @@ def dataset_key(scenario: ScenarioConfig, dataset: DatasetConfig, variability: V
     return hashlib.sha256(json.dumps(identity, sort_keys=True, default=str).encode()).hexdigest()[:12]
 
 
-def trajectory_row(cfg: ScenarioConfig, traj: Trajectory, trajectory_id: int = 0, seed: int = -1,
-                   variation: Variation | None = None) -> dict:
-    """The trajectories-table row of one simulated trajectory (``variation`` None: the nominal robot of ``cfg``)."""
-    intermittent = cfg.fault.type == FaultType.intermittent
-    variation = variation if variation is not None else nominal_variation(cfg)
-    return {
-        "trajectory_id": trajectory_id, "fault_type": str(cfg.fault.type), "magnitude": float(cfg.fault.magnitude),
-        "onset": float(cfg.fault.onset), "duration": fault_duration(cfg.fault),
-        "prepush_magnitude": float(cfg.prepush.magnitude), "fell": bool(traj.fell), "t_fall": float(traj.t_fall),
-        "heel_lift": bool(traj.heel_lift), "toe_lift": bool(traj.toe_lift), "seed": int(seed),
-        "first_onset": float(cfg.fault.first_onset) if intermittent else math.nan,
-        "first_magnitude": float(cfg.fault.first_magnitude) if intermittent else math.nan,
-        **variation.row(),
-    }
-
-
 def simulate_to_dataset(cfg: ScenarioConfig, directory: Path, config_yaml: str,
                         simulate_fn: SimulateFn = simulate) -> str:
     """Simulate one trajectory, write it as a one-trajectory data set directory, return the summary line."""
@@ -112,31 +88,6 @@ def simulate_to_dataset(cfg: ScenarioConfig, directory: Path, config_yaml: str,
     samples.insert(0, "trajectory_id", 0)
     write_dataset(directory, pd.DataFrame([trajectory_row(cfg, traj)]), samples, config_yaml)
     return f"{traj.summary_line()}  ->  {directory}"
-
-
-def draw_scenario(scenario: ScenarioConfig, dataset: DatasetConfig, draw: FaultDraw) -> ScenarioConfig:
-    """The scenario of one data set trajectory: its fault and pre-push on the data set's horizon."""
-    cfg = copy.deepcopy(scenario)
-    cfg.fault.type, cfg.fault.magnitude, cfg.fault.onset = draw.fault_type, draw.magnitude, draw.onset
-    cfg.fault.duration = draw.duration
-    if draw.fault_type == FaultType.intermittent:
-        cfg.fault.first_magnitude, cfg.fault.first_onset = draw.first_magnitude, draw.first_onset
-    cfg.prepush.magnitude, cfg.prepush.onset = draw.prepush_magnitude, 0.0
-    cfg.prepush.duration = dataset.prepush_duration
-    cfg.sim.t_final = horizon(dataset, draw.fault_type)
-    cfg.sensors.seed = [int(dataset.seed), int(draw.trajectory_id), 2]  # the sensor-noise stream of this trajectory
-    return cfg
-
-
-def simulate_draw(scenario: ScenarioConfig, dataset: DatasetConfig, draw: FaultDraw, robot: Robot,
-                  variability: VariabilityConfig | None = None,
-                  simulate_fn: SimulateFn = simulate) -> tuple[dict, Trajectory]:
-    """Simulate one data set trajectory (its fault, pre-push and robot variation) with ``simulate_fn``: its row and
-    trajectory. The controller believes the nominal ``robot`` (a real controller knows only its URDF)."""
-    variation = draw_variation(variability or VariabilityConfig(), scenario, dataset.seed, draw.trajectory_id)
-    cfg, varied, q0 = apply_variation(draw_scenario(scenario, dataset, draw), robot, variation)
-    traj = simulate_fn(cfg, varied, q0=q0, controller_robot=robot)
-    return trajectory_row(cfg, traj, draw.trajectory_id, dataset.seed, variation), traj
 
 
 def simulate_chunk(scenario: ScenarioConfig, dataset: DatasetConfig, draws: list[FaultDraw], directory: Path,

@@ -3,8 +3,9 @@
 A data set is only as current as the code that simulated it. Which code that is follows from the import
 graph: the simulate function's module (falldet's :func:`~falldet.sim.scenario.simulate`, MuJoCo's
 ``falldet.mujoco.simulate.simulate_mujoco``, or any other :class:`~falldet.sim.trajectory.SimulateFn`) and the
-data modules that shape a trajectory (:data:`TRAJECTORY_MODULES`: the draws, the robot variation, the rows
-and chunks), and every falldet module they import, transitively. The modules are found by parsing their
+data modules that shape a trajectory (:data:`TRAJECTORY_MODULES`: the fault draws, the robot variation and
+:mod:`falldet.data.draws`, a draw's scenario and row; not generate's chunking, caching and locking), and every
+falldet module they import, transitively. The modules are found by parsing their
 source with :mod:`ast` (nothing is imported): every ``import`` and ``from ... import`` anywhere in a module's
 body (inside functions too, as those run during a simulation; not under ``if TYPE_CHECKING:``, which never
 runs), relative ones resolved, and the parent packages of each module found (their ``__init__`` runs first).
@@ -32,7 +33,7 @@ from falldet.errors import DatasetError
 PACKAGE = "falldet"
 #: The data modules that shape a trajectory besides the engine: the fault draws, the robot variation and
 #: :mod:`falldet.data.generate`'s scenario of a draw, its row and its chunk files.
-TRAJECTORY_MODULES: tuple[str, ...] = ("falldet.data.faults", "falldet.data.variability", "falldet.data.generate")
+TRAJECTORY_MODULES: tuple[str, ...] = ("falldet.data.faults", "falldet.data.variability", "falldet.data.draws")
 
 
 def simulate_function(simulate_fn: Any) -> Any:

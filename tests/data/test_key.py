@@ -100,9 +100,12 @@ def test_falldet_s_simulation_modules_are_the_simulator_s_and_the_data_rows_not_
     modules = simulation_modules(simulate)
     for name in ("falldet.sim.scenario", "falldet.robots.model", "falldet.sim.blocks.controller",
                  "falldet.sim.contact.rigid", "falldet.sim.engine.simulator", "falldet.schema",
-                 "falldet.data.faults", "falldet.data.variability", "falldet.data.generate", "falldet",
+                 "falldet.data.faults", "falldet.data.variability", "falldet.data.draws", "falldet",
                  "falldet.sim"):
         assert name in modules, name
+    # the chunking, caching and locking around the simulation shape no trajectory
+    for name in ("falldet.data.generate", "falldet.data.lock", "falldet.data.store", "falldet.data.key"):
+        assert name not in modules, name
     for prefix in ("falldet.learn", "falldet.experiments", "falldet.viz", "falldet.logs", "falldet.mujoco"):
         assert not [m for m in modules if m == prefix or m.startswith(prefix + ".")], prefix
     assert all(path.is_file() and path.suffix == ".py" for path in modules.values())

@@ -10,8 +10,9 @@ import pytest
 from helpers.sensors import QUIET
 from omegaconf import OmegaConf
 
+from falldet.data.draws import draw_scenario
 from falldet.data.faults import DatasetConfig, FaultDraw
-from falldet.data.generate import dataset_key, draw_scenario
+from falldet.data.generate import dataset_key
 from falldet.errors import ConfigError
 from falldet.robots.model import to_foot_frame, to_world_frame
 from falldet.schema import MEASURED_COLUMNS, SAMPLE_COLUMNS

@@ -31,7 +31,7 @@ from falldet.data.store import read_dataset
 from falldet.errors import ConfigError
 from falldet.experiments.app.artifacts import TRUSTED_MODEL_TYPES, load_model, to_jsonable
 from falldet.experiments.app.config import RunConfig
-from falldet.experiments.app.jobs import JOBS
+from falldet.experiments.app.jobs import job_runner
 from falldet.experiments.runs.pipeline import check_config, run_experiment
 from falldet.learn.config import EvalConfig
 from falldet.learn.evaluation import prepare_windows
@@ -250,7 +250,7 @@ def test_bad_detector_name_is_a_clear_error(compose_config, tmp_path) -> None:
     cfg = compose_config("+experiment=abrupt", "detectors=[svm,knn]", f"dataset.root={tmp_path / 'datasets'}")
     message = "detectors must be a non-empty list of ['svm', 'ward', 'threshold', 'cnn']"
     with pytest.raises(ConfigError, match=re.escape(message)):
-        JOBS[cfg.job](OmegaConf.to_object(cfg), OmegaConf.to_yaml(cfg), tmp_path / "run")
+        job_runner(cfg.job)(OmegaConf.to_object(cfg), tmp_path / "run", OmegaConf.to_yaml(cfg))
     assert not (tmp_path / "datasets").exists()  # refused before any simulation
 
 
@@ -333,7 +333,7 @@ def test_tradeoff_evaluates_each_fpr_bound_on_the_same_folds(small_run, shared_d
     cfg = compose_config("+experiment=tradeoff", *SMALL, "eval.search=grid", f"dataset.root={shared_datasets}",
                          "detectors=[threshold,ward]", "tradeoff.max_fpr=[0.0,0.5]")
     run_dir = tmp_path / "tradeoff"
-    JOBS[cfg.job](OmegaConf.to_object(cfg), OmegaConf.to_yaml(cfg), run_dir)
+    job_runner(cfg.job)(OmegaConf.to_object(cfg), run_dir, OmegaConf.to_yaml(cfg))
     table = pd.read_csv(run_dir / "tradeoff.csv")
     assert sorted(zip(table["detector"], table["max_fpr"], strict=True)) == [
         ("threshold", 0.0), ("threshold", 0.5), ("ward", 0.0), ("ward", 0.5)]
@@ -347,4 +347,4 @@ def test_tradeoff_evaluates_each_fpr_bound_on_the_same_folds(small_run, shared_d
     bad = compose_config("+experiment=tradeoff", *SMALL, f"dataset.root={shared_datasets}",
                          "tradeoff.max_fpr=[1.5]")
     with pytest.raises(ConfigError, match=re.escape("tradeoff.max_fpr must be a non-empty list of rates in [0, 1]")):
-        JOBS[bad.job](OmegaConf.to_object(bad), OmegaConf.to_yaml(bad), tmp_path / "bad")
+        job_runner(bad.job)(OmegaConf.to_object(bad), tmp_path / "bad", OmegaConf.to_yaml(bad))

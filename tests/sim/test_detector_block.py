@@ -15,8 +15,9 @@ import math
 import numpy as np
 import pytest
 
+from falldet.data.draws import draw_scenario
 from falldet.data.faults import DatasetConfig, FaultDraw
-from falldet.data.generate import draw_scenario, generate_dataset
+from falldet.data.generate import generate_dataset
 from falldet.data.store import read_dataset
 from falldet.errors import ConfigError
 from falldet.experiments.runs.online import chain_block, detector_block

@@ -84,7 +84,8 @@ def scenario_to_show(cfg: RunConfig, config_yaml: str) -> tuple[ScenarioConfig, 
         f = scenario.fault
         title = "no push" if f.type == FaultType.none else f"{f.type} push {f.magnitude:.0f} N at {f.onset:.2f} s"
         return scenario, title
-    from falldet.data.generate import draw_scenario, generate_dataset
+    from falldet.data.draws import draw_scenario
+    from falldet.data.generate import generate_dataset
     from falldet.data.store import read_table
 
     directory = generate_dataset(scenario, cfg.dataset, config_yaml, variability=cfg.variability)

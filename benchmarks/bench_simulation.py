@@ -41,14 +41,18 @@ CONTACTS = ("rigid", "compliant")
 
 
 def _scenario_api():
-    """ScenarioConfig and simulate of whichever falldet is importable (the layout moved in fa84a61)."""
+    """ScenarioConfig and simulate of whichever falldet is importable (the layout moved in fa84a61, and the
+    scenario's config left sim/scenario.py for sim/config.py on 2026-12-24)."""
+    try:
+        from falldet.sim import scenario
+    except ImportError:  # before the move: falldet/config.py and falldet/scenario.py
+        from falldet import config, scenario
+        return config.ScenarioConfig, scenario.simulate
     try:
         from falldet.sim.config import ScenarioConfig
-        from falldet.sim.scenario import simulate
-    except ImportError:  # before the move: falldet/config.py and falldet/scenario.py
-        from falldet.config import ScenarioConfig
-        from falldet.scenario import simulate
-    return ScenarioConfig, simulate
+    except ImportError:
+        ScenarioConfig = scenario.ScenarioConfig
+    return ScenarioConfig, scenario.simulate
 
 
 def run_falldet(contact: str, magnitude: float, t_final: float) -> tuple[float, str]:

@@ -1,7 +1,7 @@
 """``+experiment=detect``: a saved detector run on logs (docs/logs.md); declarations out, and a score with outcomes.
 
 ``detect.logs=PATH`` (a log table or a folder of them, :mod:`falldet.logs.tables`; or ROS 2 bags read through the
-topic map ``ros=NAME``, :mod:`falldet.logs.ros.bags`),
+topic map ``ros=NAME``, :mod:`falldet.logs.ros.read`),
 ``detect.model=RUN_DIR`` (a finished training run, loaded by :mod:`falldet.experiments.runs.saved_run`),
 ``detect.detector``, ``detect.fold``. The chain is the training run's own
 (:class:`~falldet.learn.chain.FittedChain`): every check of the logs first (nothing is written
@@ -129,7 +129,7 @@ def check_detect_config(cfg: RunConfig) -> None:
 
 def read_detect_logs(cfg: RunConfig, saved: SavedRun) -> LogSet:
     """``detect.logs``: log tables (:func:`~falldet.logs.tables.read_logs`) or ROS 2 bags read through the topic map
-    ``ros=NAME`` (:func:`~falldet.logs.ros.bags.read_bags`, the model's foot, period and window for its checks)."""
+    ``ros=NAME`` (:func:`~falldet.logs.ros.read.read_bags`, the model's foot, period and window for its checks)."""
     d = cfg.detect
     bags = bag_paths(d.logs)
     if bags is None:

@@ -13,7 +13,7 @@ from sklearn.utils.estimator_checks import check_param_validation, parametrize_w
 from falldet.data.store import read_dataset
 from falldet.errors import ConfigError
 from falldet.experiments.app.artifacts import load_model, save_model
-from falldet.experiments.app.registry import validate_detector
+from falldet.experiments.app.registry import check_detector_settings
 from falldet.experiments.runs.animate import run_animate
 from falldet.experiments.runs.online import chain_block
 from falldet.experiments.runs.pipeline import run_experiment
@@ -160,10 +160,10 @@ def test_parameter_constraints_cover_every_parameter(estimator):
 def test_bad_cnn_settings_are_config_errors(run_config):
     cfg = run_config("+experiment=both", "cnn.n_filters=0")
     with pytest.raises(ConfigError, match="cnn.n_filters"):
-        validate_detector("cnn", cfg)
+        check_detector_settings("cnn", cfg)
     cfg = run_config("+experiment=both", "cnn.class_weight=even")
     with pytest.raises(ConfigError, match="cnn.class_weight"):
-        validate_detector("cnn", cfg)
+        check_detector_settings("cnn", cfg)
 
 
 def test_signals_by_sensing():

@@ -2,7 +2,7 @@
 
 :data:`DETECTOR_SETTINGS` maps each detector parameter to the run-config key that sets it,
 so :func:`make_detector` builds an unfitted detector from the config and
-:func:`validate_detector` reports a bad setting by its key, before any data is loaded.
+:func:`check_detector_settings` reports a bad setting by its key, before any data is loaded.
 :data:`SIGNAL_DETECTORS` read windows of raw signals instead of features (:func:`input_names`).
 """
 
@@ -57,7 +57,7 @@ def input_names(name: str, cfg: RunConfig) -> tuple[str, ...]:
     return signal_columns(cfg.sensors.kind) if name in SIGNAL_DETECTORS else tuple(cfg.features.names)
 
 
-def validate_detector(name: str, cfg: RunConfig) -> None:
+def check_detector_settings(name: str, cfg: RunConfig) -> None:
     """Check the detector's settings against its own constraints (``_parameter_constraints``), without fitting.
 
     Each setting is validated alone, on an otherwise default detector, by the validation
@@ -81,5 +81,5 @@ __all__ = [
     "SIGNAL_DETECTORS",
     "input_names",
     "make_detector",
-    "validate_detector",
+    "check_detector_settings",
 ]

@@ -59,7 +59,7 @@ from falldet.experiments.app.registry import (
     SIGNAL_DETECTORS,
     input_names,
     make_detector,
-    validate_detector,
+    check_detector_settings,
 )
 from falldet.experiments.runs.outputs import summary_lines, write_outputs
 from falldet.learn.chain import ChainInputs
@@ -97,7 +97,7 @@ def check_config(cfg: RunConfig) -> None:
     if cfg.features.n_window < 1:
         raise ConfigError(f"features.n_window must be >= 1, got {cfg.features.n_window}")
     for name in cfg.detectors:
-        validate_detector(name, cfg)
+        check_detector_settings(name, cfg)
 
 
 def load_dataset(cfg: RunConfig, config_yaml: str) -> tuple[Path, pd.DataFrame, pd.DataFrame]:

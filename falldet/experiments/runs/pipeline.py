@@ -57,9 +57,9 @@ from falldet.experiments.app.config import RunConfig
 from falldet.experiments.app.registry import (
     DETECTORS,
     SIGNAL_DETECTORS,
+    check_detector_settings,
     input_names,
     make_detector,
-    check_detector_settings,
 )
 from falldet.experiments.runs.outputs import summary_lines, write_outputs
 from falldet.learn.chain import ChainInputs

@@ -92,3 +92,70 @@ def test_an_unknown_robot_is_one_line_naming_the_packaged_ones(monkeypatch, caps
     assert err.splitlines() == [f"error: robot.name: unknown robot 'atlas'; packaged: {packaged_robots()} "
                                 "(or robot.urdf=PATH)"]
     assert "biped4" in packaged_robots()
+
+
+def fake_run(path: Path) -> Path:
+    """A directory holding a run's ``.hydra/config.yaml`` (what a detect run there would overwrite)."""
+    (path / ".hydra").mkdir(parents=True)
+    (path / ".hydra" / "config.yaml").write_text("job: abrupt\n", encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(("job", "key", "sub", "relation"), [
+    ("detect", "detect.model", "", "is"),
+    ("detect", "detect.model", "out", "is inside"),
+    ("detect", "detect.logs", "", "is"),
+    ("animate", "animate.model", "models", "is inside"),
+])
+def test_a_run_never_writes_into_its_inputs(monkeypatch, capsys, tmp_path, job, key, sub, relation) -> None:
+    """A run directory that is, or is inside, a saved run or the logs: one line, exit 2, nothing written."""
+    run = fake_run(tmp_path / "run")
+    before = sorted(p.relative_to(run) for p in run.rglob("*"))
+    run_dir = run / sub if sub else run
+    extra = ("detect.logs=somewhere", "detect.model=elsewhere") if job == "detect" else ()
+    status, _, err = run_main(monkeypatch, capsys, tmp_path, f"+experiment={job}", *extra, f"{key}={run}",
+                              f"hydra.run.dir={run_dir}")
+    assert status == 2
+    assert err.splitlines() == [f"error: hydra.run.dir={run_dir} {relation} {key}={run}, which the job reads: a run "
+                                "never writes into its inputs; choose another hydra.run.dir"]
+    assert sorted(p.relative_to(run) for p in run.rglob("*")) == before
+    assert (run / ".hydra" / "config.yaml").read_text(encoding="utf-8") == "job: abrupt\n"
+
+
+def test_a_run_never_writes_into_a_data_set(monkeypatch, capsys, tmp_path) -> None:
+    """A run directory inside a data set directory of ``dataset.root``: one line, exit 2, nothing written."""
+    dataset = tmp_path / "datasets" / "0123456789ab"
+    (dataset / "chunks").mkdir(parents=True)
+    status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=abrupt", f"dataset.root={dataset.parent}",
+                              f"hydra.run.dir={dataset / 'run'}")
+    assert status == 2
+    assert err.splitlines() == [f"error: hydra.run.dir={dataset / 'run'} is inside dataset.root={dataset}, which the "
+                                "job reads: a run never writes into its inputs; choose another hydra.run.dir"]
+    assert [p.name for p in dataset.iterdir()] == ["chunks"]
+
+
+def test_a_composed_input_is_checked_too(tmp_path) -> None:
+    """The composed config is checked again before the job runs (an input set other than on the command line)."""
+    from omegaconf import OmegaConf
+
+    from falldet.run import check_run_dir
+
+    run = fake_run(tmp_path / "run")
+    cfg = OmegaConf.create({"job": "animate", "animate": {"model": str(run)}, "dataset": {"root": ""}})
+    with pytest.raises(SystemExit) as info:
+        check_run_dir(cfg, run / "x")
+    assert info.value.code == 2
+    check_run_dir(cfg, tmp_path / "elsewhere")  # clear: returns
+
+
+def interrupted_job(cfg, run_dir, config_yaml) -> None:
+    """A job the user stops with Ctrl-C."""
+    raise KeyboardInterrupt
+
+
+def test_ctrl_c_is_one_line_and_exit_status_130(monkeypatch, capsys, tmp_path) -> None:
+    monkeypatch.setitem(JOBS, "simulate", f"{interrupted_job.__module__}:interrupted_job")
+    status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=simulate")
+    assert status == 130
+    assert err.splitlines() == ["interrupted: nothing finished is lost; run the same command again to resume "
+                                "(a data set resumes from its finished chunks)"]

@@ -399,3 +399,21 @@ def test_without_outcomes_only_declarations(realistic, compose_config, tmp_path)
     assert not (tmp_path / "out" / "predictions.parquet").exists()
     saved = strict_json(tmp_path / "out" / "results.json")
     assert saved["n_trajectories"] == 6 and saved["fold"] == 2 and set(saved["timings"]) >= {"read", "total"}
+
+
+@pytest.mark.parametrize("damage", ["truncated", "random bytes"])
+@pytest.mark.parametrize("job", ["detect", "animate"])
+def test_a_damaged_model_file_is_one_line_naming_it(small_run, monkeypatch, capsys, tmp_path, damage, job) -> None:
+    """A truncated or random-bytes ``.skops`` file: one line naming the file, exit 2, in detect and in animate."""
+    run = tmp_path / "run"
+    shutil.copytree(small_run["dir"], run)
+    model = run / "models" / "svm_fold1.skops"
+    data = model.read_bytes()
+    model.write_bytes(data[: len(data) // 2] if damage == "truncated" else np.random.default_rng(1).bytes(len(data)))
+    inputs = ("detect.logs=anything", f"detect.model={run}") if job == "detect" else (f"animate.model={run}",)
+    status, _, err = run_main(monkeypatch, capsys, tmp_path, f"+experiment={job}", *inputs,
+                              f"hydra.run.dir={tmp_path / 'out'}")
+    assert status == 2
+    [line] = err.strip().splitlines()
+    assert line.startswith(f"error: {job}.model={run}: cannot read the model svm_fold1.skops (truncated or not a "
+                           "skops file: ") and line.endswith("); retrain or restore it"), line

@@ -88,8 +88,20 @@ BROKEN = {
                               r"svm_fold1.skops: the model was fitted on 70 columns, not n_window \* features = "
                               r"5 \* 7"),
     "truncated model": (lambda d: truncate(d / "models" / "svm_fold1.skops"), r"cannot read the model svm_fold1.skops"),
-    "truncated results": (lambda d: truncate(d / "results.json"), r"cannot read its config or results"),
-    "foreign results": (lambda d: (d / "results.json").write_text("[1, 2]"), r"results.json is not a run's"),
+    "random-bytes model": (lambda d: (d / "models" / "svm_fold1.skops").write_bytes(np.random.default_rng(0).bytes(
+        4000)), r"cannot read the model svm_fold1.skops \(truncated or not a skops file: .*\); retrain or restore it$"),
+    "truncated results": (lambda d: truncate(d / "results.json"), r"cannot read results.json: "),
+    "foreign results": (lambda d: (d / "results.json").write_text("[1, 2]"),
+                        r"results.json is a list, not a mapping \(not a training run's results\)$"),
+    "scalar results": (lambda d: (d / "results.json").write_text("3"), r"results.json is a number, not a mapping"),
+    "results without detectors": (lambda d: (d / "results.json").write_text('{"detectors": [1]}'),
+                                  r"results.json has no mapping 'detectors'"),
+    "scalar config": (lambda d: (d / ".hydra" / "config.yaml").write_text("3\n"),
+                      r"\.hydra/config.yaml is a number, not a mapping of the run's settings$"),
+    "list config": (lambda d: (d / ".hydra" / "config.yaml").write_text("- a\n- b\n"),
+                    r"\.hydra/config.yaml is a list, not a mapping of the run's settings$"),
+    "truncated config": (lambda d: (d / ".hydra" / "config.yaml").write_text("job: [abrupt\n"),
+                         r"cannot read \.hydra/config.yaml: [^\n]*$"),
     "malformed entry": (lambda d: edit_json(d / "results.json", lambda r: r["detectors"]["svm"].pop("folds")),
                         r"results.json's entry of svm is malformed"),
     "no config": (lambda d: (d / ".hydra" / "config.yaml").unlink(), r"not an experiment run directory"),
@@ -105,7 +117,8 @@ BROKEN = {
 }
 
 #: The cases that break the whole run, not one model.
-RUN_WIDE = {"truncated results", "foreign results", "no config"}
+RUN_WIDE = {"truncated results", "foreign results", "no config", "scalar results", "results without detectors",
+            "scalar config", "list config", "truncated config"}
 
 
 @pytest.mark.parametrize("case", list(BROKEN))
@@ -115,6 +128,7 @@ def test_a_broken_run_directory_is_one_clear_error(small_run, tmp_path, case) ->
     with pytest.raises(ConfigError, match=message) as raised:
         load_saved_run(run_dir, "svm", 1)
     assert raised.value.__cause__ is None or isinstance(raised.value.__cause__, ConfigError)
+    assert "\n" not in str(raised.value)  # one line (YAML's and JSON's messages span several)
     if case not in RUN_WIDE:
         assert load_saved_run(run_dir, "ward", 1).card is not None  # the run's other models still load
 

@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from omegaconf import DictConfig, OmegaConf
+import yaml
+from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from falldet.errors import ConfigError, FalldetError
 from falldet.experiments.app.artifacts import load_model
@@ -90,6 +91,48 @@ class SavedRun:
         return self.chain.inputs.robot
 
 
+def _one_line(exc: BaseException) -> str:
+    """An exception's message on one line (YAML's and JSON's span several)."""
+    return " ".join(str(exc).split())
+
+
+def _kind(value: Any) -> str:
+    """What a parsed YAML or JSON document is, in words."""
+    names = {list: "a list", str: "a string", bool: "a boolean", int: "a number", float: "a number"}
+    return "empty" if value is None else names.get(type(value), type(value).__name__)
+
+
+def _read_config(config: Path, where: str) -> DictConfig:
+    """``.hydra/config.yaml``: a mapping of the run's settings (ConfigError in one line for anything else)."""
+    try:
+        run: Any = OmegaConf.load(config)
+    except Exception as exc:  # a truncated or foreign file, or a YAML scalar (OmegaConf takes a mapping or a list)
+        try:
+            run = yaml.safe_load(config.read_text(encoding="utf-8"))
+        except Exception:
+            run = None
+        if run is None or isinstance(run, dict):
+            raise ConfigError(f"{where}: cannot read .hydra/config.yaml: {_one_line(exc)}") from None
+    if isinstance(run, ListConfig):
+        run = []
+    if not isinstance(run, DictConfig):
+        raise ConfigError(f"{where}: .hydra/config.yaml is {_kind(run)}, not a mapping of the run's settings")
+    return run
+
+
+def _read_results(results: Path, where: str) -> dict[str, Any]:
+    """``results.json``: a mapping with a mapping ``detectors`` (ConfigError in one line for anything else)."""
+    try:
+        table = json.loads(results.read_text(encoding="utf-8"))
+    except Exception as exc:  # a truncated or foreign file
+        raise ConfigError(f"{where}: cannot read results.json: {_one_line(exc)}") from None
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where}: results.json is {_kind(table)}, not a mapping (not a training run's results)")
+    if not isinstance(table.get("detectors"), dict):
+        raise ConfigError(f"{where}: results.json has no mapping 'detectors' (not a training run's results)")
+    return table
+
+
 def _run_files(run_dir: Path, key: str) -> tuple[DictConfig, dict[str, Any]]:
     """``(.hydra/config.yaml, results.json)`` of a run directory."""
     if not run_dir.is_dir():
@@ -100,13 +143,8 @@ def _run_files(run_dir: Path, key: str) -> tuple[DictConfig, dict[str, Any]]:
     if not results.is_file():
         raise ConfigError(f"{key}={run_dir}: no results.json (not a finished run of +experiment="
                           f"{'|'.join(TRAINING_JOBS)})")
-    try:
-        run, table = OmegaConf.load(config), json.loads(results.read_text(encoding="utf-8"))
-    except Exception as exc:  # a truncated or foreign file
-        raise ConfigError(f"{key}={run_dir}: cannot read its config or results: {exc}") from None
-    if not isinstance(run, DictConfig) or not isinstance(table, dict) or not isinstance(table.get("detectors"), dict):
-        raise ConfigError(f"{key}={run_dir}: its .hydra/config.yaml or results.json is not a run's")
-    return run, table
+    where = f"{key}={run_dir}"
+    return _read_config(config, where), _read_results(results, where)
 
 
 def _fold_entry(run_dir: Path, results: dict[str, Any], detector: str, fold: int, key: str) -> dict[str, Any]:
@@ -140,7 +178,8 @@ def _load(path: Path, run_dir: Path, key: str) -> Any:
     except FalldetError:
         raise
     except Exception as exc:  # a truncated or foreign file
-        raise ConfigError(f"{key}={run_dir}: cannot read the model {path.name}: {exc}") from None
+        raise ConfigError(f"{key}={run_dir}: cannot read the model {path.name} (truncated or not a skops file: "
+                          f"{_one_line(exc)}); retrain or restore it") from None
 
 
 def _model(run_dir: Path, detector: str, fold: int, key: str, results: dict[str, Any]) -> tuple[Any, Path]:
@@ -155,7 +194,9 @@ def _model(run_dir: Path, detector: str, fold: int, key: str, results: dict[str,
                           f"a fold the run left without a model has none); saved: {_saved(run_dir) or 'none'}")
     if not multiclass:
         return _load(paths[0], run_dir, key), paths[0]
-    features = results.get("multiclass", {}).get("features", {}).get(str(fold))
+    section = results.get("multiclass")
+    features = section.get("features") if isinstance(section, dict) else None
+    features = features.get(str(fold)) if isinstance(features, dict) else None
     if not isinstance(features, dict) or not all(isinstance(features.get(p), list) for p in _PARTS):
         raise ConfigError(f"{key}={run_dir}: results.json has no multiclass features of fold {fold}")
     parts = [_load(p, run_dir, key) for p in paths]

@@ -487,3 +487,58 @@ def test_detect_on_exported_bags_declares_as_on_parquet_logs(tmp_path, monkeypat
     lines = err.strip().splitlines()
     assert status == 2 and len(lines) == 1 and "no joint ['knee_pitch']" in lines[0], err
     assert not (tmp_path / "bad" / "results.json").exists()
+
+
+def test_equal_stamps_repeat_and_short_joint_states_are_one_line(data, compose_config, tmp_path) -> None:
+    """Issue 26: equal stamps read "repeat" (not "go backwards"); a JointState with fewer positions than names is
+    one line naming bag, topic and message (was an IndexError)."""
+    cfg = ros_map(compose_config)
+    tid = int(data["trajectories"]["trajectory_id"].iloc[0])
+    log = samples_to_logs(data["samples"][data["samples"]["trajectory_id"] == tid], "realistic")
+    good = write_bag(tmp_path / "good", log, cfg, storage="mcap", foot_points=data["feet"])
+
+    def same(msgtype: str, k: int, msg) -> bool:
+        if msgtype == IMU_TYPE and k == 40:
+            msg.header.stamp.nanosec -= 30_000_000
+            return True
+        return False
+
+    with pytest.raises(DatasetError) as excinfo:
+        read([rewrite(good, tmp_path / "repeat", same)], cfg, data["feet"])
+    assert one_line(excinfo) == ("bag repeat, topic /imu/torso, message 40: header stamps repeat the one before "
+                                 "(1200000000 ns after 1200000000 ns); a topic's stamps must strictly increase")
+
+    def short(msgtype: str, k: int, msg) -> bool:
+        if msgtype == JOINT_STATE_TYPE and k == 5:
+            msg.position = msg.position[:2]
+            return True
+        return False
+
+    with pytest.raises(DatasetError) as excinfo:
+        read([rewrite(good, tmp_path / "short", short)], cfg, data["feet"])
+    assert one_line(excinfo) == ("bag short, topic /joint_states, message 5: a JointState with 2 positions for 3 "
+                                 "joint names ['ankle', 'knee', 'hip']; it needs one position per name")
+
+
+def test_bags_without_distinct_numbers_warn_and_refuse_outcomes(data, compose_config, tmp_path, caplog) -> None:
+    """Issue 26: ids by name order are said (a warning naming the rule), and refused with an outcomes table."""
+    cfg = ros_map(compose_config)
+    tid = int(data["trajectories"]["trajectory_id"].iloc[0])
+    log = samples_to_logs(data["samples"][data["samples"]["trajectory_id"] == tid], "realistic")
+    folder = tmp_path / "bags"
+    folder.mkdir()
+    bags = [write_bag(folder / name, log, cfg, storage="mcap", foot_points=data["feet"]) for name in ("run_b", "walk")]
+    with caplog.at_level("WARNING", logger="falldet.logs.ros.discover"):
+        logs = read(bags, cfg, data["feet"])
+    assert logs.trajectory_ids.tolist() == [0, 1]
+    assert ("bags ['run_b', 'walk'] carry no number at the end of their names: the 2 bags get trajectory ids by "
+            "name order (0 = run_b ... 1 = walk)") in caplog.text
+    outcomes_of(data["trajectories"]).assign(trajectory_id=[0, 1, 2, 3]).to_parquet(folder / "outcomes.parquet")
+    with pytest.raises(DatasetError) as excinfo:
+        read(bags, cfg, data["feet"])
+    assert one_line(excinfo) == (f"bags ['run_b', 'walk'] carry no number at the end of their names, so the rows of "
+                                 f"the outcomes table {folder / 'outcomes.parquet'} cannot be matched to them: name "
+                                 "each bag after its trajectory id (trajectory_00012 for trajectory 12)")
+    twins = [write_bag(tmp_path / name, log, cfg, storage="mcap", foot_points=data["feet"]) for name in ("a_1", "b_1")]
+    with pytest.raises(DatasetError, match=r"bags \['a_1', 'b_1'\] end with the same number"):
+        read(twins, cfg, data["feet"], outcomes=folder / "outcomes.parquet")

@@ -143,9 +143,12 @@ def joint_streams(raws: list[bytes], topic: str, wanted: Sequence[str]) -> tuple
     rows: dict[str, list[tuple[int, float, float]]] = {n: [] for n in wanted}
     seen: set[str] = set()
     with_rates = True
-    for raw in raws:
+    for i, raw in enumerate(raws):
         msg = ts.deserialize_cdr(raw, JOINT_STATE_TYPE)
         names = list(msg.name)
+        if len(msg.position) != len(names):
+            raise DatasetError(f"topic {topic}, message {i}: a JointState with {len(msg.position)} positions for "
+                               f"{len(names)} joint names {names[:6]}; it needs one position per name")
         seen.update(names)
         has_v = len(msg.velocity) == len(names)
         with_rates &= has_v

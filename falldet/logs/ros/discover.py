@@ -7,12 +7,15 @@ folder of bags (one trajectory per bag); :func:`bag_paths` tells these apart fro
 
 from __future__ import annotations
 
+import logging
 import re
 from collections.abc import Sequence
 from pathlib import Path
 
 from falldet.errors import DatasetError
 from falldet.logs.tables import LOG_SUFFIXES, OUTCOMES_STEM
+
+log = logging.getLogger(__name__)
 
 #: Files that are a bag by themselves (rosbag2 storage files without their metadata.yaml).
 BAG_FILE_SUFFIXES: tuple[str, ...] = (".mcap", ".db3")
@@ -44,13 +47,24 @@ def bag_paths(path: str | Path) -> list[Path] | None:
     return bags
 
 
-def trajectory_ids(bags: Sequence[Path]) -> list[int]:
+def trajectory_ids(bags: Sequence[Path], *, outcomes: str | Path | None = None) -> list[int]:
     """Each bag's trajectory id: the number its name ends with (``trajectory_00012`` -> 12) when every bag has a
-    distinct one, else the bags' rank in name order (0, 1, ...)."""
-    found = [re.search(r"(\d+)$", p.stem if p.is_file() else p.name) for p in bags]
+    distinct one, else the bags' rank in name order (0, 1, ...) with a warning saying so. With an outcomes table
+    (``outcomes``) the rank is refused: the table's rows would be matched to bags by a guess (DatasetError)."""
+    names = [p.stem if p.is_file() else p.name for p in bags]
+    found = [re.search(r"(\d+)$", name) for name in names]
     ids = [int(m.group(1)) if m else None for m in found]
     if None not in ids and len(set(ids)) == len(ids):
         return [int(i) for i in ids]  # type: ignore[arg-type]
+    bare = [n for n, i in zip(names, ids, strict=True) if i is None]
+    shared = sorted({n for n, i in zip(names, ids, strict=True) if i is not None and ids.count(i) > 1})
+    why = (f"bags {bare[:3]} carry no number at the end of their names" if bare
+           else f"bags {shared[:3]} end with the same number")
+    if outcomes is not None:
+        raise DatasetError(f"{why}, so the rows of the outcomes table {outcomes} cannot be matched to them: name each "
+                           "bag after its trajectory id (trajectory_00012 for trajectory 12)")
+    log.warning("%s: the %d bags get trajectory ids by name order (0 = %s ... %d = %s); name each bag after its "
+                "trajectory id (trajectory_00012) to choose them", why, len(bags), names[0], len(bags) - 1, names[-1])
     return list(range(len(bags)))
 
 

@@ -99,8 +99,9 @@ def check_stream(bag: str, stream: Stream, period: float) -> None:
     dt = np.diff(stamps)
     if np.any(dt <= 0):
         i = int(np.flatnonzero(dt <= 0)[0]) + 1
-        raise DatasetError(f"bag {bag}, {stream.label}, message {i}: header stamps go backwards ({stamps[i]} ns "
-                           f"after {stamps[i - 1]} ns)")
+        what = "repeat the one before" if dt[i - 1] == 0 else "go backwards"
+        raise DatasetError(f"bag {bag}, {stream.label}, message {i}: header stamps {what} ({int(stamps[i])} ns "
+                           f"after {int(stamps[i - 1])} ns); a topic's stamps must strictly increase")
     if stamps.size < 2:
         raise DatasetError(f"bag {bag}, {stream.label}: one message; a signal needs a rate, so two at least")
     median = float(np.median(dt)) / NS
@@ -144,10 +145,13 @@ def bag_table(bag: Path, cfg: RosMapConfig, *, period: float, foot_points: tuple
     raws = read_raw(bag, cfg)
     joint_maps = cfg.joint_maps()
     wanted = list(dict.fromkeys(n for m in joint_maps.values() for n in m.names))
-    joints, with_rates = joint_streams(raws[cfg.joint_states], cfg.joint_states, wanted)
+    try:  # the decoders name topic and message; the bag is named here
+        joints, with_rates = joint_streams(raws[cfg.joint_states], cfg.joint_states, wanted)
+        imu = imu_stream(raws[cfg.imu.topic], cfg.imu.topic)
+        forces = {s.topic: wrench_stream(raws[s.topic], s.topic) for s in cfg.force_sensors()}
+    except DatasetError as exc:
+        raise DatasetError(f"bag {bag.name}, {exc}") from None
     with_rates = with_rates and cfg.velocities
-    imu = imu_stream(raws[cfg.imu.topic], cfg.imu.topic)
-    forces = {s.topic: wrench_stream(raws[s.topic], s.topic) for s in cfg.force_sensors()}
     streams = [*joints.values(), imu, *forces.values()]
     for stream in streams:
         check_stream(bag.name, stream, period)
@@ -218,18 +222,18 @@ def read_bags(bags: Sequence[Path], cfg: RosMapConfig, *, foot_points: tuple[flo
     ``n_window``, ``t_start``: the model's, for the rate and length checks.
     """
     check_all(cfg)
-    frames = []
-    for tid, bag in zip(trajectory_ids(bags), bags, strict=True):
-        table = bag_table(bag, cfg, period=period, foot_points=foot_points)
-        check_window(bag.name, table, period, n_window, t_start)
-        table.insert(0, "trajectory_id", np.int64(tid))
-        frames.append(table.assign(_file=bag.name, _row=np.arange(len(table))))
     if outcomes is None and len(bags) > 0:
         folder = bags[0].parent
         found = [folder / f"{OUTCOMES_STEM}{s}" for s in LOG_SUFFIXES if (folder / f"{OUTCOMES_STEM}{s}").is_file()]
         if len(found) > 1:
             raise DatasetError(f"detect.logs={folder}: two outcomes tables {[p.name for p in found]}; keep one")
         outcomes = found[0] if found else None
+    frames = []
+    for tid, bag in zip(trajectory_ids(bags, outcomes=outcomes), bags, strict=True):
+        table = bag_table(bag, cfg, period=period, foot_points=foot_points)
+        check_window(bag.name, table, period, n_window, t_start)
+        table.insert(0, "trajectory_id", np.int64(tid))
+        frames.append(table.assign(_file=bag.name, _row=np.arange(len(table))))
     samples = pd.concat(frames, ignore_index=True)
     return LogSet(samples, tuple(bags), read_outcomes(outcomes) if outcomes is not None else None, cfg.robot or None)
 

@@ -21,6 +21,9 @@ import numpy as np
 import pandas as pd
 
 from falldet.errors import DatasetError
+from falldet.logs.plausibility import check_plausible
+from falldet.robots.model import Robot
+from falldet.robots.packaged import packaged_robots, packaged_urdf
 from falldet.schema import (
     DATASET_FAULT_TYPES,
     LOG_INDEX_COLUMNS,
@@ -65,12 +68,46 @@ class LogSet:
         return pd.unique(self.samples["trajectory_id"])
 
 
-def _read_table(path: Path) -> pd.DataFrame:
-    """One Parquet or CSV table (DatasetError naming the file when it cannot be read)."""
+#: Every column a log table may carry that falldet reads; others are left unread.
+LOG_COLUMNS: tuple[str, ...] = (*LOG_INDEX_COLUMNS, *LOG_MEASURED_COLUMNS, *LOG_OPTIONAL_MEASURED_COLUMNS,
+                                *LOG_TRUE_STATE_COLUMNS, *LOG_OPTIONAL_TRUE_STATE_COLUMNS, LOG_ROBOT_COLUMN)
+
+
+def _read_table(path: Path, columns: Sequence[str] | None = None) -> pd.DataFrame:
+    """One Parquet or CSV table, only ``columns`` of it if given (DatasetError naming the file when it cannot be
+    read)."""
     try:
-        return pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+        if path.suffix == ".parquet":
+            return pd.read_parquet(path, columns=list(columns) if columns is not None else None)
+        return pd.read_csv(path, usecols=list(columns) if columns is not None else None)
     except Exception as exc:  # pyarrow / the CSV parser raise many types on a corrupt or empty file
         raise DatasetError(f"cannot read the log {path}: {type(exc).__name__}: {exc}") from None
+
+
+def _header(path: Path) -> list[str]:
+    """A table's column names, read without its body (the CSV header line, the Parquet schema)."""
+    try:
+        if path.suffix == ".parquet":
+            import pyarrow.parquet as pq
+
+            return list(pq.read_schema(path).names)
+        return [str(c) for c in pd.read_csv(path, nrows=0).columns]
+    except Exception as exc:  # an empty, truncated or non-table file
+        raise DatasetError(f"cannot read the log {path}: {type(exc).__name__}: {exc}") from None
+
+
+def _read_log(file: Path) -> pd.DataFrame:
+    """A log table's columns that falldet reads, after its header shows the index columns and one sensing's."""
+    header = _header(file)
+    missing = [c for c in LOG_INDEX_COLUMNS if c not in header]
+    if missing:
+        raise DatasetError(f"log {file} lacks columns {missing} (a log has {list(LOG_INDEX_COLUMNS)} and the "
+                           "measured signals, docs/logs.md)")
+    lacking = {kind: [c for c in required if c not in header] for kind, (required, _) in SENSING_COLUMNS.items()}
+    if all(lacking.values()):
+        raise DatasetError(f"log {file} lacks the columns of either sensing: {lacking['realistic']} of "
+                           f"sensors=realistic, {lacking['ideal']} of sensors=ideal (docs/logs.md)")
+    return _read_table(file, [c for c in header if c in LOG_COLUMNS])
 
 
 def log_files(path: str | Path) -> tuple[list[Path], Path | None]:
@@ -112,11 +149,7 @@ def read_logs(path: str | Path, outcomes: str | Path | None = None) -> LogSet:
     files, found = log_files(path)
     frames, robots, owner = [], {}, {}
     for file in files:
-        frame = _read_table(file)
-        missing = [c for c in LOG_INDEX_COLUMNS if c not in frame.columns]
-        if missing:
-            raise DatasetError(f"log {file} lacks columns {missing} (a log has {list(LOG_INDEX_COLUMNS)} and the "
-                               "measured signals, docs/logs.md)")
+        frame = _read_log(file)
         if frame.empty:
             raise DatasetError(f"log {file} has no rows")
         if not pd.api.types.is_integer_dtype(frame["trajectory_id"]):
@@ -161,7 +194,13 @@ def read_outcomes(path: str | Path) -> pd.DataFrame:
     if not np.isfinite(onset).all():
         bad = frame.loc[~np.isfinite(onset), "trajectory_id"].tolist()[:5]
         raise DatasetError(f"outcomes {path}: trajectories {bad} have no finite onset")
-    t_fall = frame["t_fall"].to_numpy(dtype=float)
+    t_fall = pd.to_numeric(frame["t_fall"], errors="coerce").to_numpy(dtype=float)
+    text = np.isnan(t_fall) & frame["t_fall"].notna().to_numpy()
+    if text.any():
+        i = _first_bad(text)
+        raise DatasetError(f"outcomes {path}: t_fall must be a number of seconds (empty or NaN when it did not fall), "
+                           f"got {frame['t_fall'].iat[i]!r} for trajectory {frame['trajectory_id'].iat[i]}")
+    frame["t_fall"] = t_fall
     bad = frame["fell"].to_numpy() & ~np.isfinite(t_fall)
     if bad.any():
         raise DatasetError(f"outcomes {path}: falling trajectories {frame.loc[bad, 'trajectory_id'].tolist()[:5]} "
@@ -239,8 +278,9 @@ def check_times(samples: pd.DataFrame, period: float) -> None:
         dt = np.diff(t[rows])
         if np.any(dt <= 0):
             i = rows[1 + _first_bad(dt <= 0)]
-            raise DatasetError(f"{_where(samples, i)}: time does not increase (t = {t[i]!r} s after "
-                               f"{t[i - 1]!r} s)")
+            what = "repeats" if t[i] == t[i - 1] else "goes backwards"
+            raise DatasetError(f"{_where(samples, i)}: time {what} (t = {float(t[i])!r} s after "
+                               f"{float(t[i - 1])!r} s); t must strictly increase")
         rate = 1.0 / float(np.median(dt))
         if rate < MIN_LOG_RATE_HZ:
             raise DatasetError(f"trajectory {tid} is sampled at {rate:.4g} Hz (median interval {np.median(dt):.4g} s), "
@@ -251,13 +291,23 @@ def check_times(samples: pd.DataFrame, period: float) -> None:
                                f"{MAX_GAP_PERIODS:g} model periods ({MAX_GAP_PERIODS * period:.4g} s)")
 
 
-def check_logs(logs: LogSet, sensing: str, period: float) -> tuple[str, ...]:
-    """All checks of the logs for a model of ``sensing`` and sample period ``period``; the columns it reads."""
+def named_robot(name: str | None) -> Robot | None:
+    """The packaged robot the logs name (None for no name, or a robot falldet does not ship)."""
+    return Robot.from_urdf(packaged_urdf(name)) if name in packaged_robots() else None
+
+
+def check_logs(logs: LogSet, sensing: str, period: float, robot: Robot | None = None) -> tuple[str, ...]:
+    """All checks of the logs for a model of ``sensing`` and sample period ``period``; the columns it reads.
+
+    The plausibility checks (:mod:`falldet.logs.plausibility`) compare the values with ``robot``, by default
+    the packaged robot the logs name (without one, only the checks that need no robot run).
+    """
     columns = required_columns(logs, sensing)
     check_values(logs.samples, columns)
     if "contact_mode" in columns:
         check_modes(logs.samples)
     check_times(logs.samples, period)
+    check_plausible(logs.samples, robot if robot is not None else named_robot(logs.robot), sensing)
     if logs.outcomes is not None:
         known = logs.outcomes["trajectory_id"].to_numpy()
         missing = np.setdiff1d(logs.trajectory_ids, known)
@@ -298,6 +348,7 @@ def outcomes_of(trajectories: pd.DataFrame) -> pd.DataFrame:
 
 
 __all__ = [
+    "LOG_COLUMNS",
     "LOG_SUFFIXES",
     "MAX_GAP_PERIODS",
     "OUTCOMES_STEM",
@@ -308,6 +359,7 @@ __all__ = [
     "check_times",
     "check_values",
     "log_files",
+    "named_robot",
     "outcomes_of",
     "read_logs",
     "read_outcomes",

@@ -88,7 +88,7 @@ def test_each_bad_log_gets_one_line_naming_the_fault(tmp_path) -> None:
     swapped = good.copy()
     swapped.loc[40, "t"], swapped.loc[41, "t"] = swapped.loc[41, "t"], swapped.loc[40, "t"]
     message = one_line_error(tmp_path, swapped)
-    assert "trajectory 7, row 41" in message and "time does not increase" in message
+    assert "trajectory 7, row 41" in message and "time goes backwards" in message
     repeated = good.copy()
     repeated.loc[12, "t"] = repeated.loc[11, "t"]
     assert "trajectory 7, row 12" in one_line_error(tmp_path, repeated)

@@ -21,10 +21,12 @@ several machines sharing ``dataset.root`` simulate a missing data set once.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import logging
 import os
+import shutil
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -32,12 +34,13 @@ from dataclasses import asdict
 from pathlib import Path
 
 import pandas as pd
+import pyarrow.parquet as pq
 from joblib import delayed
 from tqdm import tqdm
 
 from falldet.checks import check_all
 from falldet.data.draws import simulate_draw, trajectory_row
-from falldet.data.faults import DatasetConfig, FaultDraw, sample_faults
+from falldet.data.faults import DatasetConfig, FaultDraw, horizon, sample_faults
 from falldet.data.key import code_version, engine_identity
 from falldet.data.lock import SharedFileLock
 from falldet.data.store import (
@@ -49,8 +52,8 @@ from falldet.data.store import (
     write_text_atomic,
 )
 from falldet.data.variability import VariabilityConfig
-from falldet.errors import DatasetError
-from falldet.schema import SAMPLES_COLUMNS, TRAJECTORY_COLUMNS
+from falldet.errors import ConfigError, DatasetError
+from falldet.schema import MEASURED_COLUMNS, SAMPLES_COLUMNS, TRAJECTORY_COLUMNS, FaultType
 from falldet.sim.config import ScenarioConfig
 from falldet.sim.scenario import simulate
 from falldet.sim.trajectory import SimulateFn
@@ -59,6 +62,8 @@ log = logging.getLogger(__name__)
 #: Test hook: seconds a worker sleeps between writing a chunk's samples and its trajectories file (the
 #: window in which a killed worker leaves a half chunk); unset or 0 in normal use.
 CHUNK_DELAY_ENV = "FALLDET_TEST_CHUNK_DELAY_S"
+#: The most trajectories per fault type a data set may ask for (docs/scaling.md, "Limits").
+MAX_PER_FAULT = 10_000_000
 
 
 def dataset_key(scenario: ScenarioConfig, dataset: DatasetConfig, variability: VariabilityConfig | None = None,
@@ -83,6 +88,7 @@ def dataset_key(scenario: ScenarioConfig, dataset: DatasetConfig, variability: V
 def simulate_to_dataset(cfg: ScenarioConfig, directory: Path, config_yaml: str,
                         simulate_fn: SimulateFn = simulate) -> str:
     """Simulate one trajectory, write it as a one-trajectory data set directory, return the summary line."""
+    check_onset(cfg)
     traj = simulate_fn(cfg)
     samples = traj.samples.copy()
     samples.insert(0, "trajectory_id", 0)
@@ -130,10 +136,23 @@ def _chunk_ok(directory: Path, index: int, expected_ids: list[int]) -> bool:
 @contextmanager
 def dataset_lock(root: Path, key: str) -> Iterator[None]:
     """An exclusive lock per data set, so parallel jobs (a sweep, on one machine or several sharing ``root``
-    over NFS) do not simulate the same data twice: :class:`~falldet.data.lock.SharedFileLock`."""
-    root.mkdir(parents=True, exist_ok=True)
-    with SharedFileLock(root / f".{key}.lockfile"):  # not .lock: the former flock files, left empty, are ignored
+    over NFS) do not simulate the same data twice: :class:`~falldet.data.lock.SharedFileLock`.
+
+    A root where the lock cannot be created (a read-only filesystem, no write permission) is a DatasetError.
+    """
+    lock = SharedFileLock(root / f".{key}.lockfile")  # not .lock: the former flock files, left empty, are ignored
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        lock.acquire()
+    except OSError as exc:
+        if exc.errno not in (errno.EROFS, errno.EACCES, errno.EPERM):
+            raise
+        raise DatasetError(f"dataset.root={root} is not writable ({exc.strerror or exc}) and the data set {key} is "
+                           "not complete there: set dataset.root to a writable directory") from exc
+    try:
         yield
+    finally:
+        lock.release()
 
 
 def generate_dataset(scenario: ScenarioConfig, dataset: DatasetConfig, config_yaml: str = "",
@@ -142,22 +161,97 @@ def generate_dataset(scenario: ScenarioConfig, dataset: DatasetConfig, config_ya
     """Return the data set directory, simulating with ``simulate_fn`` whatever is not already cached.
 
     Checks the configs first (nothing is created on bad settings; the caller checks what a partial
-    binds, e.g. MuJoCo's settings). Holds the data set's lock throughout: a second process asking
-    for the same data waits, then finds it cached.
+    binds, e.g. MuJoCo's settings). A complete data set is returned without the lock (so a read-only
+    cache can be read); otherwise, after the size limits (:func:`check_limits`), it holds the data set's
+    lock throughout: a second process asking for the same data waits, then finds it cached.
     """
     variability = variability or VariabilityConfig()
     check_all(scenario, dataset, variability)
+    check_limits(dataset)
     root = Path(dataset.root)
     key = dataset_key(scenario, dataset, variability, simulate_fn)
+    if not final_tables_problem(root / key, dataset):
+        return root / key
+    check_disk_space(scenario, dataset, root / key)
     with dataset_lock(root, key):
         return _generate_locked(scenario, dataset, root / key, config_yaml, progress, variability, simulate_fn)
+
+
+def check_limits(dataset: DatasetConfig) -> None:
+    """What a data set's config may ask for besides its own check (kept out of :mod:`falldet.data.faults`,
+    whose source is part of the data set key): a bounded count, and every onset a draw can make before
+    the end of its trajectory's horizon."""
+    if dataset.n_per_fault > MAX_PER_FAULT:
+        raise ConfigError(f"dataset.n_per_fault must be <= {MAX_PER_FAULT} trajectories per fault type, got "
+                          f"{dataset.n_per_fault}")
+    for kind in dataset.fault_types:
+        latest, t_final = float(getattr(dataset, str(kind)).onset[1]), horizon(dataset, kind)
+        if latest >= t_final:
+            name = "dataset.intermittent.t_final" if kind == FaultType.intermittent else "dataset.t_final"
+            raise ConfigError(f"dataset.{kind}.onset reaches {latest} s, at or after {name}={t_final} s: the push "
+                              f"would come after the end of the trajectory; lower the onset range or raise {name}")
+
+
+def check_onset(scenario: ScenarioConfig) -> None:
+    """One trajectory's push (``fault.onset``) must come before the end of the simulation (``sim.t_final``)."""
+    if scenario.fault.type != FaultType.none and float(scenario.fault.onset) >= float(scenario.sim.t_final):
+        raise ConfigError(f"fault.onset={float(scenario.fault.onset)} s is at or after sim.t_final="
+                          f"{float(scenario.sim.t_final)} s: the push would never happen; lower fault.onset or "
+                          "raise sim.t_final")
+
+
+def estimated_bytes(scenario: ScenarioConfig, dataset: DatasetConfig) -> int:
+    """An upper estimate of a data set's size on disk: every trajectory to its horizon at the record period,
+    8 bytes a value, twice (the chunks and the merged table)."""
+    columns = len(SAMPLES_COLUMNS) + (len(MEASURED_COLUMNS) if scenario.sensors.kind != "ideal" else 0)
+    rows = sum(horizon(dataset, kind) / scenario.sim.record_period + 1 for kind in dataset.fault_types)
+    return int(2 * 8 * columns * rows * dataset.n_per_fault)
+
+
+def check_disk_space(scenario: ScenarioConfig, dataset: DatasetConfig, directory: Path) -> None:
+    """Refuse a data set that would not fit in the free space of its root (what it has written already counts)."""
+    root = Path(dataset.root)
+    existing = root
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    free = shutil.disk_usage(existing).free
+    written = sum(p.stat().st_size for p in directory.rglob("*") if p.is_file()) if directory.is_dir() else 0
+    need = estimated_bytes(scenario, dataset) - written
+    if need > free:
+        raise DatasetError(f"dataset.n_per_fault={dataset.n_per_fault}: the data set needs about "
+                           f"{need / 1e9:.3g} GB and dataset.root={root} has {free / 1e9:.3g} GB free; lower "
+                           "dataset.n_per_fault or set dataset.root to a larger disk")
+
+
+def final_tables_problem(directory: Path, dataset: DatasetConfig) -> str:
+    """"" when the merged tables read back (their footers, columns and number of trajectories: no data is
+    read), else what is wrong with them."""
+    expected = {"trajectories.parquet": (TRAJECTORY_COLUMNS, len(dataset.fault_types) * dataset.n_per_fault),
+                "samples.parquet": (SAMPLES_COLUMNS, None)}
+    for name, (columns, n_rows) in expected.items():
+        path = directory / name
+        if not path.is_file():
+            return f"{path} is missing"
+        try:
+            metadata = pq.read_metadata(path)
+        except Exception as exc:  # pyarrow raises ArrowInvalid / OSError on a truncated or corrupt footer
+            return f"{path} does not read ({exc})"
+        missing = [c for c in columns if c not in metadata.schema.names]
+        if missing:
+            return f"{path} lacks columns {missing}"
+        if n_rows is not None and metadata.num_rows != n_rows:
+            return f"{path} has {metadata.num_rows} trajectories, not {n_rows}"
+    return ""
 
 
 def _generate_locked(scenario: ScenarioConfig, dataset: DatasetConfig, directory: Path, config_yaml: str,
                      progress: bool, variability: VariabilityConfig, simulate_fn: SimulateFn) -> Path:
     final = directory / "trajectories.parquet"
-    if final.exists() and (directory / "samples.parquet").exists():
-        return directory
+    if final.exists():  # written last: the data set was complete once
+        problem = final_tables_problem(directory, dataset)
+        if not problem:
+            return directory
+        log.warning("the merged tables of %s will be rebuilt from the chunks: %s", directory, problem)
     chunks_dir = directory / "chunks"
     chunks_dir.mkdir(parents=True, exist_ok=True)
     draws = sample_faults(dataset)

@@ -16,7 +16,7 @@ import pinocchio as pin
 
 from falldet.errors import URDFError
 from falldet.robots.packaged import DEFAULT_URDF
-from falldet.robots.urdf_contract import check_contract
+from falldet.robots.urdf_contract import check_contract, parse_urdf
 from falldet.schema import LINK_NAMES
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -38,11 +38,7 @@ class Robot:
         urdf_path = Path(path) if path is not None else DEFAULT_URDF
         if not urdf_path.is_file():
             raise URDFError(f"URDF file not found: {urdf_path}")
-        try:
-            model = pin.buildModelFromUrdf(str(urdf_path))
-        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on parse errors
-            first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise URDFError(f"cannot parse URDF {urdf_path}: {first_line}") from exc
+        model = parse_urdf(urdf_path)  # one URDFError line for a file urdfdom cannot read, its own lines in it
         frame_ids = check_contract(model, urdf_path)  # one URDFError line per missing or wrong piece
         return cls(model=model, data=model.createData(), frame_ids=frame_ids, urdf_path=urdf_path)
 

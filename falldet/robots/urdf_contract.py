@@ -22,6 +22,12 @@ a few comparisons per joint, link and frame, well under a millisecond.
 from __future__ import annotations
 
 import math
+import os
+import re
+import sys
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +36,8 @@ import pinocchio as pin
 from falldet.errors import URDFError
 from falldet.schema import FIRST_ACTUATED, LINK_NAMES, Q_NAMES, REQUIRED_FRAMES
 
-__all__ = ["FRAME_JOINTS", "JOINT_TYPES", "LINK_JOINTS", "SOLE_TOLERANCE", "check_contract"]
+__all__ = ["FRAME_JOINTS", "JOINT_TYPES", "LINK_JOINTS", "SOLE_TOLERANCE", "captured_stderr", "check_contract",
+           "parse_urdf"]
 
 #: How far (m) heel and toe may be off the sole plane z = 0 of the foot's frame (the compliant ground's rest
 #: search starts from heel and toe within this of the ground).
@@ -57,6 +64,62 @@ _KINDS = {"P": "prismatic along", "R": "revolute about", "RUB": "continuous abou
 _UNALIGNED = {"RevoluteUnboundedUnaligned": "RUB", "RevoluteUnaligned": "R", "PrismaticUnaligned": "P"}
 _JOINTS_RULE = f"the URDF must have joints {list(Q_NAMES)} in that order (fixed joints aside)"
 _CHAIN = " -> ".join(Q_NAMES)
+#: urdfdom's complaints about a link's mass (it drops the <inertial>, and Pinocchio then reads mass 0).
+_MASS_NOT_A_FLOAT = re.compile(r"Inertial: mass \[(?P<value>[^\]]*)\] is not a float")
+_INERTIAL_OF_LINK = re.compile(r"Could not parse inertial element for Link \[(?P<link>[^\]]*)\]")
+
+
+@contextmanager
+def captured_stderr() -> Iterator[list[str]]:
+    """File descriptor 2 redirected while the block runs (urdfdom prints its errors there, not through Python);
+    the lines it wrote, available once the block has left."""
+    lines: list[str] = []
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            lines.extend(sink.read().decode("utf-8", errors="replace").splitlines())
+
+
+def _urdfdom_errors(lines: list[str]) -> list[str]:
+    """urdfdom's ``Error:`` lines, without the prefix (its ``at line ... in link.cpp`` lines dropped)."""
+    return [line.strip().removeprefix("Error:").strip() for line in lines if line.strip().startswith("Error:")]
+
+
+def _urdfdom_message(errors: list[str]) -> str:
+    """urdfdom's complaints as the contract's one message: a mass that is not a number names the link and value."""
+    mass = next((m for m in map(_MASS_NOT_A_FLOAT.search, errors) if m), None)
+    link = next((m for m in map(_INERTIAL_OF_LINK.search, errors) if m), None)
+    if mass and link:
+        return (f"link '{link['link']}' has mass {mass['value']}, not a finite number; expected a finite mass > 0 "
+                f"(<inertial><mass value=.../>, with the links fixed to it)")
+    return f"urdfdom cannot read it: {'; '.join(errors)}"
+
+
+def parse_urdf(path: Path) -> pin.Model:
+    """Pinocchio's model of the URDF at ``path``; urdfdom's own stderr lines go into the one-line URDFError
+    instead of the terminal (an element urdfdom drops, such as a NaN mass, is an error, not a default)."""
+    failure: Exception | None = None
+    with captured_stderr() as lines:
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on parse errors
+            failure = exc
+    errors = _urdfdom_errors(lines)
+    if failure is not None:
+        text = str(failure).strip()
+        first_line = text.splitlines()[0] if text else type(failure).__name__
+        detail = f" (urdfdom: {'; '.join(errors)})" if errors else ""
+        raise URDFError(f"cannot parse URDF {path}: {first_line}{detail}") from failure
+    if errors:
+        raise _fail(path, _urdfdom_message(errors))
+    return model
 
 
 def check_contract(model: pin.Model, path: Path) -> dict[str, int]:

@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from helpers.cli import run_main
+from helpers.cli import run_app, run_main
 
 from falldet.errors import URDFError
 from falldet.robots.model import Robot
@@ -128,3 +128,30 @@ def test_cli_bad_urdf_is_one_line_and_exit_status_2(monkeypatch, capsys, tmp_pat
     status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=simulate", f"robot.urdf={path}")
     assert status == 2
     assert err.splitlines() == [f"error: {message}"]
+
+
+@pytest.mark.parametrize("value", ["nan", "NaN", "inf", "heavy"])
+def test_a_mass_that_is_not_a_number_says_so(tmp_path, capfd, value: str) -> None:
+    """urdfdom drops an <inertial> whose mass is not a float (Pinocchio would read mass 0): the one line names the
+    value, and urdfdom's own lines do not reach the terminal."""
+    path = tmp_path / "mass.urdf"
+    path.write_text(BIPED4.replace('<mass value="6.975"/>', f'<mass value="{value}"/>'))
+    with pytest.raises(URDFError) as info:
+        Robot.from_urdf(path)
+    assert str(info.value) == (f"URDF {path}: link 'shank' has mass {value}, not a finite number; expected a finite "
+                               "mass > 0 (<inertial><mass value=.../>, with the links fixed to it)")
+    assert capfd.readouterr().err == ""
+
+
+def test_a_malformed_urdf_is_one_line_without_urdfdoms_own(capfd, tmp_path) -> None:
+    """A truncated URDF: one line with urdfdom's detail in it, and nothing of urdfdom's own on the terminal; as a
+    user runs the CLI (a subprocess: urdfdom writes to file descriptor 2), one line on stderr and exit 2."""
+    path = tmp_path / "cut.urdf"
+    path.write_text(BIPED4[: len(BIPED4) // 2])
+    with pytest.raises(URDFError, match=r"^cannot parse URDF .*cut.urdf: .* \(urdfdom: Error=XML_ERROR"):
+        Robot.from_urdf(path)
+    assert capfd.readouterr().err == ""
+    result = run_app(tmp_path, "+experiment=simulate", f"robot.urdf={path}", f"hydra.run.dir={tmp_path / 'run'}")
+    assert result.returncode == 2
+    [line] = result.stderr.splitlines()
+    assert line.startswith(f"error: cannot parse URDF {path}: ")

@@ -1,4 +1,5 @@
-"""One parallel setting for everything that fans out: ``parallel.backend``, ``parallel.address``, ``parallel.n_jobs``.
+"""One parallel setting for everything that fans out: ``parallel.backend``, ``parallel.address``, ``parallel.n_jobs``
+(at most the machine's cores unless ``parallel.oversubscribe=true``).
 
 Every fan-out in falldet (data set chunks, calibration bisections, folds, the TLT and
 feature-selection jobs) goes through :func:`run_jobs`, which runs joblib ``delayed``
@@ -63,6 +64,8 @@ class ParallelConfig(Checked):
     address: str = ""
     #: loky: worker processes (-1: all cores); dask: LocalCluster workers (ignored with an address).
     n_jobs: int = 2
+    #: Allow ``n_jobs`` above the machine's cores (:func:`max_local_workers`); off, more is an error.
+    oversubscribe: bool = False
 
     def check(self) -> None:
         """Clear errors for settings that cannot work (OmegaConf already checks the backend choice)."""
@@ -70,11 +73,22 @@ class ParallelConfig(Checked):
         if self.n_jobs == 0 or self.n_jobs < -1:
             raise ConfigError(f"parallel.n_jobs must be a number of workers (>= 1) or -1 for all cores, got "
                               f"{self.n_jobs}")
+        cap = max_local_workers()
+        if self.n_jobs > cap and not self.oversubscribe and not self.address:
+            raise ConfigError(f"parallel.n_jobs={self.n_jobs} is more than this machine's {cap} cores: set "
+                              f"parallel.n_jobs <= {cap} (-1: all cores), or parallel.oversubscribe=true to start "
+                              f"{self.n_jobs} workers anyway")
         if self.address and backend is not Backend.dask:
             raise ConfigError(f"parallel.address={self.address!r} needs parallel.backend=dask, got {backend.value}")
         if self.address and not self.address.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
             raise ConfigError(f"parallel.address must be a Dask scheduler address such as tcp://host:8786, "
                               f"got {self.address!r}")
+
+
+def max_local_workers() -> int:
+    """The most local workers ``parallel.n_jobs`` may ask for without ``parallel.oversubscribe``: the machine's
+    cores (``os.cpu_count()``), at least 2 so that the default runs anywhere."""
+    return max(os.cpu_count() or 1, 2)
 
 
 def _n_workers(n_jobs: int) -> int:
@@ -189,5 +203,5 @@ def is_dask_error(exc: BaseException) -> bool:
     return type(exc).__name__ == "KilledWorker" and type(exc).__module__.startswith("distributed")
 
 
-__all__ = ["Backend", "ParallelConfig", "active_client", "dask_client", "is_dask_error", "parallel_backend",
-           "run_jobs"]
+__all__ = ["Backend", "ParallelConfig", "active_client", "dask_client", "is_dask_error", "max_local_workers",
+           "parallel_backend", "run_jobs"]

@@ -168,11 +168,26 @@ def test_the_backend_is_a_typed_choice_and_the_old_keys_are_gone(compose_config)
     from hydra.errors import ConfigCompositionException
     from omegaconf import OmegaConf
 
-    cfg = OmegaConf.to_object(compose_config("parallel.backend=dask", "parallel.n_jobs=3"))
-    assert cfg.parallel == ParallelConfig(backend=Backend.dask, n_jobs=3)
+    cfg = OmegaConf.to_object(compose_config("parallel.backend=dask", "parallel.n_jobs=3",
+                                             "parallel.oversubscribe=true"))
+    assert cfg.parallel == ParallelConfig(backend=Backend.dask, n_jobs=3, oversubscribe=True)
     for override, message in (("parallel.backend=spark", "Invalid value 'spark', expected one of [loky, dask]"),
                               ("dataset.n_jobs=2", "Key 'n_jobs' not in 'DatasetConfig'"),
                               ("eval.n_jobs=2", "Key 'n_jobs' not in 'EvalConfig'")):
         with pytest.raises(ConfigCompositionException) as info:
             compose_config(override)
         assert message in f"{info.value} {info.value.__cause__}"
+
+
+def test_n_jobs_is_capped_at_the_cores_unless_oversubscribed(monkeypatch, capsys, tmp_path) -> None:
+    """100 workers on a machine with fewer cores is one line naming the cap and the way round it."""
+    from helpers.cli import run_main
+
+    cores = max(os.cpu_count() or 1, 2)
+    status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=dataset", f"parallel.n_jobs={cores + 98}")
+    assert status == 2 and err.strip().count("\n") == 0
+    assert f"parallel.n_jobs={cores + 98} is more than this machine's {cores} cores" in err
+    assert "parallel.oversubscribe=true" in err
+    ParallelConfig(n_jobs=cores + 98, oversubscribe=True)  # allowed when asked for
+    ParallelConfig(backend=Backend.dask, address="tcp://127.0.0.1:8786", n_jobs=cores + 98)  # ignored: a cluster
+    ParallelConfig(n_jobs=cores)

@@ -10,6 +10,7 @@ from the composed config before the job runs.
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from collections.abc import Iterator, Mapping, Sequence
@@ -17,8 +18,11 @@ from pathlib import Path
 from typing import Any
 
 import hydra
+import yaml
 from hydra.core.hydra_config import HydraConfig
+from hydra.errors import CompactHydraException
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from falldet import CONF_DIR
 from falldet.errors import FalldetError
@@ -139,14 +143,45 @@ def hydra_main(cfg: DictConfig) -> None:
         fail(str(exc))
 
 
+def yaml_error(exc: BaseException | None) -> yaml.YAMLError | None:
+    """The YAML error behind ``exc`` (itself, or its cause or context), if any."""
+    while exc is not None and not isinstance(exc, yaml.YAMLError):
+        exc = exc.__cause__ or exc.__context__
+    return exc
+
+
+def report_hydra_error(exc: CompactHydraException) -> None:
+    """Hydra's own compact report of a composition error (as it prints it), exit status 1."""
+    print(exc, file=sys.stderr)
+    if isinstance(exc.__cause__, OmegaConfBaseException):
+        print(exc.__cause__, file=sys.stderr)
+    print("\nSet the environment variable HYDRA_FULL_ERROR=1 for a complete stack trace.", file=sys.stderr)
+    sys.exit(1)
+
+
 def main() -> None:
-    """The CLI: the run directory checked against the inputs, then Hydra; Ctrl-C is one line and exit 130."""
+    """The CLI: the run directory checked against the inputs, then Hydra; Ctrl-C is one line and exit 130, a config
+    file that is not valid YAML one line and exit 2 (Hydra raises to here, so YAML's own lines are not printed)."""
+    full_error = os.environ.get("HYDRA_FULL_ERROR")
+    os.environ["HYDRA_FULL_ERROR"] = "1"
     try:
         check_argv_run_dir(sys.argv[1:])
         hydra_main()
     except KeyboardInterrupt:
         print(INTERRUPTED, file=sys.stderr)
         sys.exit(130)
+    except Exception as exc:
+        found = yaml_error(exc)
+        if found is not None:
+            fail(f"a config file is not valid YAML: {' '.join(str(found).split())}")
+        if full_error != "1" and isinstance(exc, CompactHydraException):
+            report_hydra_error(exc)
+        raise
+    finally:
+        if full_error is None:
+            os.environ.pop("HYDRA_FULL_ERROR", None)
+        else:
+            os.environ["HYDRA_FULL_ERROR"] = full_error
 
 
 if __name__ == "__main__":

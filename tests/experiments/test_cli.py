@@ -159,3 +159,19 @@ def test_ctrl_c_is_one_line_and_exit_status_130(monkeypatch, capsys, tmp_path) -
     assert status == 130
     assert err.splitlines() == ["interrupted: nothing finished is lost; run the same command again to resume "
                                 "(a data set resumes from its finished chunks)"]
+
+
+def test_a_malformed_yaml_config_is_one_line(tmp_path) -> None:
+    """A config file that is not valid YAML (a robot file of --config-dir): one line naming the file, exit 2, none of
+    YAML's own lines or a traceback; Hydra's own compact reports of other composition errors are as they were."""
+    (tmp_path / "conf" / "robot").mkdir(parents=True)
+    bad = tmp_path / "conf" / "robot" / "mine.yaml"
+    bad.write_text("name: [biped4\n")
+    result = run_app(tmp_path, f"--config-dir={tmp_path / 'conf'}", "+experiment=simulate", "robot=mine")
+    assert result.returncode == 2
+    [line] = result.stderr.splitlines()
+    assert line.startswith("error: a config file is not valid YAML: while parsing a flow sequence in ") and \
+        str(bad) in line, line
+    typo = run_app(tmp_path, "+experiment=simulate", "fault.magnitud=3")
+    assert typo.returncode == 1 and typo.stderr.splitlines()[0] == "Could not override 'fault.magnitud'."
+    assert typo.stderr.splitlines()[-1] == "Set the environment variable HYDRA_FULL_ERROR=1 for a complete stack trace."

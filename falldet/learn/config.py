@@ -83,6 +83,8 @@ class EvalConfig(Checked):
             "n_monitor": (self.n_monitor >= 1, ">= 1"),
             "n_folds": (self.n_folds >= 2, ">= 2"),
             "val_fraction": (0 < self.val_fraction < 1, "in (0, 1)"),
+            "max_fpr": (0 <= self.max_fpr <= 1, "a rate in [0, 1]"),
+            "max_fnr": (0 <= self.max_fnr <= 1, "a rate in [0, 1]"),
             "tlt_step": (self.tlt_step > 0, "> 0"),
             "tlt_max": (self.tlt_max >= 0, ">= 0"),
             "coarse_factor": (self.coarse_factor >= 1, ">= 1"),

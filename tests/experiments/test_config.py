@@ -270,3 +270,14 @@ def test_real_calibration_writes_into_the_run_dir_only(compose_config, tmp_path,
     run_job(compose_config("+experiment=calibrate", "parallel.n_jobs=1"), run_dir)
     assert PACKAGED_RANGES.read_bytes() == packaged
     check_calibration_output(compose_config, capsys.readouterr().out, run_dir, tmp_path)
+
+
+def test_tradeoff_fpr_bounds_are_rates_in_0_1(monkeypatch, capsys, tmp_path) -> None:
+    """A bound outside [0, 1] is one line naming tradeoff.max_fpr, before any data set is made."""
+    from helpers.cli import run_main
+
+    status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=tradeoff", "tradeoff.max_fpr=[0.0,2.0]",
+                              f"dataset.root={tmp_path / 'data'}")
+    assert status == 2 and err.strip().count("\n") == 0
+    assert "tradeoff.max_fpr values must be rates in [0, 1], got [2.0] in [0.0, 2.0]" in err
+    assert not (tmp_path / "data").exists()

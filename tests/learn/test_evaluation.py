@@ -141,6 +141,28 @@ def test_split_folds_stratified_disjoint_seeded():
     assert any(not np.array_equal(a.test, b.test) for a, b in zip(folds, other, strict=True))
 
 
+def test_too_few_trajectories_for_the_folds_is_one_line_naming_the_need():
+    """Strata smaller than the folds need (scikit-learn's stratification errors) are a ConfigError with the counts."""
+    few = pd.DataFrame({"trajectory_id": range(6), "fell": [True] + [False] * 5, "fault_type": "abrupt"})
+    with pytest.warns(UserWarning), pytest.raises(ConfigError, match=re.escape(
+            "eval.n_folds=2 needs at least 5 falling and 5 safe trajectories of each fault type")) as info:
+        split_folds(few, 2)
+    assert "the data set has 1 falling, 5 safe: lower eval.n_folds or raise dataset.n_per_fault" in str(info.value)
+    _, traj = make_dataset(10, seed=3)
+    with pytest.raises(ConfigError, match="eval.n_folds=50 needs at least 50 falling and 50 safe"):
+        split_folds(traj, 50)
+
+
+def test_too_small_a_data_set_for_the_folds_is_one_line_from_the_cli(monkeypatch, capsys, tmp_path):
+    from helpers.cli import run_main
+
+    status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=abrupt", "dataset.n_per_fault=6",
+                              "eval.n_folds=2", f"dataset.root={tmp_path / 'data'}")
+    lines = [line for line in err.splitlines() if line.strip() and "simulating" not in line]
+    assert status == 2 and len(lines) == 1  # the progress bar aside
+    assert "error: eval.n_folds=2 needs at least 5 falling and 5 safe trajectories of each fault type" in err
+
+
 # --------------------------------------------------------------------------- the one evaluation config
 @pytest.fixture()
 def compose_run_config(compose_config):
@@ -166,6 +188,8 @@ def test_bad_eval_settings_are_rejected_with_the_setting_named(compose_run_confi
         ("eval.n_folds=1", "eval.n_folds must be >= 2, got 1"),
         ("eval.training_lead_time=2.5", "eval.training_lead_time must be in [0, eval.tlt_max=2.0], got 2.5"),
         ("eval.train_stride=0", "eval.train_stride must be >= 1, got 0"),
+        ("eval.max_fpr=2", "eval.max_fpr must be a rate in [0, 1], got 2"),
+        ("eval.max_fnr=-0.1", "eval.max_fnr must be a rate in [0, 1], got -0.1"),
     ):
         cfg = compose_run_config(override)
         with pytest.raises(ConfigError, match=re.escape(message)):

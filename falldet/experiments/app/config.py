@@ -18,8 +18,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import StrEnum
 
+from falldet.checks import Checked
 from falldet.data.faults import DatasetConfig
 from falldet.data.variability import VariabilityConfig
+from falldet.errors import ConfigError
 from falldet.learn.config import (
     CNNConfig,
     EvalConfig,
@@ -56,10 +58,17 @@ class AnimateConfig:
 
 
 @dataclass
-class TradeoffConfig:
+class TradeoffConfig(Checked):
     """``+experiment=tradeoff``: the FPR bounds (``eval.max_fpr`` values) to evaluate the detectors at."""
 
     max_fpr: list[float] = field(default_factory=lambda: [0.0, 0.01, 0.02, 0.05, 0.1])
+
+    def check(self) -> None:
+        """Every bound a rate in [0, 1]."""
+        bad = [float(x) for x in self.max_fpr if not 0 <= x <= 1]
+        if bad:
+            raise ConfigError(f"tradeoff.max_fpr values must be rates in [0, 1], got {bad} in "
+                              f"{[float(x) for x in self.max_fpr]}")
 
 
 @dataclass

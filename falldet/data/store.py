@@ -116,5 +116,5 @@ def read_dataset(directory: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     unknown = set(samples["trajectory_id"].unique()) - set(trajectories["trajectory_id"])
     if unknown:
         raise DatasetError(f"{directory}/samples.parquet has trajectory ids not in trajectories.parquet: "
-                           f"{sorted(unknown)[:5]}")
+                           f"{[int(i) for i in sorted(unknown)[:5]]}")
     return trajectories, samples

@@ -107,3 +107,15 @@ def test_a_single_push_after_sim_t_final_is_one_line(monkeypatch, capsys, tmp_pa
                               "sim.t_final=4.0")
     assert status == 2 and err.strip().count("\n") == 0
     assert "fault.onset=5.0 s is at or after sim.t_final=4.0 s" in err
+
+
+def test_unknown_trajectory_ids_are_plain_numbers_in_the_message(complete, tmp_path) -> None:
+    """numpy scalars are not shown as ``np.int64(7)`` (their repr inside a list)."""
+    copy = tmp_path / "copy"
+    shutil.copytree(complete, copy)
+    samples = pd.read_parquet(copy / "samples.parquet")
+    samples["trajectory_id"] = samples["trajectory_id"] + 7
+    samples.to_parquet(copy / "samples.parquet", index=False)
+    with pytest.raises(DatasetError) as info:
+        read_dataset(copy)
+    assert "np." not in str(info.value) and "trajectory ids not in trajectories.parquet: [7, 8" in str(info.value)

@@ -51,7 +51,7 @@ class Recording:
     """What the animation shows: sample times ``t`` (from 0, one period apart), poses ``q`` (n, nq),
     the horizontal push ``push_x`` (N) per sample, the decision value per sample (NaN: none),
     ``t_declare`` and ``t_fall`` (NaN: never), ``q_end`` the pose at the end of the simulation, and ``ttf`` the
-    predicted time to fall (s) per sample (NaN: none; None: no regressor)."""
+    predicted time to fall (s) per sample (NaN: none; None: no regressor), shown only from ``t_declare`` on."""
 
     t: np.ndarray
     q: np.ndarray
@@ -174,11 +174,22 @@ class FallAnimation:
         return anim
 
     @staticmethod
-    def _countdown_labels(rec: Recording) -> list[int]:
+    def countdown(rec: Recording) -> np.ndarray | None:
+        """The predicted time to fall shown per sample: ``rec.ttf`` from the declaration on, NaN before and without
+        one (the countdown belongs to a declaration: no "falls in X s" over a robot the detector does not call
+        falling); None without a regressor."""
+        if rec.ttf is None:
+            return None
+        declared = np.asarray(rec.t, dtype=float) >= rec.t_declare  # False throughout when never declared (NaN)
+        return np.where(declared, np.asarray(rec.ttf, dtype=float), np.nan)
+
+    @classmethod
+    def _countdown_labels(cls, rec: Recording) -> list[int]:
         """The predictions shown, in tenths of a second (one text label each)."""
-        if rec.ttf is None or not np.isfinite(rec.ttf).any():
+        ttf = cls.countdown(rec)
+        if ttf is None or not np.isfinite(ttf).any():
             return []
-        return sorted({int(round(v * 10)) for v in rec.ttf[np.isfinite(rec.ttf)]})
+        return sorted({int(round(v * 10)) for v in ttf[np.isfinite(ttf)]})
 
     def _countdown(self, anim, rec: Recording, period: float) -> None:
         """The predicted time to fall: the bar's length and the label of its value, per sample.
@@ -186,12 +197,12 @@ class FallAnimation:
         Every label gets a key at the first frame and at the clip's last: three.js holds a track's
         first value before its first key, and a finished clip drops its track's value.
         """
-        tenths = self._countdown_labels(rec)
-        if not tenths:
+        tenths, ttf = self._countdown_labels(rec), self.countdown(rec)
+        if not tenths or ttf is None:
             return
-        full = float(np.nanmax(rec.ttf)) or 1.0
+        full = float(np.nanmax(ttf)) or 1.0
         shown_bar, shown_label = None, None
-        for k, (ti, value) in enumerate(zip(rec.t, rec.ttf, strict=True)):
+        for k, (ti, value) in enumerate(zip(rec.t, ttf, strict=True)):
             finite = bool(np.isfinite(value))
             label = int(round(value * 10)) if finite else None
             with anim.at_frame(self.vis, _frame_of(float(ti), period)) as f:

@@ -121,7 +121,9 @@ def test_block_outputs_and_bad_model(small, robot):
 
 
 def test_block_time_to_fall_matches_the_regressor_offline(small, robot):
-    """The block's time_to_fall, sample for sample, is the regressor's offline prediction of the same windows."""
+    """The block's time_to_fall, sample for sample, is the regressor's offline prediction of the same windows once
+    the detector has declared, and NaN before (the countdown belongs to a declaration: no number over a robot that
+    is not falling, however confident the regressor learnt on falls alone)."""
     from falldet.learn.ttf import TimeToFallRegressor, time_to_fall, training_rows
 
     scenario, dataset, held_out, samples, models = small
@@ -130,7 +132,7 @@ def test_block_time_to_fall_matches_the_regressor_offline(small, robot):
                               n_window=N_WINDOW)
     train = training_rows(windows, trajectories, trajectories["trajectory_id"].to_numpy()[::2])
     regressor = TimeToFallRegressor(max_iter=80).fit(windows.X[train], time_to_fall(windows, trajectories)[train])
-    n_compared = 0
+    n_declared = n_hidden = 0
     for row in held_out.itertuples():
         draw = FaultDraw(int(row.trajectory_id), row.fault_type, row.magnitude, row.onset, row.duration,
                          row.prepush_magnitude)
@@ -142,12 +144,16 @@ def test_block_time_to_fall_matches_the_regressor_offline(small, robot):
         offline = prepare_windows(compute_features(traj.samples.assign(trajectory_id=row.trajectory_id), robot),
                                   trajectories, ECFG, feature_names=FEATURES_MAIN, n_window=N_WINDOW)
         n = len(offline) + N_WINDOW - 1
-        assert np.isnan(record["ttf"][: N_WINDOW - 1]).all()
-        np.testing.assert_allclose(record["ttf"][N_WINDOW - 1: n], regressor.predict(offline.X), rtol=0, atol=1e-12)
+        predicted = np.full(n, np.nan)
+        predicted[N_WINDOW - 1:] = regressor.predict(offline.X)
+        declared = record["declared"][:n]
+        np.testing.assert_allclose(record["ttf"][:n], np.where(declared, predicted, np.nan), rtol=0, atol=1e-12)
+        assert np.isnan(record["ttf"][~record["declared"]]).all()
         ctx = traj.simulator.contexts["detector"]
-        assert ctx.eval_output("time_to_fall")[0] == record["ttf"][-1]
-        n_compared += len(offline)
-    assert n_compared > 100
+        np.testing.assert_equal(ctx.eval_output("time_to_fall")[0], record["ttf"][-1])
+        n_declared += int(declared[N_WINDOW - 1:].sum())
+        n_hidden += int(np.isfinite(predicted[~declared]).sum())
+    assert n_declared > 20 and n_hidden > 100  # both: countdowns shown, and a regressor's numbers held back
     narrow = TimeToFallRegressor(max_iter=2).fit(windows.X[train][:, :7], time_to_fall(windows, trajectories)[train])
     with pytest.raises(ConfigError, match="time-to-fall regressor was fitted on 7 columns"):
         detector_block(models["svm"], FEATURES_MAIN, N_WINDOW, robot=robot, period=0.03, t_start=0.0, ttf=narrow)

@@ -254,3 +254,22 @@ def test_the_predicted_time_to_fall_counts_down_beside_the_decision_bar(ttf_run,
     assert start_bar < 10 and start_text < 10, (start_bar, start_text)  # no window yet: no countdown
     assert bar > 200 and text > 100, (bar, text)
     assert 0 < late_bar < bar and late_text > 100, (late_bar, bar, late_text)
+
+
+def test_the_countdown_is_shown_only_once_declared() -> None:
+    """A regressor's numbers from the push on (as a caller may pass them): the view shows "falls in X s" only from the
+    declaration on, and none at all on a push that is never declared."""
+    from dataclasses import replace
+
+    from falldet.viz.meshcat_view import FallAnimation, Recording
+
+    t = np.arange(0.0, 3.0, 0.03)
+    ttf = np.where(t >= 1.0, 3.0 - t, np.nan)  # a number from the first window on, declared or not
+    rec = Recording(t=t, q=np.zeros((t.size, 6)), push_x=np.zeros(t.size), decision=np.zeros(t.size),
+                    t_declare=float(t[60]), t_fall=2.9, q_end=np.zeros(6), ttf=ttf)
+    shown = FallAnimation.countdown(rec)
+    assert np.isnan(shown[:60]).all() and np.array_equal(shown[60:], ttf[60:])
+    assert FallAnimation._countdown_labels(rec) == sorted({int(round(v * 10)) for v in ttf[60:]})
+    never = replace(rec, t_declare=float("nan"), t_fall=float("nan"))
+    assert np.isnan(FallAnimation.countdown(never)).all() and FallAnimation._countdown_labels(never) == []
+    assert FallAnimation.countdown(replace(rec, ttf=None)) is None

@@ -19,8 +19,9 @@ plant's (or the estimator's) state, forces and contact mode; a subclass feeding 
 Outputs: ``decision`` (the last window's decision value, NaN before the first full window;
 <= 0 means faulty), ``declared`` (1 once a fall is
 declared, latched) and ``time_to_fall`` (the stream's ``last_ttf``, the predicted time to
-fall in s of the last window, when the stream has a time-to-fall regressor; NaN before the
-first full window and for a stream without one).
+fall in s of the last window, when the stream has a time-to-fall regressor, once the detector has declared a
+fall: the regressor learnt only on falling trajectories, so it has no answer for "not falling" and its number
+means something only after a declaration; NaN before, and for a stream without one).
 """
 
 from __future__ import annotations
@@ -162,7 +163,8 @@ class FallDetector(System):
         record.features.append(x)
         record.decision.append(record.stream.last_decision)
         record.declared.append(declared)
-        record.ttf.append(getattr(record.stream, "last_ttf", math.nan))
+        declared_yet = math.isfinite(record.t_declare)  # the countdown belongs to a declaration
+        record.ttf.append(getattr(record.stream, "last_ttf", math.nan) if declared_yet else math.nan)
 
     def _calc_decision(self, ctx: Context, out: np.ndarray) -> None:
         record: DetectorRecord = ctx.discrete

@@ -278,7 +278,7 @@ def test_bad_inputs_are_one_line_exit_2_and_nothing_written(realistic, small_run
     model = f"detect.model={realistic['dir']}"
     assert "detect.logs=PATH" in bad(monkeypatch, capsys, tmp_path, "a", model)
     assert "not an experiment run directory" in bad(monkeypatch, capsys, tmp_path, "b", f"detect.logs={logs}",
-                                                    f"detect.model={tmp_path}")
+                                                    f"detect.model={logs}")
     fake = tmp_path / "fake_run"
     (fake / ".hydra").mkdir(parents=True)
     (fake / ".hydra" / "config.yaml").write_text("job: dataset\n")

@@ -153,7 +153,7 @@ def held_samples(saved: SavedRun, logs: LogSet, columns: tuple[str, ...]) -> pd.
 def detect_logs(saved: SavedRun, logs: LogSet, from_onset: bool, timings: Timings
                 ) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
     """``(resampled log, fed samples, declarations)``: the training run's chain on checked logs, timed by stage."""
-    columns = check_logs(logs, saved.sensing, saved.period)
+    columns = check_logs(logs, saved.sensing, saved.period, robot=saved.load_robot())  # the model's robot
     rates = all(c in columns for c in LOG_OPTIONAL_MEASURED_COLUMNS)
     if saved.sensing == "realistic" and not rates and abs(saved.sensor_period - saved.period) > 1e-12:
         raise DatasetError(f"the logs have no joint rates {list(LOG_OPTIONAL_MEASURED_COLUMNS)}, and this model's "

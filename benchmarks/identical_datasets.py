@@ -1,9 +1,10 @@
 """Every packaged robot's default data set, made again by this checkout, against a reference made by older code.
 
-    python benchmarks/identical_datasets.py [--ref /work/base_out/ref] [--root /tmp/ds] [--runs /tmp]
+    python benchmarks/identical_datasets.py --ref REF [--root outputs/identical/datasets] [--runs outputs/identical]
                                             [--robots biped4 talos g1 icub romeo]
 
-The reference folder is what ``make.sh`` of the baseline leaves: ``dataset_<robot>.log`` (its last line
+The reference folder REF holds, made by the older code, ``dataset_<robot>.log`` (the output of
+``python -m falldet.run +experiment=dataset robot=<robot>``, its last line
 ``dataset: PATH``, the old key being PATH's name) and ``datasets/<old key>/``. For each robot, one after
 another (each run uses the parallel back end's default workers), this runs
 ``python -m falldet.run +experiment=dataset robot=<robot> dataset.root=ROOT hydra.run.dir=RUNS/ds_run_<robot>``
@@ -74,9 +75,10 @@ def check_robot(robot: str, ref: Path, root: Path, runs: Path) -> tuple[list[str
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--ref", type=Path, default=Path("/work/base_out/ref"), help="the reference folder")
-    parser.add_argument("--root", type=Path, default=Path("/tmp/ds"), help="dataset.root of the new data sets")
-    parser.add_argument("--runs", type=Path, default=Path("/tmp"), help="where the runs' folders go")
+    parser.add_argument("--ref", type=Path, required=True, help="the reference folder")
+    parser.add_argument("--root", type=Path, default=Path("outputs/identical/datasets"),
+                        help="dataset.root of the new data sets")
+    parser.add_argument("--runs", type=Path, default=Path("outputs/identical"), help="where the runs' folders go")
     parser.add_argument("--robots", nargs="+", default=list(ROBOTS))
     args = parser.parse_args(argv)
     header = ["robot", "old key", "new key", "compare_datasets", "trajectories equal", "samples equal"]

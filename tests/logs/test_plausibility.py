@@ -160,3 +160,12 @@ def test_equal_times_repeat_and_decreasing_ones_go_backwards(tmp_path, good) -> 
     back = good.copy()
     back.loc[12, "t"] = 0.3
     assert "row 12: time goes backwards (t = 0.3 s after 0.36 s)" in refused(tmp_path, back)
+
+
+def test_a_column_of_numbers_written_as_text_is_one_line(tmp_path, good) -> None:
+    """Text that reads as numbers ('0.05') passed the finite-number check and reached the plausibility medians as
+    a traceback; it is refused by name."""
+    text = good.copy()
+    text["meas_ankle"] = text["meas_ankle"].astype(str)
+    message = refused(tmp_path, text)
+    assert "column meas_ankle holds" in message and "not numbers" in message and "\n" not in message

@@ -244,9 +244,6 @@ def _where(samples: pd.DataFrame, i: int) -> str:
 def check_values(samples: pd.DataFrame, columns: Sequence[str]) -> None:
     """Every value of ``t`` and ``columns`` is a finite number (DatasetError naming column and row)."""
     for column in ("t", *columns):
-        if not pd.api.types.is_numeric_dtype(samples[column]):  # text that reads as numbers is still text
-            raise DatasetError(f"{_where(samples, 0)}: column {column} holds {samples[column].dtype} values (e.g. "
-                               f"{samples[column].iat[0]!r}), not numbers: write it as a numeric column")
         values = pd.to_numeric(samples[column], errors="coerce").to_numpy(dtype=float)
         bad = ~np.isfinite(values)
         if bad.any():
@@ -255,6 +252,9 @@ def check_values(samples: pd.DataFrame, columns: Sequence[str]) -> None:
             shown = repr(raw) if isinstance(raw, str) else str(raw)
             raise DatasetError(f"{_where(samples, i)}: column {column} is {shown}, not a finite number "
                                f"({int(bad.sum())} such values in the logs)")
+        if not pd.api.types.is_numeric_dtype(samples[column]):  # text that reads as numbers is still text
+            raise DatasetError(f"{_where(samples, 0)}: column {column} holds {samples[column].dtype} values (e.g. "
+                               f"{samples[column].iat[0]!r}), not numbers: write it as a numeric column")
 
 
 def check_modes(samples: pd.DataFrame) -> None:

@@ -179,17 +179,18 @@ def generate_dataset(scenario: ScenarioConfig, dataset: DatasetConfig, config_ya
 
 def check_limits(dataset: DatasetConfig) -> None:
     """What a data set's config may ask for besides its own check (kept out of :mod:`falldet.data.faults`,
-    whose source is part of the data set key): a bounded count, and every onset a draw can make before
-    the end of its trajectory's horizon."""
+    whose source is part of the data set key): a bounded count; and a warning when a draw's onset can come
+    after the end of its trajectory's horizon."""
     if dataset.n_per_fault > MAX_PER_FAULT:
         raise ConfigError(f"dataset.n_per_fault must be <= {MAX_PER_FAULT} trajectories per fault type, got "
                           f"{dataset.n_per_fault}")
     for kind in dataset.fault_types:
         latest, t_final = float(getattr(dataset, str(kind)).onset[1]), horizon(dataset, kind)
-        if latest >= t_final:
+        if latest >= t_final:  # a warning: short horizons that end before any push are a quick way to test
             name = "dataset.intermittent.t_final" if kind == FaultType.intermittent else "dataset.t_final"
-            raise ConfigError(f"dataset.{kind}.onset reaches {latest} s, at or after {name}={t_final} s: the push "
-                              f"would come after the end of the trajectory; lower the onset range or raise {name}")
+            log.warning("dataset.%s.onset reaches %s s, at or after %s=%s s: those pushes come after the end of "
+                        "their trajectories and never happen; lower the onset range or raise %s",
+                        kind, latest, name, t_final, name)
 
 
 def check_onset(scenario: ScenarioConfig) -> None:

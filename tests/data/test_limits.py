@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import errno
+import logging
+import re
 import shutil
 from pathlib import Path
 
@@ -14,7 +16,7 @@ import falldet.data.lock as lock_module
 from falldet.data.faults import DatasetConfig
 from falldet.data.generate import generate_dataset
 from falldet.data.store import read_dataset
-from falldet.errors import ConfigError, DatasetError
+from falldet.errors import DatasetError
 from falldet.sim.config import ScenarioConfig
 
 SMALL = {"n_per_fault": 2, "chunk_size": 2, "t_final": 4.5}
@@ -96,10 +98,12 @@ def test_a_data_set_larger_than_the_free_space_is_refused(monkeypatch, tmp_path)
     ({"t_final": 3.0}, r"dataset.abrupt.onset reaches 3.5 s, at or after dataset.t_final=3.0 s"),
     ({"fault_types": ["incipient"], "t_final": 3.5}, r"dataset.incipient.onset reaches 3.5 s"),
 ])
-def test_an_onset_after_the_horizon_is_refused(tmp_path, kw, line) -> None:
-    with pytest.raises(ConfigError, match=line):
+def test_an_onset_after_the_horizon_is_a_warning(tmp_path, kw, line, caplog) -> None:
+    """A data set whose pushes can come after its horizon is made (short horizons are a quick test set), with a
+    warning naming the range; a single simulation's push after sim.t_final is an error (below)."""
+    with caplog.at_level(logging.WARNING, logger="falldet.data.generate"):
         generate_dataset(ScenarioConfig(), small(tmp_path, **kw), progress=False)
-    assert not any(tmp_path.iterdir())
+    assert any(re.search(line, r.getMessage()) and "never happen" in r.getMessage() for r in caplog.records)
 
 
 def test_a_single_push_after_sim_t_final_is_one_line(monkeypatch, capsys, tmp_path) -> None:

@@ -279,5 +279,5 @@ def test_tradeoff_fpr_bounds_are_rates_in_0_1(monkeypatch, capsys, tmp_path) -> 
     status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=tradeoff", "tradeoff.max_fpr=[0.0,2.0]",
                               f"dataset.root={tmp_path / 'data'}")
     assert status == 2 and err.strip().count("\n") == 0
-    assert "tradeoff.max_fpr values must be rates in [0, 1], got [2.0] in [0.0, 2.0]" in err
+    assert "tradeoff.max_fpr must be a non-empty list of rates in [0, 1], got [0.0, 2.0]" in err
     assert not (tmp_path / "data").exists()

@@ -124,10 +124,18 @@ def test_the_time_to_fall_of_the_stream_is_the_regressors_offline(robot) -> None
     regressor = TimeToFallRegressor(max_iter=20).fit(windows.X, 3.0 - windows.t_end)
     chain = FittedChain(inputs, chain.model, n_window=N_WINDOW, n_monitor=N_MONITOR, period=PERIOD,
                         t_transient=T_START, ttf=regressor)
-    record = through_block(chain, samples[samples["trajectory_id"] == 1]).table()
-    offline = regressor.predict(windows.for_trajectories([1]).X)
+    for tid in np.unique(samples["trajectory_id"]):  # a trajectory the chain declares on, with samples before
+        record = through_block(chain, samples[samples["trajectory_id"] == tid]).table()
+        if record["declared"].any() and not record["declared"][N_WINDOW - 1]:
+            break
+    else:
+        pytest.fail("no trajectory is declared after its first window")
+    offline = regressor.predict(windows.for_trajectories([tid]).X)
     assert np.isnan(record["ttf"][: N_WINDOW - 1]).all()
-    np.testing.assert_allclose(record["ttf"][N_WINDOW - 1:], offline, rtol=0, atol=1e-12)
+    streamed, declared = record["ttf"][N_WINDOW - 1:], record["declared"][N_WINDOW - 1:]
+    # the countdown belongs to a declaration: the regressor's own numbers once declared, NaN before
+    np.testing.assert_allclose(streamed[declared], offline[declared], rtol=0, atol=1e-12)
+    assert np.isnan(streamed[~declared]).all()
 
 
 def test_widths_and_inputs_are_checked_once_with_one_clear_error(robot) -> None:

@@ -64,11 +64,10 @@ class TradeoffConfig(Checked):
     max_fpr: list[float] = field(default_factory=lambda: [0.0, 0.01, 0.02, 0.05, 0.1])
 
     def check(self) -> None:
-        """Every bound a rate in [0, 1]."""
-        bad = [float(x) for x in self.max_fpr if not 0 <= x <= 1]
-        if bad:
-            raise ConfigError(f"tradeoff.max_fpr values must be rates in [0, 1], got {bad} in "
-                              f"{[float(x) for x in self.max_fpr]}")
+        """At least one bound, every bound a rate in [0, 1]."""
+        bounds = [float(x) for x in self.max_fpr]
+        if not bounds or any(not 0.0 <= b <= 1.0 for b in bounds):
+            raise ConfigError(f"tradeoff.max_fpr must be a non-empty list of rates in [0, 1], got {bounds}")
 
 
 @dataclass

@@ -22,7 +22,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from tqdm import tqdm
 
-from falldet.errors import ConfigError
+from falldet.checks import check_all
 from falldet.experiments.app.artifacts import write_json
 from falldet.experiments.app.config import RunConfig
 from falldet.experiments.app.registry import make_detector
@@ -38,9 +38,8 @@ TRADEOFF_COLUMNS: tuple[str, ...] = (
 
 def run_tradeoff(cfg: RunConfig, run_dir: Path, config_yaml: str) -> pd.DataFrame:
     """Evaluate every detector at every FPR bound of ``cfg.tradeoff.max_fpr``; write the table, plot and JSON."""
+    check_all(cfg.tradeoff)
     bounds = [float(b) for b in cfg.tradeoff.max_fpr]
-    if not bounds or any(not 0.0 <= b <= 1.0 for b in bounds):
-        raise ConfigError(f"tradeoff.max_fpr must be a non-empty list of rates in [0, 1], got {bounds}")
     run = start_run(cfg, run_dir, config_yaml)
     trajectories, folds, oracle = run.trajectories, run.folds, run.oracle
     windows = detector_windows(run)

@@ -12,8 +12,7 @@ from __future__ import annotations
 import math
 import os
 import sys
-import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -28,14 +27,10 @@ from falldet import CONF_DIR
 from falldet.errors import FalldetError
 from falldet.experiments.app.config import RunConfig, register_configs
 from falldet.experiments.app.jobs import JOBS, run_job
+from falldet.experiments.app.run_dir import argv_run_dir_problem, run_dir_problem
 
 register_configs()
 
-#: Per job, the settings naming what it reads besides the data set (``dataset.root``).
-RUN_INPUTS: dict[str, tuple[str, ...]] = {
-    "detect": ("detect.model", "detect.logs", "detect.outcomes"),
-    "animate": ("animate.model",),
-}
 #: What Ctrl-C prints (exit status 130).
 INTERRUPTED = ("interrupted: nothing finished is lost; run the same command again to resume "
                "(a data set resumes from its finished chunks)")
@@ -63,64 +58,16 @@ def non_finite_settings(node: Any, key: str = "") -> Iterator[tuple[str, float]]
         yield key, node
 
 
-def _within(path: Path, parent: Path) -> bool:
-    """Whether ``path`` is ``parent`` or inside it."""
-    return path == parent or parent in path.parents
-
-
-def dataset_dirs(root: str) -> list[Path]:
-    """The data set directories of the cache ``root`` (each ``root/<key>`` with chunks or a config)."""
-    base = Path(root).resolve()
-    if not base.is_dir():
-        return []
-    return [d for d in base.iterdir() if d.is_dir() and ((d / "chunks").is_dir() or (d / "config.yaml").is_file())]
-
-
-def read_input(run_key: str, run_dir: str, inputs: Mapping[str, str], root: str | None,
-               holds: bool = False) -> str | None:
-    """The message refusing ``run_dir`` if it is, or is inside, an input (``inputs``: setting -> path; the data
-    set directories of ``root``); ``holds``: also if an input is inside it (a sweep's directory). None if clear."""
-    where = Path(run_dir).resolve()
-    named = [(key, value, Path(value).resolve()) for key, value in inputs.items() if value]
-    named += [("dataset.root", f"{root}/{d.name}", d) for d in dataset_dirs(root)] if root else []
-    for key, value, path in named:
-        if _within(where, path) or (holds and _within(path, where)):
-            relation = "is" if where == path else ("holds" if _within(path, where) else "is inside")
-            return (f"{run_key}={run_dir} {relation} {key}={value}, which the job reads: a run never writes into its "
-                    f"inputs; choose another {run_key}")
-    return None
-
-
-def argv_settings(argv: Sequence[str]) -> dict[str, str]:
-    """``key=value`` overrides of a command line (``+`` and ``++`` dropped, quotes stripped)."""
-    settings = {}
-    for arg in argv:
-        key, sep, value = arg.lstrip("+").partition("=")
-        if sep and not arg.startswith("-"):
-            settings[key] = value.strip("'\"")
-    return settings
-
-
 def check_argv_run_dir(argv: Sequence[str]) -> None:
     """Refuse, before Hydra writes ``.hydra/`` into it, a run directory the command line puts in an input."""
-    settings = argv_settings(argv)
-    job = settings.get("experiment", "")
-    multirun = any(a in ("-m", "--multirun") for a in argv)
-    run_key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
-    default = Path("outputs", *(["multirun"] if multirun else []), job, time.strftime("%Y-%m-%d_%H-%M-%S"))
-    run_dir = settings.get(run_key, str(default))
-    if "${" in run_dir or "," in run_dir:  # an interpolation or a sweep: checked once composed
-        return
-    inputs = {key: settings.get(key, "") for key in RUN_INPUTS.get(job, ())}
-    message = read_input(run_key, run_dir, inputs, settings.get("dataset.root", "outputs/datasets"), holds=multirun)
+    message = argv_run_dir_problem(argv)
     if message:
         fail(message)
 
 
 def check_run_dir(cfg: DictConfig, run_dir: Path) -> None:
     """Refuse a composed job whose run directory is, or is inside, one of its inputs."""
-    inputs = {key: str(OmegaConf.select(cfg, key) or "") for key in RUN_INPUTS.get(str(cfg.job), ())}
-    message = read_input("hydra.run.dir", str(run_dir), inputs, str(OmegaConf.select(cfg, "dataset.root") or ""))
+    message = run_dir_problem(cfg, run_dir)
     if message:
         fail(message)
 

@@ -163,8 +163,8 @@ class FallDetector(System):
         record.features.append(x)
         record.decision.append(record.stream.last_decision)
         record.declared.append(declared)
-        declared_yet = math.isfinite(record.t_declare)  # the countdown belongs to a declaration
-        record.ttf.append(getattr(record.stream, "last_ttf", math.nan) if declared_yet else math.nan)
+        # the countdown belongs to a declaration (``declared`` is latched)
+        record.ttf.append(getattr(record.stream, "last_ttf", math.nan) if declared else math.nan)
 
     def _calc_decision(self, ctx: Context, out: np.ndarray) -> None:
         record: DetectorRecord = ctx.discrete

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from helpers.blocks import feed_rows
 from helpers.cli import run_app, run_main, strict_json
 from omegaconf import OmegaConf
 
@@ -29,12 +30,9 @@ from falldet.experiments.runs.saved_run import load_saved_run
 from falldet.logs.resample import model_samples
 from falldet.logs.tables import check_logs, outcomes_of, read_logs, samples_to_logs
 from falldet.schema import (
-    CONTACT_FORCE_COLUMNS,
     DECLARATION_COLUMNS,
     LOG_OPTIONAL_MEASURED_COLUMNS,
     MEASURED_COLUMNS,
-    Q_NAMES,
-    V_NAMES,
 )
 
 #: The realistic training run: small, but both fault types, both outcomes and every detector.
@@ -112,18 +110,7 @@ def stream_through_block(saved, resampled: pd.DataFrame, t_start: float, robot) 
     measured = saved.sensing == "realistic"
     block = chain_block(saved.chain, t_start=t_start)  # the very chain detect ran, streamed
     assert block.measured == measured and block.period == saved.period
-    ctx = block.create_context()
-    (event,) = block.periodic_events
-    for row in resampled.itertuples(index=False):
-        ctx.time = row.t
-        if measured:
-            ctx.fix_input("measurements", [getattr(row, c) for c in MEASURED_COLUMNS])
-        else:
-            ctx.fix_input("state", [getattr(row, c) for c in (*Q_NAMES, *V_NAMES)])
-            ctx.fix_input("contact_forces", [getattr(row, c) for c in CONTACT_FORCE_COLUMNS])
-            ctx.fix_input("contact_mode", row.contact_mode)
-        event.callback(ctx)
-    record = ctx.discrete
+    record = feed_rows(block, resampled)
     return record.table()["decision"], record.t_declare
 
 

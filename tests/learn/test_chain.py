@@ -15,6 +15,7 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from helpers.blocks import feed_rows
 
 from falldet.errors import ConfigError
 from falldet.experiments.runs.online import chain_block
@@ -66,18 +67,7 @@ def fitted(inputs: ChainInputs, samples: pd.DataFrame, **settings) -> FittedChai
 def through_block(chain: FittedChain, rows: pd.DataFrame):
     """One trajectory's rows fed to the chain's FallDetector block at their instants; the block's record."""
     block = chain_block(chain, t_start=chain.start_time())
-    ctx = block.create_context()
-    (event,) = block.periodic_events
-    for row in rows.itertuples(index=False):
-        ctx.time = row.t
-        if chain.inputs.measured:
-            ctx.fix_input("measurements", [getattr(row, c) for c in MEASURED_COLUMNS])
-        else:
-            ctx.fix_input("state", [getattr(row, c) for c in (*Q_NAMES, *V_NAMES)])
-            ctx.fix_input("contact_forces", [getattr(row, c) for c in CONTACT_FORCE_COLUMNS])
-            ctx.fix_input("contact_mode", row.contact_mode)
-        event.callback(ctx)
-    return ctx.discrete
+    return feed_rows(block, rows)
 
 
 CHAINS = {

@@ -40,7 +40,8 @@ WEIGHT_ERROR = 4.0
 NEGATIVE_FORCE_SHARE = 0.05
 NEGATIVE_FORCE = 15.0
 #: Standing (heel and toe above STANDING_FORCE N), the foot angle pitch - (ankle + knee + hip) beyond FOOT_WARN rad
-#: warns (as the bags' check, logs.ros.read.STANDING_FOOT_ANGLE) and beyond FOOT_ERROR rad (~29 deg) is refused.
+#: warns (the bags' first-sample check in logs.ros.read uses the same two) and beyond FOOT_ERROR rad (~29 deg) is
+#: refused.
 STANDING_FORCE = 15.0
 FOOT_WARN = 0.1
 FOOT_ERROR = 0.5

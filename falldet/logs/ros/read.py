@@ -26,6 +26,7 @@ import pandas as pd
 
 from falldet.checks import check_all
 from falldet.errors import DatasetError
+from falldet.logs.plausibility import FOOT_WARN, STANDING_FORCE
 from falldet.logs.ros.decode import NS, Stream, imu_stream, joint_streams, wrench_stream
 from falldet.logs.ros.discover import trajectory_ids
 from falldet.logs.ros.frames import quaternion_to_pitch, sagittal_wrench, two_point_forces, unit_axis
@@ -46,10 +47,6 @@ log = logging.getLogger(__name__)
 
 #: The longest interval between two messages of a topic, in model periods (as a log's, logs.MAX_GAP_PERIODS).
 MAX_GAP_PERIODS = 2.0
-#: A standing sample: both heel and toe carry more than this (N); its foot should then be flat.
-STANDING_FORCE = 15.0
-#: Largest foot angle (rad) the IMU and joints may imply at a standing first sample before a warning.
-STANDING_FOOT_ANGLE = 0.1
 
 
 def map_topics(cfg: RosMapConfig) -> dict[str, tuple[str, str]]:
@@ -184,14 +181,15 @@ def bag_table(bag: Path, cfg: RosMapConfig, *, period: float, foot_points: tuple
 
 def _check_standing(bag: str, frame: pd.DataFrame, cfg: RosMapConfig) -> None:
     """The IMU's sign and offset against a standing first sample (heel and toe loaded: the foot flat, so the
-    torso pitch is ankle + knee + hip): a warning when they disagree by more than STANDING_FOOT_ANGLE."""
+    torso pitch is ankle + knee + hip): a warning when they disagree by more than the log tables'
+    FOOT_WARN (:mod:`falldet.logs.plausibility`: one standing rule for tables and bags), naming the map's settings."""
     if frame.empty:
         return
     first = frame.iloc[0]
     if not (first["meas_f_heel_z"] > STANDING_FORCE and first["meas_f_toe_z"] > STANDING_FORCE):
         return
     foot = first["meas_imu_pitch"] - sum(first[f"meas_{j}"] for j in JOINT_NAMES)
-    if abs(foot) > STANDING_FOOT_ANGLE:
+    if abs(foot) > FOOT_WARN:
         log.warning("bag %s: at its first sample heel and toe carry %.0f N and %.0f N (standing), yet the IMU pitch "
                     "and the joints put the foot at %.3g rad, not flat: check ros.imu.axis / up / offset and the "
                     "joints' sign and offset (ros=%s)", bag, first["meas_f_heel_z"], first["meas_f_toe_z"], foot,
@@ -240,8 +238,6 @@ def read_bags(bags: Sequence[Path], cfg: RosMapConfig, *, foot_points: tuple[flo
 
 __all__ = [
     "MAX_GAP_PERIODS",
-    "STANDING_FOOT_ANGLE",
-    "STANDING_FORCE",
     "bag_table",
     "check_stream",
     "check_window",

@@ -172,6 +172,28 @@ class ThresholdConfig:
 
 
 @dataclass
+class CapturePointConfig:
+    """The capture-point rule (``falldet.learn.detectors.CapturePointDetector``, docs/baselines.md)."""
+
+    margin: float | None = None  # foot lengths past the support's edge (>= 0); null: tuned under the bounds
+
+
+@dataclass
+class EdgeTimeConfig:
+    """The time-to-the-edge rule (``falldet.learn.detectors.EdgeTimeDetector``, docs/baselines.md)."""
+
+    bound: float | None = None  # s (>= 0); null: tuned under the bounds
+
+
+@dataclass
+class CopEdgeConfig:
+    """The centre-of-pressure-at-the-edge rule (``falldet.learn.detectors.CopEdgeDetector``, docs/baselines.md)."""
+
+    distance: float | None = None  # foot lengths from the toe or heel (>= 0); null: tuned under the bounds
+    dwell: int = 3  # consecutive samples at the edge (>= 1, at most features.n_window; 0.09 s at 0.03 s)
+
+
+@dataclass
 class TTFConfig(Checked):
     """The ``ttf`` group: :class:`~falldet.learn.ttf.TimeToFallRegressor`'s settings (used with ``eval.ttf=true``)."""
 
@@ -223,6 +245,9 @@ class MulticlassConfig:
 
 __all__ = [
     "CNNConfig",
+    "CapturePointConfig",
+    "CopEdgeConfig",
+    "EdgeTimeConfig",
     "EvalConfig",
     "FeatureSelection",
     "FeaturesConfig",

@@ -28,8 +28,10 @@ from tqdm import tqdm
 
 from falldet.errors import ConfigError
 from falldet.learn.config import EvalConfig
+from falldet.learn.detectors.support_edge import SupportEdgeRule
 from falldet.learn.labels import window_labels
 from falldet.learn.metrics.outcomes import OutcomeMetrics, faulty_from_decision, outcome_metrics, trajectory_outcomes
+from falldet.learn.model_selection.rule_search import search_rule_number
 from falldet.learn.model_selection.splits import FoldSplit, split_folds
 from falldet.learn.model_selection.tlt_search import new_detector, search_training_lead_time
 from falldet.learn.windows import Windows, check_trajectories, make_windows, select_samples, thin_windows
@@ -255,42 +257,68 @@ def evaluate_detector(
 def _evaluate_fold(
     name: str, make_detector: Any, windows: Windows, trajectories: pd.DataFrame, split: FoldSplit, cfg: EvalConfig
 ) -> FoldResult:
-    """One fold: TLT search (or fixed TLT) and fit on train, then the test outcomes (runs in a worker)."""
+    """One fold: TLT search (or fixed TLT; a model-based rule: its number) and fit on train, then the test
+    outcomes (runs in a worker)."""
     start = time.perf_counter()
     train = thin_windows(windows.for_trajectories(split.train), cfg.train_stride)
     eval_ids = np.concatenate([split.train, split.val])
-    search_table = None
-    if cfg.training_lead_time is None:
-        search = search_training_lead_time(
-            make_detector, train, windows.for_trajectories(eval_ids), trajectories, eval_ids, cfg
-        )
-        tlt, feasible, model = search.tlt, search.feasible, search.model
-        search_table = search.table.assign(fold=split.fold)
-        search_s = time.perf_counter() - start
-        n_fits = int((search.table["fit_s"] > 0).sum())
-        fit_s, score_s = float(search.table["fit_s"].sum()), float(search.table["score_s"].sum())
-    else:
-        tlt = float(cfg.training_lead_time)
-        y = window_labels(train, trajectories, tlt)
-        feasible = np.unique(y).size == 2
-        model = new_detector(make_detector).fit(train.X, y) if feasible else None
-        search_s, n_fits, fit_s, score_s = 0.0, int(feasible), time.perf_counter() - start, 0.0
+    fit = _fit_fold(make_detector, train, windows.for_trajectories(eval_ids), trajectories, eval_ids, cfg)
     tested = time.perf_counter()
-    outcomes, decisions = _score_test(name, model, windows, trajectories, split, cfg.n_monitor)
+    outcomes, decisions = _score_test(name, fit.model, windows, trajectories, split, cfg.n_monitor)
     test_s = time.perf_counter() - tested
-    timing = FoldTiming(fold=split.fold, search_s=search_s, n_fits=n_fits, fit_s=fit_s, score_s=score_s,
-                        n_train_windows=len(train), test_s=test_s, total_s=time.perf_counter() - start)
+    timing = FoldTiming(fold=split.fold, search_s=fit.search_s, n_fits=fit.n_fits, fit_s=fit.fit_s,
+                        score_s=fit.score_s, n_train_windows=len(train), test_s=test_s,
+                        total_s=time.perf_counter() - start)
     return FoldResult(
         fold=split.fold,
-        training_lead_time=tlt,
-        tlt_feasible=feasible,
+        training_lead_time=fit.tlt,
+        tlt_feasible=fit.feasible,
         metrics=outcome_metrics(outcomes),
         outcomes=outcomes.assign(detector=name, fold=split.fold),
         decisions=decisions,
-        search=search_table,
-        model=model,
+        search=fit.search.assign(fold=split.fold) if fit.search is not None else None,
+        model=fit.model,
         timing=timing,
     )
+
+
+@dataclass
+class _FoldFit:
+    """What choosing and fitting one fold's model gives: its TLT (NaN for a model-based rule), feasibility,
+    model (None: one-class labels), the search table and the costs."""
+
+    tlt: float
+    feasible: bool
+    model: Any
+    search: pd.DataFrame | None
+    search_s: float
+    n_fits: int
+    fit_s: float
+    score_s: float
+
+
+def _fit_fold(make_detector: Any, train: Windows, evaluation: Windows, trajectories: pd.DataFrame,
+              eval_ids: np.ndarray, cfg: EvalConfig) -> _FoldFit:
+    """A model-based rule: its number on train + validation (:mod:`~falldet.learn.model_selection.rule_search`),
+    or as given; any other detector: the TLT search, or the fixed TLT's labels."""
+    start = time.perf_counter()
+    detector = new_detector(make_detector)
+    if isinstance(detector, SupportEdgeRule):
+        if getattr(detector, detector.parameter) is None:
+            rule = search_rule_number(detector, evaluation, trajectories, eval_ids, cfg, train)
+            return _FoldFit(float("nan"), rule.feasible, rule.model, rule.table, rule.search_s, 1, 0.0, rule.search_s)
+        model = detector.fit(train.X, window_labels(train, trajectories, cfg.tlt_max))
+        return _FoldFit(float("nan"), True, model, None, 0.0, 1, time.perf_counter() - start, 0.0)
+    if cfg.training_lead_time is None:
+        search = search_training_lead_time(make_detector, train, evaluation, trajectories, eval_ids, cfg)
+        table = search.table
+        return _FoldFit(search.tlt, search.feasible, search.model, table, time.perf_counter() - start,
+                        int((table["fit_s"] > 0).sum()), float(table["fit_s"].sum()), float(table["score_s"].sum()))
+    tlt = float(cfg.training_lead_time)
+    y = window_labels(train, trajectories, tlt)
+    feasible = np.unique(y).size == 2
+    model = detector.fit(train.X, y) if feasible else None
+    return _FoldFit(tlt, feasible, model, None, 0.0, int(feasible), time.perf_counter() - start, 0.0)
 
 
 def _score_test(name: str, model: Any, windows: Windows, trajectories: pd.DataFrame, split: FoldSplit,

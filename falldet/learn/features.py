@@ -21,6 +21,7 @@ import pinocchio as pin
 
 from falldet.errors import DatasetError
 from falldet.learn.scaling import RobotScale, feature_scales
+from falldet.learn.support import SUPPORT_FEATURES, capture_point, support_features
 from falldet.robots.model import Robot, center_of_pressure
 from falldet.schema import Q_NAMES, V_NAMES, ContactMode
 
@@ -57,7 +58,7 @@ FEATURES_EXTRA: tuple[str, ...] = (
     "xcom_minus_heel_x",
     "torso_angle",
     "v_torso_angle",
-)
+) + SUPPORT_FEATURES
 
 #: Every feature column :func:`compute_features` produces.
 FEATURES_ALL: tuple[str, ...] = FEATURES_MAIN + FEATURES_EXTRA + Q_NAMES + V_NAMES
@@ -181,9 +182,9 @@ def feature_columns(
     com_x, com_z, vcom_x, vcom_z, l_com = k["p_com_x"], k["p_com_z"], k["v_com_x"], k["v_com_z"], k["L_com"]
     # Angular momentum about a fixed point p: L_p = L_com + ((c - p) x m v_c)_y.
     l_cop = l_com + robot.mass * _cross_y(com_x - contact_x, com_z - contact_z, vcom_x, vcom_z)
-    # Extrapolated CoM (capture point) of the linear inverted pendulum, a classic fall indicator.
-    omega = np.sqrt(robot.gravity / np.maximum(com_z - contact_z, 1e-3))
-    xcom = com_x + vcom_x / omega
+    # Extrapolated CoM (capture point) of the linear inverted pendulum, a classic fall indicator (learn.support).
+    xcom = capture_point(com_x, com_z, vcom_x, contact_z, robot.gravity)
+    supported = (np.maximum(f_heel_z, 0.0) + np.maximum(f_toe_z, 0.0) > min_load) & (mode != _FLIGHT)
 
     out = {
         "L_cop_minus_L_com": l_cop - l_com,
@@ -209,6 +210,7 @@ def feature_columns(
         "xcom_minus_heel_x": xcom - heel_x,
         "torso_angle": q[:, 2:6].sum(axis=1),
         "v_torso_angle": v[:, 2:6].sum(axis=1),
+        **support_features(xcom, heel_x, heel_z, toe_x, toe_z, contact_x, supported),
     }
     for j, name in enumerate(Q_NAMES):
         out[name] = q[:, j]

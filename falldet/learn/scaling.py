@@ -56,16 +56,18 @@ UNIT_DIMENSIONS: dict[str, tuple[int, int, int]] = {
 
 _LENGTHS = ("p_com_x", "toe_minus_com_x", "heel_minus_toe_x", "heel_minus_toe_z", "p_com_z", "p_heel_x", "p_heel_z",
             "p_toe_x", "p_toe_z", "p_fmid_x", "p_fmid_z", "p_contact_x", "p_contact_z", "cop_x", "com_minus_heel_x",
-            "com_minus_fmid_x", "com_minus_contact_x", "xcom_minus_toe_x", "xcom_minus_heel_x", "foot_x", "foot_z")
+            "com_minus_fmid_x", "com_minus_contact_x", "xcom_minus_toe_x", "xcom_minus_heel_x", "foot_x", "foot_z",
+            "xcom_x")
 _VELOCITIES = ("v_com_x", "v_com_z", "v_foot_x", "v_foot_z")
 _ANGLES = ("torso_angle", "foot_angle", "ankle", "knee", "hip")
 _RATES = ("v_torso_angle", "v_foot_angle", "v_ankle", "v_knee", "v_hip")
 _MOMENTA = ("L_cop_minus_L_com", "L_sum_signed", "L_com", "L_cop")
+_RATIOS = ("xcom_past_edge", "cop_to_edge")  # in foot lengths (falldet.learn.support)
 
 #: The unit of every feature :func:`falldet.learn.features.compute_features` produces.
 FEATURE_UNITS: dict[str, str] = (
     dict.fromkeys(_LENGTHS, "m") | dict.fromkeys(_VELOCITIES, "m/s") | dict.fromkeys(_ANGLES, "rad")
-    | dict.fromkeys(_RATES, "rad/s") | dict.fromkeys(_MOMENTA, "kg m^2/s")
+    | dict.fromkeys(_RATES, "rad/s") | dict.fromkeys(_MOMENTA, "kg m^2/s") | dict.fromkeys(_RATIOS, "1")
 )
 
 

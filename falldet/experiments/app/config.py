@@ -23,7 +23,10 @@ from falldet.data.faults import DatasetConfig
 from falldet.data.variability import VariabilityConfig
 from falldet.errors import ConfigError
 from falldet.learn.config import (
+    CapturePointConfig,
     CNNConfig,
+    CopEdgeConfig,
+    EdgeTimeConfig,
     EvalConfig,
     FeaturesConfig,
     MulticlassConfig,
@@ -44,7 +47,11 @@ class DetectorName(StrEnum):
 
     svm = "svm"
     ward = "ward"
+    threshold = "threshold"
     cnn = "cnn"
+    capture_point = "capture_point"
+    edge_time = "edge_time"
+    cop_edge = "cop_edge"
 
 
 @dataclass
@@ -147,6 +154,9 @@ class RunConfig(ScenarioConfig):
     svm: SVMConfig = field(default_factory=SVMConfig)
     ward: WardConfig = field(default_factory=WardConfig)
     threshold: ThresholdConfig = field(default_factory=ThresholdConfig)
+    capture_point: CapturePointConfig = field(default_factory=CapturePointConfig)  # the model-based rules
+    edge_time: EdgeTimeConfig = field(default_factory=EdgeTimeConfig)
+    cop_edge: CopEdgeConfig = field(default_factory=CopEdgeConfig)
     tradeoff: TradeoffConfig = field(default_factory=TradeoffConfig)
     multiclass: MulticlassConfig = field(default_factory=MulticlassConfig)
     reduce: ReduceConfig = field(default_factory=ReduceConfig)

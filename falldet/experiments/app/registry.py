@@ -13,15 +13,19 @@ from typing import Any
 from falldet.errors import ConfigError
 from falldet.experiments.app.config import RunConfig
 from falldet.learn.detectors import CNNDetector, SVMDetector, ThresholdDetector, WardEffortDetector
+from falldet.learn.detectors.support_edge import SUPPORT_EDGE_DETECTORS, SupportEdgeRule
 from falldet.learn.signals import signal_columns
 from falldet.learn.sklearn_compat import InvalidParameterError, validate_params
 
-Detector = SVMDetector | WardEffortDetector | ThresholdDetector | CNNDetector
+Detector = SVMDetector | WardEffortDetector | ThresholdDetector | CNNDetector | SupportEdgeRule
 
 DETECTOR_CLASSES: dict[str, type[Detector]] = {
-    "svm": SVMDetector, "ward": WardEffortDetector, "threshold": ThresholdDetector, "cnn": CNNDetector}
+    "svm": SVMDetector, "ward": WardEffortDetector, "threshold": ThresholdDetector, "cnn": CNNDetector,
+    **SUPPORT_EDGE_DETECTORS}
 #: The detectors that read windows of raw signals (falldet.learn.signals) rather than of ``features.names``.
 SIGNAL_DETECTORS: frozenset[str] = frozenset({"cnn"})
+#: The model-based rules (docs/baselines.md): each reads windows of its own support-edge feature.
+MODEL_BASED: tuple[str, ...] = tuple(SUPPORT_EDGE_DETECTORS)
 #: The one-feature baseline the paper's detectors are compared with (``results.json["baseline"]``).
 BASELINE = "threshold"
 DETECTORS: tuple[str, ...] = tuple(DETECTOR_CLASSES)
@@ -36,6 +40,9 @@ DETECTOR_SETTINGS: dict[str, dict[str, str]] = {
             "kernel_size": "cnn.kernel_size", "hidden": "cnn.hidden", "n_epochs": "cnn.n_epochs",
             "batch_size": "cnn.batch_size", "learning_rate": "cnn.learning_rate", "alpha": "cnn.alpha",
             "class_weight": "cnn.class_weight", "random_state": "eval.seed"},
+    "capture_point": {"n_window": "features.n_window", "margin": "capture_point.margin"},
+    "edge_time": {"n_window": "features.n_window", "bound": "edge_time.bound", "period": "sim.record_period"},
+    "cop_edge": {"n_window": "features.n_window", "distance": "cop_edge.distance", "dwell": "cop_edge.dwell"},
 }
 
 
@@ -53,8 +60,13 @@ def make_detector(name: str, cfg: RunConfig) -> Detector:
 
 
 def input_names(name: str, cfg: RunConfig) -> tuple[str, ...]:
-    """The per-sample columns a detector's windows hold: the raw signals of ``sensors.kind``, or ``features.names``."""
-    return signal_columns(cfg.sensors.kind) if name in SIGNAL_DETECTORS else tuple(cfg.features.names)
+    """The per-sample columns a detector's windows hold: the raw signals of ``sensors.kind``, a model-based rule's
+    feature, or ``features.names``."""
+    if name in SIGNAL_DETECTORS:
+        return signal_columns(cfg.sensors.kind)
+    if name in SUPPORT_EDGE_DETECTORS:
+        return (SUPPORT_EDGE_DETECTORS[name].feature,)
+    return tuple(cfg.features.names)
 
 
 def check_detector_settings(name: str, cfg: RunConfig) -> None:
@@ -70,6 +82,9 @@ def check_detector_settings(name: str, cfg: RunConfig) -> None:
             validate_params(cls(**{param: _setting(cfg, key)}))
         except InvalidParameterError as exc:
             raise ConfigError(f"{key}: {exc}") from None
+    if name == "cop_edge" and cfg.cop_edge.dwell > cfg.features.n_window:
+        raise ConfigError(f"cop_edge.dwell: {cfg.cop_edge.dwell} samples at the edge do not fit in a window of "
+                          f"features.n_window={cfg.features.n_window}")
 
 
 __all__ = [
@@ -78,6 +93,7 @@ __all__ = [
     "DETECTOR_CLASSES",
     "DETECTOR_SETTINGS",
     "Detector",
+    "MODEL_BASED",
     "SIGNAL_DETECTORS",
     "input_names",
     "make_detector",

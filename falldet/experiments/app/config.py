@@ -92,6 +92,14 @@ class FeatureScaling(StrEnum):
     dimensionless = "dimensionless"
 
 
+class TransferMode(StrEnum):
+    """``transfer.mode``: every (train, test) pair, one pool of the train robots, or each test robot held out."""
+
+    pairs = "pairs"
+    pooled = "pooled"
+    hold_out = "hold_out"
+
+
 @dataclass
 class TransferConfig:
     """``+experiment=transfer``: detectors trained on packaged robots' data sets, each tested on the others'.
@@ -103,6 +111,9 @@ class TransferConfig:
     train_robots: list[str] = field(default_factory=lambda: ["biped4"])
     test_robots: list[str] = field(default_factory=lambda: ["talos"])
     scalings: list[FeatureScaling] = field(default_factory=lambda: [FeatureScaling.raw, FeatureScaling.dimensionless])
+    #: pairs: each train robot -> each test robot; pooled: the train robots' pool -> each test robot outside it;
+    #: hold_out: each test robot <- the pool of the other train robots (falldet/experiments/runs/transfer_pool.py)
+    mode: TransferMode = TransferMode.pairs
 
 
 @dataclass

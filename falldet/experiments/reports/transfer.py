@@ -11,7 +11,8 @@ import pandas as pd
 
 from falldet.data.store import write_text_atomic
 from falldet.experiments.app.config import RunConfig
-from falldet.experiments.reports.numbers import number
+from falldet.experiments.app.registry import MODEL_BASED, input_names
+from falldet.experiments.reports.numbers import MISSING, number
 from falldet.learn.scaling import FEATURE_UNITS, RobotScale
 from falldet.learn.windows import select_samples
 
@@ -27,7 +28,8 @@ def feature_ranges(features_df: pd.DataFrame, trajectories: pd.DataFrame, cfg: R
     kept = select_samples(features_df, trajectories, t_transient=e.t_transient, safe_duration=e.safe_duration,
                           incipient_from_onset=e.incipient_from_onset)
     rows = []
-    for name in cfg.features.names:
+    rule_features = [input_names(d, cfg)[0] for d in cfg.detectors if d in MODEL_BASED]
+    for name in dict.fromkeys([*cfg.features.names, *rule_features]):
         q = np.quantile(kept[name].to_numpy(dtype=float), QUANTILES)
         unit = FEATURE_UNITS[name] if scaling == "raw" else "1"
         rows.append({"robot": robot, "scaling": scaling, "feature": name, "unit": unit}
@@ -77,15 +79,16 @@ def evaluation_rows(summary: dict[str, Any]) -> list[str]:
 
 def robot_rows(summary: dict[str, Any]) -> list[str]:
     """Each robot's data, scales and in-domain leads."""
-    detectors = list(next(iter(summary["robots"].values()))["in_domain"])
+    detectors = list(dict.fromkeys(d for r in summary["robots"].values() for d in r["in_domain"]))
     lines = ["| robot | trajectories (fell) | fell abrupt / incipient | onset-to-fall median abrupt / incipient (s) | "
              "length l (m) | mass (kg) | time sqrt(l/g) (s) | oracle (s) | "
              + " | ".join(f"{d} in-domain lead (s), TLT (s)" for d in detectors) + " |",
              "|---|---|---|---|---|---|---|---|" + "---|" * len(detectors)]
     for name, r in summary["robots"].items():
         fell, fall = r["fell_fraction"], r["onset_to_fall_median"]
+        own = [r["in_domain"].get(d) for d in detectors]  # a pool's member has none of its own
         leads = [f"{number(e['summary']['mean_lead_time'])}, {number(e['summary']['training_lead_time'], 2)}"
-                 for e in r["in_domain"].values()]
+                 if e else MISSING for e in own]
         lines.append(f"| {name} | {r['n_trajectories']} ({r['n_fell']}) | "
                      f"{' / '.join(number(fell.get(k), 2) for k in ('abrupt', 'incipient'))} | "
                      f"{' / '.join(number(fall.get(k), 2) for k in ('abrupt', 'incipient'))} | "
@@ -133,7 +136,9 @@ def write_transfer_md(path: Path, summary: dict[str, Any], cfg: RunConfig, range
         "fold means. `dimensionless`: each feature over its robot's scale of its unit (lengths over the standing CoM "
         "height l, velocities over sqrt(g l), angular rates times sqrt(l/g), angular momenta over m l sqrt(g l); "
         "falldet/learn/scaling.py); the detectors are invariant to each feature's units, so their in-domain figures "
-        "are the same with either scaling."
+        "are the same with either scaling. The model-based rules (capture_point, edge_time, cop_edge) read "
+        "features in foot lengths, the same in either scaling: their margin is physical, not learnt per robot. "
+        "A pool (transfer.mode=pooled | hold_out) trains on its robots' dimensionless features together."
     )
     text = ["# Transfer across robots", "", notes, "", *evaluation_rows(summary), "", "## Robots", "",
             *robot_rows(summary), "", "## Feature ranges", "", *range_rows(ranges)]

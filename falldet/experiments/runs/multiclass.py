@@ -25,7 +25,7 @@ import pandas as pd
 from falldet.errors import ConfigError
 from falldet.experiments.app.artifacts import save_model, to_jsonable, write_json
 from falldet.experiments.app.config import RunConfig
-from falldet.experiments.app.registry import SIGNAL_DETECTORS, make_detector
+from falldet.experiments.app.registry import SIGNAL_DETECTORS, input_names, make_detector
 from falldet.experiments.reports.results import multiclass_markdown
 from falldet.experiments.runs.pipeline import Run, finish_run, start_run, write_outputs
 from falldet.learn.config import FeatureSelection
@@ -121,18 +121,20 @@ def fold_features(cfg: RunConfig, run: Run, features: MulticlassFeatures
     return union, per_fold
 
 
-def evaluate_families(cfg: RunConfig, run: Run, windows: Windows, binary_features: tuple[str, ...],
-                      per_fold: dict[int, MulticlassFeatures]) -> dict[str, Evaluation]:
-    """For each family of ``detectors``: the binary detector and, for svm and ward, its multi-class composite."""
+def evaluate_families(cfg: RunConfig, run: Run, windows: Windows, per_fold: dict[int, MulticlassFeatures]
+                      ) -> dict[str, Evaluation]:
+    """For each family of ``detectors``: the binary detector (on its inputs: ``features.names``, or a model-based
+    rule's feature) and, for svm and ward, its multi-class composite."""
     identifier = FaultTypeIdentifier(cfg.features.n_window, C=cfg.multiclass.identifier_C)
     evaluations: dict[str, Evaluation] = {}
     for family in cfg.detectors:
         with run.timings.stage(f"evaluate_{family}"):
             evaluations[family] = evaluate_detector(family, make_detector(family, cfg),
-                                                    select_features(windows, binary_features), run.trajectories,
+                                                    select_features(windows, input_names(family, cfg)),
+                                                    run.trajectories,
                                                     cfg.eval, folds=run.folds)
         if family not in COMPOSITE_FAMILIES:
-            continue  # the one-feature baseline runs as a binary detector only
+            continue  # the one-feature baseline and the model-based rules run as binary detectors only
         name = f"multiclass-{family}"
         with run.timings.stage(f"evaluate_{name}"):
             evaluations[name] = evaluate_multiclass(name, make_detector(family, cfg), identifier, windows,
@@ -168,7 +170,7 @@ def run_multiclass(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
     if raw:
         raise ConfigError(f"+experiment=multiclass runs feature detectors only; detectors={list(cfg.detectors)} "
                           f"lists the raw-signal detectors {raw}")
-    binary_features = tuple(cfg.features.names)
+    binary_features = tuple(n for family in cfg.detectors for n in input_names(family, cfg))
     features = multiclass_features(cfg)
     run = start_run(cfg, run_dir, config_yaml)
     features, per_fold = fold_features(cfg, run, features)
@@ -176,7 +178,7 @@ def run_multiclass(cfg: RunConfig, run_dir: Path, config_yaml: str) -> dict[str,
     with run.timings.stage("windows"):
         windows = prepare_windows(run.features, run.trajectories, cfg.eval, feature_names=pool,
                                   n_window=cfg.features.n_window)
-    evaluations = evaluate_families(cfg, run, windows, binary_features, per_fold)
+    evaluations = evaluate_families(cfg, run, windows, per_fold)
     with run.timings.stage("write"):
         results = write_multiclass_outputs(run, evaluations, per_fold)
     identifier_lines = [

@@ -14,7 +14,9 @@ import pandas as pd
 
 from falldet.experiments.app.artifacts import write_json
 from falldet.experiments.app.config import RunConfig
-from falldet.experiments.app.registry import BASELINE, SIGNAL_DETECTORS
+from falldet.experiments.app.registry import BASELINE, MODEL_BASED, SIGNAL_DETECTORS
+from falldet.experiments.reports.baselines import BASELINES_NOTE, baseline_line, baselines_block, baselines_markdown
+from falldet.experiments.reports.numbers import number
 from falldet.experiments.reports.results import plot_decisions, plot_lead_time_histogram, write_results_md
 from falldet.experiments.runs.model_card import ModelCard, write_model
 from falldet.learn.chain import FittedChain
@@ -69,6 +71,12 @@ def results_dict(run: Run, evaluations: dict[str, Evaluation]) -> dict[str, Any]
     }
     if "cnn" in evaluations:
         results["cnn"] = asdict(cfg.cnn)
+    for name in MODEL_BASED:
+        if name in evaluations:
+            results[name] = asdict(getattr(cfg, name))
+    baselines = baselines_block(evaluations, run.oracle)
+    if baselines is not None:
+        results["baselines"] = baselines
     if BASELINE in evaluations:
         baseline = evaluations[BASELINE].summary.to_dict()
         results["baseline"] = {"detector": BASELINE, "beaten_by": {
@@ -109,17 +117,17 @@ def write_outputs(run: Run, evaluations: dict[str, Evaluation], ttf: TTFRun | No
 
     cfg, run_dir = run.cfg, run.run_dir
     results = results_dict(run, evaluations)
-    ttf_section = ""
+    appendix = ""
     if ttf is not None:
         attach_all(evaluations, ttf)
-        results["ttf"], ttf_section = write_ttf(run_dir, evaluations, ttf)
+        results["ttf"], appendix = write_ttf(run_dir, evaluations, ttf)
         results["ttf_regressor"] = asdict(cfg.ttf) | {
             "fit_s": [f.fit_s for f in ttf.folds], "n_train_windows": [f.n_train for f in ttf.folds]}
         if cnn_head is not None:
             results["ttf_cnn_head"], head_section = write_cnn_head(run_dir, evaluations, cnn_head, results["ttf"])
             results["ttf_cnn_head_regressor"] = asdict(cfg.cnn) | {
                 "fit_s": [f.fit_s for f in cnn_head.folds], "n_train_windows": [f.n_train for f in cnn_head.folds]}
-            ttf_section += "\n" + head_section
+            appendix += "\n" + head_section
     write_json(results, run_dir / "results.json")
     predictions, decisions = write_tables(run_dir, evaluations)
     figures = [plot_decisions(decisions, predictions, run_dir / f"decisions_{name}.png", detector=name,
@@ -134,9 +142,12 @@ def write_outputs(run: Run, evaluations: dict[str, Evaluation], ttf: TTFRun | No
         figures=figures,
         bounds=results,
     )
-    if ttf_section:
+    if "baselines" in results:
+        appendix = ("## Model-based baselines\n\n" + baselines_markdown(results["baselines"]) + "\n\n"
+                       + BASELINES_NOTE + "\n" + ("\n" + appendix if appendix else ""))
+    if appendix:
         with open(run_dir / "results.md", "a", encoding="utf-8") as md:
-            md.write("\n" + ttf_section)
+            md.write("\n" + appendix)
     return results
 
 
@@ -159,10 +170,11 @@ def summary_lines(evaluations: dict[str, Evaluation], oracle: dict[str, Any]) ->
         s = ev.summary
         lines.append(
             f"{name:<{width}}{s.fpr:>8.3f}{s.fnr:>8.3f}{s.early_alarm_rate:>8.3f}{s.mean_lead_time:>10.3f}"
-            f"{s.mean_lead_time / bound:>9.2f}{s.training_lead_time:>9.2f}  {'yes' if s.all_feasible else 'no'}"
+            f"{s.mean_lead_time / bound:>9.2f}{number(s.training_lead_time, 2):>9}  {'yes' if s.all_feasible else 'no'}"
         )
     lines.append(f"{'oracle':<{width}}{'':>24}{bound:>10.3f}{1.0:>9.2f}   (first sample at or after the onset)")
-    return lines
+    line = baseline_line(baselines_block(evaluations, oracle))
+    return lines + ([line] if line else [])
 
 
 __all__ = [

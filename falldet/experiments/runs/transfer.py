@@ -48,10 +48,12 @@ from omegaconf import OmegaConf, open_dict
 from falldet import CONF_DIR
 from falldet.errors import ConfigError
 from falldet.experiments.app.artifacts import Timings, write_json
-from falldet.experiments.app.config import FeatureScaling, RunConfig, register_configs
-from falldet.experiments.app.registry import make_detector
+from falldet.experiments.app.config import FeatureScaling, RunConfig, TransferMode, register_configs
+from falldet.experiments.app.registry import input_names, make_detector
 from falldet.experiments.reports.transfer import feature_ranges, robot_summary, summary_lines, write_transfer_md
 from falldet.experiments.runs.pipeline import check_config, load_dataset, robot_scale, sample_features
+from falldet.experiments.runs.transfer_pool import make_pool
+from falldet.experiments.runs.transfer_pool import pool_name as make_pool_name
 from falldet.learn.evaluation import Evaluation, evaluate_detector, evaluate_transfer, prepare_windows
 from falldet.learn.metrics.bounds import oracle_lead_times, oracle_summary
 from falldet.learn.model_selection.splits import FoldSplit, split_folds
@@ -64,8 +66,9 @@ log = logging.getLogger(__name__)
 DEFAULT_ROBOT = "biped4"
 #: Command-line keys that would set one robot's values for both: a transfer run takes them from each robot's file.
 ROBOT_KEYS = ("robot", "controller")
-#: Detectors whose decisions do not change when each feature is multiplied by a positive constant before fitting.
-SCALE_INVARIANT: frozenset[str] = frozenset({"svm", "ward", "threshold"})
+#: Detectors whose decisions do not change when each feature is multiplied by a positive constant before fitting
+#: (the model-based rules read features in foot lengths, the same in every scaling).
+SCALE_INVARIANT: frozenset[str] = frozenset({"svm", "ward", "threshold", "capture_point", "edge_time", "cop_edge"})
 
 
 @dataclass
@@ -82,6 +85,7 @@ class RobotData:
     oracle: dict[str, Any] = field(repr=False)
     scale: RobotScale
     in_domain: dict[str, Evaluation] = field(default_factory=dict, repr=False)
+    members: tuple[str, ...] = ()  # a pool's robots (transfer_pool.py); () for one robot
 
     def features(self, scaling: FeatureScaling, units_of: RobotScale | None = None) -> pd.DataFrame:
         """The per-sample features: as they are, or dimensionless (in the units of ``units_of`` if given)."""
@@ -95,9 +99,16 @@ def robot_names() -> list[str]:
     return sorted(p.stem for p in (CONF_DIR / "robot").glob("*.yaml"))
 
 
-def robot_pairs(cfg: RunConfig) -> list[tuple[str, str]]:
-    """Every (train, test) pair of distinct robots of ``transfer.train_robots`` x ``transfer.test_robots``."""
-    return [(a, b) for a in cfg.transfer.train_robots for b in cfg.transfer.test_robots if a != b]
+def robot_pairs(cfg: RunConfig) -> list[tuple[tuple[str, ...], str]]:
+    """Every (train robots, test robot) of ``transfer.mode``: each distinct pair of ``transfer.train_robots`` x
+    ``transfer.test_robots``, the pool of the train robots and each test robot outside it, or each test robot and
+    the pool of the other train robots."""
+    t = cfg.transfer
+    if t.mode == TransferMode.pairs:
+        return [((a,), b) for a in t.train_robots for b in t.test_robots if a != b]
+    if t.mode == TransferMode.pooled:
+        return [(tuple(t.train_robots), b) for b in t.test_robots if b not in t.train_robots]
+    return [(others, b) for b in t.test_robots if (others := tuple(a for a in t.train_robots if a != b))]
 
 
 def check_transfer(cfg: RunConfig) -> None:
@@ -116,6 +127,9 @@ def check_transfer(cfg: RunConfig) -> None:
     if not scalings or len(set(scalings)) != len(scalings):
         raise ConfigError(f"transfer.scalings must be a non-empty list of distinct {[s.value for s in FeatureScaling]}"
                           f", got {scalings}")
+    if t.mode != TransferMode.pairs and scalings != [FeatureScaling.dimensionless.value]:
+        raise ConfigError(f"transfer.mode={t.mode.value} pools robots of other sizes: it runs with "
+                          f"transfer.scalings=[dimensionless] only, got {scalings}")
     if cfg.features.dimensionless:
         raise ConfigError("features.dimensionless: a transfer run evaluates every scaling of transfer.scalings; "
                           "leave features.dimensionless false")
@@ -172,10 +186,16 @@ def load_robot(name: str, cfg: RunConfig, config_yaml: str, timings: Timings) ->
     return RobotData(name, cfg, directory, trajectories, raw, folds, oracle, robot_scale(cfg))
 
 
-def windows_of(features_df: pd.DataFrame, robot: RobotData, cfg: RunConfig) -> Windows:
-    """The windows of one robot's features table, with the run's features and window length."""
-    return prepare_windows(features_df, robot.trajectories, cfg.eval, feature_names=tuple(cfg.features.names),
-                           n_window=cfg.features.n_window)
+def windows_of(features_df: pd.DataFrame, robot: RobotData, cfg: RunConfig) -> dict[str, Windows]:
+    """The windows of one robot's features table per detector (its inputs: ``features.names``, or a model-based
+    rule's feature), with the run's window length; made once per set of inputs."""
+    made: dict[tuple[str, ...], Windows] = {}
+    for name in cfg.detectors:
+        names = input_names(name, cfg)
+        if names not in made:
+            made[names] = prepare_windows(features_df, robot.trajectories, cfg.eval, feature_names=names,
+                                          n_window=cfg.features.n_window)
+    return {name: made[input_names(name, cfg)] for name in cfg.detectors}
 
 
 def evaluate_in_domain(cfg: RunConfig, robot: RobotData, timings: Timings) -> None:
@@ -183,15 +203,15 @@ def evaluate_in_domain(cfg: RunConfig, robot: RobotData, timings: Timings) -> No
     windows = windows_of(robot.raw, robot, cfg)
     for name in cfg.detectors:
         with timings.stage(f"in_domain_{robot.name}_{name}"):
-            robot.in_domain[name] = evaluate_detector(name, make_detector(name, cfg), windows, robot.trajectories,
-                                                      cfg.eval, folds=robot.folds)
+            robot.in_domain[name] = evaluate_detector(name, make_detector(name, cfg), windows[name],
+                                                      robot.trajectories, cfg.eval, folds=robot.folds)
 
 
 def evaluate_pair(cfg: RunConfig, train: RobotData, test: RobotData,
                   scaling: FeatureScaling) -> dict[str, Evaluation]:
     """Per detector, ``train``'s fold models scoring ``test``'s fold test parts, its features in the scaling."""
     windows = windows_of(test.features(scaling, units_of=train.scale), test, cfg)
-    out = {name: evaluate_transfer(train.in_domain[name], windows, test.trajectories, test.folds)
+    out = {name: evaluate_transfer(train.in_domain[name], windows[name], test.trajectories, test.folds)
            for name in cfg.detectors}
     for name, ev in out.items():
         s = ev.summary
@@ -237,6 +257,8 @@ def results_dict(cfg: RunConfig, robots: dict[str, RobotData],
         "scalings": [str(s) for s in cfg.transfer.scalings], "scale_invariant_detectors": sorted(SCALE_INVARIANT),
         "robots": {name: robot_summary(r.dataset_dir, r.trajectories, r.scale, r.oracle)
                    | {"in_domain": {d: evaluation_entry(ev, bound[name], r.scale) for d, ev in r.in_domain.items()}}
+                   | ({"members": list(r.members), "dataset": [robots[m].dataset_dir.resolve().as_posix()
+                                                              for m in r.members]} if r.members else {})
                    for name, r in robots.items()},
         "pairs": [{"train_robot": a, "test_robot": b, "oracle_lead_time": bound[b],
                    "scalings": {s: {d: evaluation_entry(ev, bound[b]) for d, ev in detectors.items()}
@@ -266,15 +288,23 @@ def run_transfer(cfg: RunConfig, run_dir: Path, config_yaml: str, overrides: lis
     overrides = [o for o in (command_line_overrides() if overrides is None else overrides)
                  if not o.startswith("hydra.")]
     pairs = robot_pairs(cfg)
-    names = list(dict.fromkeys(n for pair in pairs for n in pair))
+    names = list(dict.fromkeys([n for train, test in pairs for n in (*train, test)]))
     composed = {name: compose_robot(name, overrides) for name in names}  # every robot checked before any data
     robots = {name: load_robot(name, *composed[name], timings) for name in names}
-    for robot in robots.values():
-        evaluate_in_domain(cfg, robot, timings)
+    pooled = cfg.transfer.mode != TransferMode.pairs
+    for train, _ in pairs:
+        if pooled and len(train) > 1:
+            pool = make_pool([robots[n] for n in train], RobotData)
+            robots.setdefault(pool.name, pool)
+    named = [(robots[train[0]].name if len(train) == 1 else make_pool_name(train), test) for train, test in pairs]
+    needed = {n for pair in named for n in pair}  # a pool's members need no in-domain evaluation of their own
+    for name, robot in robots.items():
+        if not pooled or name in needed:
+            evaluate_in_domain(cfg, robot, timings)
     scalings = [FeatureScaling(s) for s in cfg.transfer.scalings]
     with timings.stage("transfer"):
         transfers = {(a, b): {str(s): evaluate_pair(cfg, robots[a], robots[b], s) for s in scalings}
-                     for a, b in pairs}
+                     for a, b in named}
     with timings.stage("write"):
         ranges = pd.concat([feature_ranges(r.features(s), r.trajectories, cfg, r.name, str(s))
                             for r in robots.values() for s in scalings], ignore_index=True)

@@ -58,6 +58,7 @@ class SupportEdgeRule(ClassifierMixin, BaseEstimator):
 
     feature: ClassVar[str]
     parameter: ClassVar[str]
+    unit: ClassVar[str] = "foot lengths"  # the number's
 
     def _risk(self, w: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
         """(n,) risk of each window (n, m) of the feature."""
@@ -168,6 +169,7 @@ class EdgeTimeDetector(SupportEdgeRule):
 
     feature = "xcom_past_edge"
     parameter = "bound"
+    unit = "s"
     _parameter_constraints: dict = {"n_window": [Interval(Integral, 2, None, closed="left"), None],
                                     "bound": _NON_NEGATIVE, "period": [Interval(Real, 0.0, None, closed="neither")]}
 

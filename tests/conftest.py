@@ -107,6 +107,14 @@ def ttf_run(workdir, shared_datasets) -> dict:
                       f"dataset.root={shared_datasets}")
 
 
+@pytest.fixture(scope="session")
+def rules_run(workdir, shared_datasets) -> dict:
+    """``+experiment=both`` with the threshold baseline and the three model-based rules, small, once per session."""
+    return cached_run(workdir, "rules_run", "+experiment=both",
+                      "detectors=[threshold,capture_point,edge_time,cop_edge]", *SMALL,
+                      f"dataset.root={shared_datasets}")
+
+
 def cached_run(workdir: Path, name: str, *overrides: str) -> dict:
     """One CLI run per session and name, shared by the xdist workers through a marker file under a lock:
     its run dir, stdout and results.json."""

@@ -37,7 +37,8 @@ from falldet.schema import (
 
 #: The realistic training run: small, but both fault types, both outcomes and every detector.
 REALISTIC = ("+experiment=both", "sensors=realistic", "dataset.n_per_fault=20", "dataset.chunk_size=20",
-             "dataset.t_final=6.0", "eval.n_folds=2", "eval.tlt_step=0.3", "parallel.n_jobs=1")
+             "dataset.t_final=6.0", "eval.n_folds=2", "eval.tlt_step=0.3", "parallel.n_jobs=1",
+             "detectors=[svm,ward,threshold,capture_point,edge_time,cop_edge]")
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +83,7 @@ def test_run_directory_layout_and_loaded_model(realistic) -> None:
     assert saved.chain.inputs.estimates and saved.chain.new_estimator() is not None
 
 
-@pytest.mark.parametrize("detector", ["svm", "ward", "threshold"])
+@pytest.mark.parametrize("detector", ["svm", "ward", "threshold", "capture_point", "edge_time", "cop_edge"])
 def test_detect_on_the_runs_own_test_samples_gives_its_predictions(realistic, compose_config, tmp_path,
                                                                    detector) -> None:
     """Logs that are a fold's test trajectories (measured columns, rates left out: computed from the encoders)
@@ -139,10 +140,11 @@ def test_offline_and_online_block_declare_the_same(realistic, small_run, compose
     ids = realistic["trajectories"]["trajectory_id"].to_numpy()[::3]
     logs = write_logs(tmp_path / "measured", realistic["samples"], realistic["trajectories"], ids,
                       sensing="realistic", drop=LOG_OPTIONAL_MEASURED_COLUMNS)
-    detect(compose_config, realistic["dir"], logs, tmp_path / "out", "detect.detector=svm")
-    declarations = pd.read_parquet(tmp_path / "out" / "declarations.parquet")
-    assert list(declarations.columns) == list(DECLARATION_COLUMNS)
-    assert check_online_equals_offline(load_saved_run(realistic["dir"], "svm", 1), logs, declarations) > 0
+    for detector in ("svm", "capture_point"):  # a learned detector and a model-based rule, on the estimate
+        detect(compose_config, realistic["dir"], logs, tmp_path / detector, f"detect.detector={detector}")
+        declarations = pd.read_parquet(tmp_path / detector / "declarations.parquet")
+        assert list(declarations.columns) == list(DECLARATION_COLUMNS)
+        assert check_online_equals_offline(load_saved_run(realistic["dir"], detector, 1), logs, declarations) > 0
 
     trajectories, samples = read_dataset(Path(small_run["results"]["dataset"]))
     ids = trajectories["trajectory_id"].to_numpy()[::5]

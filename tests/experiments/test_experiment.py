@@ -248,7 +248,8 @@ def test_results_md_has_the_paper_beside_ours(small_run) -> None:
 
 def test_bad_detector_name_is_a_clear_error(compose_config, tmp_path) -> None:
     cfg = compose_config("+experiment=abrupt", "detectors=[svm,knn]", f"dataset.root={tmp_path / 'datasets'}")
-    message = "detectors must be a non-empty list of ['svm', 'ward', 'threshold', 'cnn']"
+    message = ("detectors must be a non-empty list of ['svm', 'ward', 'threshold', 'cnn', 'capture_point', "
+               "'edge_time', 'cop_edge']")
     with pytest.raises(ConfigError, match=re.escape(message)):
         job_runner(cfg.job)(OmegaConf.to_object(cfg), tmp_path / "run", OmegaConf.to_yaml(cfg))
     assert not (tmp_path / "datasets").exists()  # refused before any simulation

@@ -28,7 +28,9 @@ TRUSTED_MODEL_TYPES: frozenset[str] = frozenset(
      "falldet.learn.detectors.threshold.ThresholdDetector",
      "falldet.learn.identifier.FaultTypeIdentifier",
      "falldet.learn.ttf.TimeToFallRegressor", "sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor",
-     "falldet.learn.detectors.cnn.CNNDetector", "falldet.learn.detectors.cnn.CNNRegressor"}
+     "falldet.learn.detectors.cnn.CNNDetector", "falldet.learn.detectors.cnn.CNNRegressor",
+     "falldet.learn.detectors.support_edge.CapturePointDetector",
+     "falldet.learn.detectors.support_edge.EdgeTimeDetector", "falldet.learn.detectors.support_edge.CopEdgeDetector"}
 )
 
 

@@ -51,7 +51,7 @@ class ModelCard:
     period: float
     t_transient: float
     incipient_from_onset: bool
-    training_lead_time: float
+    training_lead_time: float  # NaN (null in the JSON): a model-based rule, which has none
     robot: RobotConfig
     scale: RobotScale | None
     contact_on: float
@@ -145,7 +145,8 @@ def _card_values(f: _Fields) -> dict[str, Any]:
         "inputs": tuple(inputs), "raw": raw, "sensing": f.get("sensing", str), "n_window": f.get("n_window", int),
         "n_monitor": f.get("n_monitor", int), "period": f.get("period", float),
         "t_transient": f.get("t_transient", float), "incipient_from_onset": f.get("incipient_from_onset", bool),
-        "training_lead_time": f.get("training_lead_time", float),
+        "training_lead_time": (math.nan if f.data.get("training_lead_time", 0) is None
+                               else f.get("training_lead_time", float)),
         "robot": RobotConfig(name=robot.get("name", str), urdf=robot.get("urdf", str)),
         "scale": None if scale is None else RobotScale(*(scale.get(k, float) for k in ("length", "mass", "gravity"))),
         "contact_on": estimator.get("contact_on", float) if estimator else CONTACT_ON,
@@ -154,8 +155,10 @@ def _card_values(f: _Fields) -> dict[str, Any]:
         "dataset": dataset.get("directory", str), "dataset_key": dataset.get("key", str),
         "falldet_version": f.get("falldet_version", str),
     }
-    if not all(math.isfinite(values[k]) for k in ("period", "t_transient", "training_lead_time")):
-        raise ConfigError(f"{f.where}: period, t_transient and training_lead_time must be finite")
+    tlt = values["training_lead_time"]
+    if not all(math.isfinite(values[k]) for k in ("period", "t_transient")) or math.isinf(tlt):
+        raise ConfigError(f"{f.where}: period, t_transient and training_lead_time must be finite "
+                          "(training_lead_time null: a model-based rule)")
     return values
 
 

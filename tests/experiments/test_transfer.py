@@ -25,7 +25,7 @@ from omegaconf import OmegaConf
 import falldet.experiments.runs.transfer as transfer
 from falldet import CONF_DIR
 from falldet.errors import ConfigError
-from falldet.experiments.app.registry import DETECTOR_CLASSES, DETECTORS, SIGNAL_DETECTORS
+from falldet.experiments.app.registry import DETECTOR_CLASSES, DETECTORS, MODEL_BASED, SIGNAL_DETECTORS
 from falldet.experiments.runs.transfer import SCALE_INVARIANT, compose_robot
 from falldet.learn.config import EvalConfig
 from falldet.learn.detectors import SVMDetector, ThresholdDetector, WardEffortDetector
@@ -181,7 +181,7 @@ def detector_settings(name: str) -> dict:
     return {"svm": {"C": 10.0}, "ward": {"n_window": 5}, "threshold": {"n_window": 5}}[name]
 
 
-@pytest.mark.parametrize("name", [d for d in DETECTORS if d not in SIGNAL_DETECTORS])
+@pytest.mark.parametrize("name", [d for d in DETECTORS if d not in SIGNAL_DETECTORS and d not in MODEL_BASED])
 def test_detectors_do_not_depend_on_a_features_units(name) -> None:
     """Every feature detector of the registry (the CNN reads raw signals; transfer refuses it), fitted on each
     feature times a positive constant, decides as before: what
@@ -198,6 +198,19 @@ def test_detectors_do_not_depend_on_a_features_units(name) -> None:
         decisions.append(ev.decisions["decision"].to_numpy())
     assert np.array_equal(decisions[0] <= 0, decisions[1] <= 0)
     assert (decisions[0] <= 0).any() and (decisions[0] > 0).any()
+
+
+def test_the_rules_features_are_the_same_in_every_scaling() -> None:
+    """The model-based rules read features in foot lengths (unit 1): a robot's dimensionless table, and the table
+    in another robot's units, hold the very same values, so the rules are in SCALE_INVARIANT without refitting."""
+    features, _ = make_dataset(6, seed=3)
+    features = features.assign(xcom_past_edge=features["p_com_x"] / 0.27, cop_to_edge=features["cop_x"].abs())
+    a, b = RobotScale(1.0, 75.0, 9.81), RobotScale(0.6, 30.0, 9.81)
+    for name in MODEL_BASED:
+        column = DETECTOR_CLASSES[name].feature
+        assert FEATURE_UNITS[column] == "1" and name in SCALE_INVARIANT
+        for table in (dimensionless(features, a), in_units_of(features, a, b)):
+            np.testing.assert_array_equal(table[column], features[column])
 
 
 def test_dimensionless_transfer_without_refitting_is_the_refitted_one() -> None:
@@ -346,3 +359,30 @@ def test_a_robot_without_ranges_is_refused(monkeypatch, tmp_path) -> None:
     with pytest.raises(ConfigError, match="robot 'g1' has no calibrated push ranges"):
         compose_robot("g1", [])
     assert compose_robot("talos", [])[0].robot.name == "talos"
+
+
+def test_a_pool_is_its_members_dimensionless_with_each_fold_the_union_of_theirs() -> None:
+    """Two robots of other sizes pooled: ids offset apart, features each over its own scale, fold k's parts the
+    members' fold-k parts, so no member's test trajectory is in its fold's training part."""
+    from falldet.experiments.runs.transfer_pool import ID_STRIDE, make_pool
+
+    members = []
+    for name, seed, scale in [("a", 0, RobotScale(1.0, 75.0, 9.81)), ("b", 1, RobotScale(0.6, 30.0, 9.81))]:
+        features, trajectories = make_dataset(20, seed=seed)
+        folds = split_folds(trajectories, 2, val_fraction=0.2, seed=0)
+        members.append(transfer.RobotData(name, None, Path(name), trajectories, features, folds, {}, scale))
+    pool = make_pool(members, transfer.RobotData)
+    assert pool.name == "pool(a+b)" and pool.members == ("a", "b") and pool.scale.length == 1.0
+    assert pool.trajectories["trajectory_id"].is_unique
+    assert len(pool.trajectories) == sum(len(m.trajectories) for m in members)
+    for i, member in enumerate(members):
+        offset = (i + 1) * ID_STRIDE
+        mine = pool.raw[pool.raw["trajectory_id"] // ID_STRIDE == i + 1]
+        expected = dimensionless(member.raw, member.scale)
+        np.testing.assert_allclose(mine["p_com_x"].to_numpy(), expected["p_com_x"].to_numpy(), rtol=0, atol=0)
+        assert mine["p_com_x"].abs().max() == pytest.approx(member.raw["p_com_x"].abs().max() / member.scale.length)
+        for fold, split in zip(pool.folds, member.folds, strict=True):
+            for part in ("train", "val", "test"):
+                assert set(split.__dict__[part] + offset) <= set(getattr(fold, part))
+    for fold in pool.folds:
+        assert not set(fold.test) & set(fold.train) and not set(fold.test) & set(fold.val)

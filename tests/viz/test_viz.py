@@ -273,3 +273,12 @@ def test_the_countdown_is_shown_only_once_declared() -> None:
     never = replace(rec, t_declare=float("nan"), t_fall=float("nan"))
     assert np.isnan(FallAnimation.countdown(never)).all() and FallAnimation._countdown_labels(never) == []
     assert FallAnimation.countdown(replace(rec, ttf=None)) is None
+
+
+def test_a_model_based_rule_animates_like_a_learned_detector(rules_run, tmp_path) -> None:
+    """The capture-point rule of a run, in the loop on a falling push, declares before the fall."""
+    result = run_app(tmp_path, "+experiment=animate", *PUSH, f"animate.model={rules_run['dir']}",
+                     "animate.detector=capture_point", timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    declared, fell, lead = parse_times(result.stdout)
+    assert 2.5 <= declared < fell and lead == pytest.approx(fell - declared, abs=2e-3)

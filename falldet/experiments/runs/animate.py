@@ -31,6 +31,7 @@ import numpy as np
 from falldet.data.faults import FaultDraw
 from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.app.config import RunConfig
+from falldet.experiments.app.registry import MODEL_BASED, input_names
 from falldet.experiments.runs.online import chain_block
 from falldet.experiments.runs.saved_run import SavedRun, load_saved_run
 from falldet.learn.chain import FittedChain
@@ -59,10 +60,11 @@ def load_animated_run(cfg: RunConfig) -> SavedRun:
         if inputs.sensing != cfg.sensors.kind:
             raise ConfigError(f"animate.model={a.model}: {a.detector} was trained on sensors={inputs.sensing} "
                               f"signals, not sensors={cfg.sensors.kind}; set sensors={inputs.sensing}")
-    elif inputs.names != tuple(cfg.features.names) or saved.n_window != cfg.features.n_window:
+    elif inputs.names != input_names(str(a.detector), cfg) or saved.n_window != cfg.features.n_window:
+        expected = "features.names" if str(a.detector) not in MODEL_BASED else f"{a.detector}'s feature"
         raise ConfigError(
             f"animate.model={a.model}: the model was trained on features {list(inputs.names)} with "
-            f"n_window={saved.n_window}, not features.names={list(cfg.features.names)} with "
+            f"n_window={saved.n_window}, not {expected}={list(input_names(str(a.detector), cfg))} with "
             f"features.n_window={cfg.features.n_window}; set the same features.* as that run")
     return saved
 

@@ -274,7 +274,8 @@ def test_bad_inputs_are_one_line_exit_2_and_nothing_written(realistic, small_run
     (fake / "results.json").write_text(json.dumps({"detectors": {}}))
     assert "+experiment=dataset, which trains no detector" in bad(monkeypatch, capsys, tmp_path, "c",
                                                                   f"detect.logs={logs}", f"detect.model={fake}")
-    assert "it trained ['svm', 'threshold', 'ward']" in bad(monkeypatch, capsys, tmp_path, "d", f"detect.logs={logs}",
+    trained = "it trained ['capture_point', 'cop_edge', 'edge_time', 'svm', 'threshold', 'ward']"
+    assert trained in bad(monkeypatch, capsys, tmp_path, "d", f"detect.logs={logs}",
                                                            model, "detect.detector=multiclass-svm")
     assert "the run's folds are [1, 2]" in bad(monkeypatch, capsys, tmp_path, "e", f"detect.logs={logs}", model,
                                                "detect.fold=3")

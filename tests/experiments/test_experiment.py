@@ -32,6 +32,7 @@ from falldet.errors import ConfigError
 from falldet.experiments.app.artifacts import TRUSTED_MODEL_TYPES, load_model, to_jsonable
 from falldet.experiments.app.config import RunConfig
 from falldet.experiments.app.jobs import job_runner
+from falldet.experiments.app.registry import MODEL_BASED
 from falldet.experiments.runs.pipeline import check_config, run_experiment
 from falldet.learn.config import EvalConfig
 from falldet.learn.evaluation import prepare_windows
@@ -51,13 +52,16 @@ def test_small_configuration_writes_everything(small_run, workdir) -> None:
         assert (d / name).is_file(), name
     for png in d.glob("*.png"):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
-    models = [f"{name}_fold{fold}" for name in ("svm", "threshold", "ward") for fold in (1, 2)]
+    trained = ("svm", "threshold", "ward", "capture_point", "edge_time", "cop_edge")  # the default detectors
+    models = [f"{name}_fold{fold}" for name in trained for fold in (1, 2)]
     assert sorted(p.name for p in (d / "models").iterdir()) == sorted(
         [f"{m}.skops" for m in models] + [f"{m}.card.json" for m in models])
-    # The printed summary: a header, one line per detector, the oracle, the run dir.
+    # The printed summary: a header, one line per detector, the oracle, the best rule, the run dir.
     lines = small_run["stdout"].strip().splitlines()
-    assert lines[-6].split()[:3] == ["detector", "FPR", "FNR"]
-    assert [line.split()[0] for line in lines[-5:-1]] == ["svm", "ward", "threshold", "oracle"]
+    assert lines[-10].split()[:3] == ["detector", "FPR", "FNR"]
+    assert [line.split()[0] for line in lines[-9:-2]] == [
+        "svm", "ward", "threshold", "capture_point", "edge_time", "cop_edge", "oracle"]
+    assert lines[-2].startswith("best model-based rule: ")
 
 
 def test_results_json_schema(small_run) -> None:
@@ -67,11 +71,14 @@ def test_results_json_schema(small_run) -> None:
     trajectories, _ = read_dataset(Path(r["dataset"]))
     assert set(trajectories["fault_type"]) == {"abrupt", "incipient"}  # one cached data set serves all experiments
     assert r["n_trajectories"] == (trajectories["fault_type"] == "abrupt").sum() == 40
-    assert set(r["detectors"]) == {"svm", "ward", "threshold"}
-    for entry in r["detectors"].values():
+    assert set(r["detectors"]) == {"svm", "ward", "threshold", "capture_point", "edge_time", "cop_edge"}
+    for name, entry in r["detectors"].items():
         assert [f["fold"] for f in entry["folds"]] == [1, 2]
         for fold in entry["folds"]:
             assert FOLD_KEYS <= set(fold)
+            if name in MODEL_BASED:  # a rule's number is chosen without a training lead time
+                assert fold["training_lead_time"] is None
+                continue
             assert 0 <= fold["training_lead_time"] <= 2.0
             assert np.isclose(fold["training_lead_time"] / 0.3, round(fold["training_lead_time"] / 0.3))  # on the grid
             for rate in ("fpr", "fnr", "early_alarm_rate"):
@@ -99,10 +106,14 @@ def test_no_detector_leads_the_oracle(small_run) -> None:
         assert fold["mean_lead_time"] == pytest.approx(bound.reindex(ids).mean(), abs=1e-12)
     assert oracle["mean_lead_time"] == pytest.approx(np.mean([f["mean_lead_time"] for f in oracle["folds"]]))
     for name, entry in r["detectors"].items():
-        assert entry["summary"]["mean_lead_time"] <= oracle["mean_lead_time"] + 1e-9
-        assert oracle["lead_fraction"][name] == pytest.approx(entry["summary"]["mean_lead_time"]
-                                                              / oracle["mean_lead_time"])
-    assert r["baseline"]["detector"] == "threshold" and set(r["baseline"]["beaten_by"]) == {"svm", "ward"}
+        lead = entry["summary"]["mean_lead_time"]
+        if lead is None:  # a rule that declared no test fall (null: NaN)
+            assert oracle["lead_fraction"][name] is None
+            continue
+        assert lead <= oracle["mean_lead_time"] + 1e-9
+        assert oracle["lead_fraction"][name] == pytest.approx(lead / oracle["mean_lead_time"])
+    others = set(r["detectors"]) - {"threshold"}
+    assert r["baseline"]["detector"] == "threshold" and set(r["baseline"]["beaten_by"]) == others
     assert "## Honest bounds" in (small_run["dir"] / "results.md").read_text()
 
 
@@ -155,11 +166,14 @@ def test_models_reload_with_skops_and_reproduce_decisions(small_run) -> None:
     d, r = small_run["dir"], small_run["results"]
     trajectories, samples = read_dataset(Path(r["dataset"]))
     trajectories = trajectories[trajectories["fault_type"] == "abrupt"]
-    settings = dict(r["detectors"]["svm"]["config"])
-    feature_names, n_window = settings.pop("features"), settings.pop("n_window")
-    cfg = EvalConfig(**settings)  # the rest of the saved config is the evaluation's own
-    windows = prepare_windows(compute_features(samples), trajectories, cfg, feature_names=feature_names,
-                              n_window=n_window)
+    features = compute_features(samples)
+
+    def windows_of(detector: str):
+        settings = dict(r["detectors"][detector]["config"])
+        feature_names, n_window = settings.pop("features"), settings.pop("n_window")
+        cfg = EvalConfig(**settings)  # the rest of the saved config is the evaluation's own
+        return prepare_windows(features, trajectories, cfg, feature_names=feature_names, n_window=n_window)
+
     decisions = pd.read_parquet(d / "decisions.parquet")
     pred = pd.read_parquet(d / "predictions.parquet")
     for path in sorted((d / "models").glob("*.skops")):
@@ -168,7 +182,7 @@ def test_models_reload_with_skops_and_reproduce_decisions(small_run) -> None:
         model = load_model(path)
         assert type(model).__module__.startswith("falldet.learn.detectors")
         ids = pred.loc[(pred["detector"] == detector) & (pred["fold"] == int(fold)), "trajectory_id"]
-        test = windows.for_trajectories(ids.to_numpy())
+        test = windows_of(detector).for_trajectories(ids.to_numpy())
         saved = decisions[(decisions["detector"] == detector) & (decisions["fold"] == int(fold))]
         assert np.array_equal(saved["trajectory_id"], test.trajectory_id)
         assert np.allclose(saved["t_end"], test.t_end)

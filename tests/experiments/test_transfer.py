@@ -136,8 +136,9 @@ def test_similar_robots_share_dimensionless_features(similar_falls) -> None:
     every = big["dimensionless"][list(FEATURES_ALL)].to_numpy() - little["dimensionless"][list(FEATURES_ALL)].to_numpy()
     assert np.abs(every).max() < 1e-4
     for feature in moving:
-        if FEATURE_UNITS[feature] == "rad":
-            assert raw[feature] == scaled[feature]  # angles are not scaled
+        if FEATURE_UNITS[feature] in ("rad", "1"):
+            # angles and the foot-length ratios of the model-based rules are not scaled: already alike raw
+            assert raw[feature] == scaled[feature] < 1e-3
         else:
             assert raw[feature] > 0.05, (feature, raw[feature])  # each raw unit differs (factor 0.07 to 1.4)
 
@@ -282,7 +283,8 @@ def test_transfer_job_writes_its_outputs(transfer_run) -> None:
         assert (run_dir / name).is_file(), name
     assert [(p["train_robot"], p["test_robot"]) for p in results["pairs"]] == [("biped4", "icub")]
     assert set(results["pairs"][0]["scalings"]) == {"raw", "dimensionless"}
-    assert set(results["pairs"][0]["scalings"]["raw"]) == {"svm", "ward", "threshold"}
+    assert set(results["pairs"][0]["scalings"]["raw"]) == {"svm", "ward", "threshold", "capture_point", "edge_time",
+                                                           "cop_edge"}
     assert set(results["robots"]) == {"biped4", "icub"}
     md = (run_dir / "results.md").read_text()
     assert "# Transfer across robots" in md and "| biped4 -> icub | svm |" in md

@@ -171,7 +171,9 @@ class RunConfig(ScenarioConfig):
     tradeoff: TradeoffConfig = field(default_factory=TradeoffConfig)
     multiclass: MulticlassConfig = field(default_factory=MulticlassConfig)
     reduce: ReduceConfig = field(default_factory=ReduceConfig)
-    detectors: list[str] = field(default_factory=lambda: ["svm", "ward", "threshold"])
+    #: the paper's two, the one-feature baseline and the model-based rules (docs/baselines.md); also: cnn
+    detectors: list[str] = field(default_factory=lambda: ["svm", "ward", "threshold", "capture_point", "edge_time",
+                                                          "cop_edge"])
     fault_types: list[str] = field(default_factory=lambda: ["abrupt", "incipient"])  # trajectories an experiment uses
     animate: AnimateConfig = field(default_factory=AnimateConfig)
     viz: VizConfig = field(default_factory=VizConfig)

@@ -274,7 +274,8 @@ def test_cli_multiclass_with_feature_selection(shared_datasets, tmp_path):
     assert result.returncode == 0, result.stderr[-3000:]
     run_dir = next((tmp_path / "outputs" / "multiclass").iterdir())
     r = strict_json(run_dir / "results.json")
-    assert set(r["detectors"]) == {"svm", "ward", "threshold", "multiclass-svm", "multiclass-ward"}
+    assert set(r["detectors"]) == {"svm", "ward", "threshold", "capture_point", "edge_time", "cop_edge",
+                                   "multiclass-svm", "multiclass-ward"}  # the rules run binary only
     for entry in r["detectors"].values():
         assert [f["fold"] for f in entry["folds"]] == [1, 2]
         for fold in entry["folds"]:

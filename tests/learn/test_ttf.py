@@ -63,7 +63,8 @@ def test_declaration_errors_recomputed_from_predictions(ttf_run) -> None:
     assert list(pred.columns) == list(PREDICTION_COLUMNS)
     tp = pred["outcome"] == "TP"
     assert pred.loc[tp, "ttf_at_declare"].notna().all() and pred.loc[~tp, "ttf_at_declare"].isna().all()
-    assert set(r["ttf"]) == set(r["detectors"]) == {"svm", "ward", "threshold"}
+    assert set(r["ttf"]) == set(r["detectors"]) == {"svm", "ward", "threshold", "capture_point", "edge_time",
+                                                    "cop_edge"}
     for name, entry in r["ttf"].items():
         rows = pred[(pred["detector"] == name) & tp]
         assert len(rows) > 10

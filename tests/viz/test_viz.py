@@ -148,7 +148,7 @@ def test_missing_model_path_is_a_clear_error(run_config, tmp_path) -> None:
 
 
 def test_missing_fold_is_a_clear_error(run_config, small_run, tmp_path) -> None:
-    with pytest.raises(ConfigError, match=r"no model svm_fold7.skops .*saved: \['svm_fold1'"):
+    with pytest.raises(ConfigError, match=r"no model svm_fold7.skops .*saved: \[.*'svm_fold1'"):
         run_animate(animate_config(run_config, f"animate.model={small_run['dir']}", "animate.fold=7"),
                     tmp_path / "run", "")
 

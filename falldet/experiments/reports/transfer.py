@@ -152,15 +152,17 @@ def write_transfer_md(path: Path, summary: dict[str, Any], cfg: RunConfig, range
 
 def summary_lines(summary: dict[str, Any]) -> list[str]:
     """One line per pair, scaling and detector: FPR, FNR, lead and its fraction of the oracle, beside in-domain."""
-    lines = [f"{'pair':<18}{'features':<14}{'detector':<10}{'FPR':>7}{'FNR':>7}{'lead (s)':>10}{'/oracle':>9}"
-             f"{'  in-domain lead':>17}"]
-    for pair in summary["pairs"]:
-        label = f"{pair['train_robot']} -> {pair['test_robot']}"
+    labels = [f"{pair['train_robot']} -> {pair['test_robot']}" for pair in summary["pairs"]]
+    names = [name for pair in summary["pairs"] for detectors in pair["scalings"].values() for name in detectors]
+    width, named = max([18, *(len(label) + 2 for label in labels)]), max([10, *(len(n) + 1 for n in names)])
+    lines = [f"{'pair':<{width}}{'features':<14}{'detector':<{named}}{'FPR':>7}{'FNR':>7}{'lead (s)':>10}"
+             f"{'/oracle':>9}{'  in-domain lead':>17}"]
+    for label, pair in zip(labels, summary["pairs"], strict=True):
         own = summary["robots"][pair["test_robot"]]["in_domain"]
         for scaling, detectors in pair["scalings"].items():
             for name, entry in detectors.items():
                 s = entry["summary"]
-                lines.append(f"{label:<18}{scaling:<14}{name:<10}{s['fpr']:>7.3f}{s['fnr']:>7.3f}"
+                lines.append(f"{label:<{width}}{scaling:<14}{name:<{named}}{s['fpr']:>7.3f}{s['fnr']:>7.3f}"
                              f"{number(s['mean_lead_time']):>10}{number(entry['lead_fraction'], 2):>9}"
                              f"{number(own[name]['summary']['mean_lead_time']):>17}")
     return lines

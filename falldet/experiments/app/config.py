@@ -122,7 +122,7 @@ class DetectConfig:
 
     logs: str = ""  # a Parquet or CSV log, a ROS 2 bag (ros=NAME), or a folder of them (+ outcomes.parquet / .csv)
     model: str = ""  # run directory of a training run (abrupt, incipient, both, intermittent, all, multiclass)
-    detector: str = "svm"  # one the run trained: svm, ward, threshold, multiclass-svm, multiclass-ward
+    detector: str = "svm"  # one the run trained: svm, ward, threshold, cnn, capture_point, ..., multiclass-svm
     fold: int = 1  # folds are numbered from 1 (models/<detector>_fold<k>.skops)
     outcomes: str = ""  # the outcomes table; "": outcomes.parquet / .csv in the logs' folder, if any
     robot: str = ""  # the robot the logs are of (checked against the run's); "": the logs' robot column, if any

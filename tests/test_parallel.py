@@ -85,7 +85,7 @@ def test_tiny_experiment_results_are_identical_under_both_back_ends(run_config, 
         results[backend] = json.loads((run_dir / "results.json").read_text())
     loky, dask_ = results["loky"], results["dask"]
     assert Path(loky.pop("dataset")).name == Path(dask_.pop("dataset")).name
-    assert set(loky["detectors"]) == {"svm", "ward", "threshold"}
+    assert set(loky["detectors"]) == {"svm", "ward", "threshold", "capture_point", "edge_time", "cop_edge"}
     assert loky["detectors"]["svm"]["folds"][0]["n_fall"] > 0  # a real evaluation, not an empty table
     assert loky == dask_
 

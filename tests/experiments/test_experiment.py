@@ -325,7 +325,8 @@ def test_tlt_sweep_with_joblib_writes_the_summary(small_run, workdir, shared_dat
     [sweep] = list((workdir / "outputs" / "multirun" / "abrupt").iterdir())
     table = pd.read_csv(sweep / "sweep_summary.csv")
     assert (sweep / "sweep_summary.png").read_bytes()[:4] == b"\x89PNG"
-    assert len(table) == 6 and set(table["detector"]) == {"svm", "ward", "threshold"}
+    default = {"svm", "ward", "threshold", "capture_point", "edge_time", "cop_edge"}  # the rules ignore the TLT
+    assert len(table) == 2 * len(default) and set(table["detector"]) == default
     assert sorted(table["training_lead_time"].unique()) == [0.0, 0.6]
     for job in ("0", "1"):
         hydra_cfg = (sweep / job / ".hydra" / "hydra.yaml").read_text()
@@ -334,7 +335,8 @@ def test_tlt_sweep_with_joblib_writes_the_summary(small_run, workdir, shared_dat
         assert r["dataset"] == small_run["results"]["dataset"]  # the cached data set, not a new one
         for name, entry in r["detectors"].items():
             tlt = entry["config"]["training_lead_time"]
-            assert all(f["training_lead_time"] == tlt for f in entry["folds"])
+            folds_tlt = {f["training_lead_time"] for f in entry["folds"]}
+            assert folds_tlt == ({None} if name in MODEL_BASED else {tlt})  # a rule's number, no TLT
             row = table[(table["job"] == int(job)) & (table["detector"] == name)].iloc[0]
             assert row["training_lead_time"] == tlt
             assert row["fpr"] == pytest.approx(np.mean([f["fpr"] for f in entry["folds"]]))

@@ -1,0 +1,101 @@
+"""Standing a humanoid: joint PD about the posture plus gravity and contact-support torques, torque limited.
+
+The feed-forward torque is what holds the posture still with the weight on the feet:
+``tau = (g(q) - J_c^T f)`` over the joints, where ``g`` is MuJoCo's bias force at rest (gravity), ``J_c``
+the stacked 6-row Jacobians of the two sole plates and ``f`` the smallest pair of sole wrenches (least
+squares) that balances the base's six rows, ``g_base = J_c,base^T f``: the weight and its moments carried by
+the two feet. It is recomputed every ``support_period`` from the current state (not only at the posture),
+so that the joints settle where the soles really rest. The PD is MuJoCo's own actuator
+(:mod:`falldet.mujoco.humanoid.model`): ``ctrl = q_ref + tau / kp``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from falldet.mujoco.humanoid.model import HumanoidModel
+from falldet.mujoco.model import require_mujoco
+
+
+def support_torques(humanoid: HumanoidModel, data) -> np.ndarray:
+    """The joints' gravity-and-support torques at ``data``'s state (module doc); ``data`` gets ``mj_forward``."""
+    mujoco = require_mujoco()
+    model = humanoid.model
+    mujoco.mj_forward(model, data)
+    bias = data.qfrc_bias.copy()
+    rows = []
+    for geom in humanoid.soles:
+        jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+        mujoco.mj_jacGeom(model, data, jacp, jacr, geom)
+        rows += [jacp, jacr]
+    jac = np.vstack(rows)
+    wrenches = np.linalg.lstsq(jac[:, :6].T, bias[:6], rcond=None)[0]
+    return (bias - jac.T @ wrenches)[humanoid.dof_index]
+
+
+@dataclass
+class Standing:
+    """The standing loop's result: the largest joint deviation from the posture (rad) over the run, the final
+    one, the base height drift (m) and the summed vertical sole force over the weight at the end."""
+
+    max_deviation: float
+    final_deviation: float
+    base_drift: float
+    load_ratio: float
+
+
+def settled_state(humanoid: HumanoidModel, seconds: float = 1.0, *, support_period: float = 0.02) -> np.ndarray:
+    """``qpos`` at rest on the floor: the posture run ``seconds`` under the standing controller, so that the soft
+    contact has sunk to carry the weight (about 1 mm); a trajectory starts there, at rest, as the planar
+    simulator starts at its equilibrium."""
+    mujoco = require_mujoco()
+    data = mujoco.MjData(humanoid.model)
+    data.qpos[:] = humanoid.q_ref
+    run_standing(humanoid, data, seconds, support_period)
+    return data.qpos.copy()
+
+
+def run_standing(humanoid: HumanoidModel, data, seconds: float, support_period: float) -> float:
+    """Step ``data`` under the standing controller for ``seconds``; the largest joint deviation from the posture."""
+    mujoco = require_mujoco()
+    model = humanoid.model
+    target = humanoid.q_ref[humanoid.qpos_index]
+    gains = model.actuator_gainprm[:, 0]
+    every = max(1, round(support_period / model.opt.timestep))
+    worst = 0.0
+    for step in range(round(seconds / model.opt.timestep)):
+        if step % every == 0:
+            data.ctrl[:] = target + support_torques(humanoid, data) / gains
+        mujoco.mj_step(model, data)
+        worst = max(worst, float(np.abs(data.qpos[humanoid.qpos_index] - target).max()))
+    return worst
+
+
+def stand(humanoid: HumanoidModel, seconds: float = 10.0, *, support_period: float = 0.02) -> Standing:
+    """Run the standing controller undisturbed for ``seconds`` from the settled state (:func:`settled_state`)."""
+    mujoco = require_mujoco()
+    model = humanoid.model
+    data = mujoco.MjData(model)
+    data.qpos[:] = settled_state(humanoid, support_period=support_period)
+    target = humanoid.q_ref[humanoid.qpos_index]
+    worst = run_standing(humanoid, data, seconds, support_period)
+    return Standing(worst, float(np.abs(data.qpos[humanoid.qpos_index] - target).max()),
+                    float(data.qpos[2] - humanoid.q_ref[2]), sole_load(humanoid, data) / (humanoid.mass * 9.81))
+
+
+def sole_load(humanoid: HumanoidModel, data) -> float:
+    """The summed normal force (N) of the floor on the sole plates."""
+    mujoco = require_mujoco()
+    force = np.zeros(6)
+    total = 0.0
+    for i in range(data.ncon):
+        contact = data.contact[i]
+        if contact.geom1 in humanoid.soles or contact.geom2 in humanoid.soles:
+            mujoco.mj_contactForce(humanoid.model, data, i, force)
+            total += force[0]
+    return total
+
+
+__all__ = ["Standing", "run_standing", "settled_state", "sole_load", "stand", "support_torques"]

@@ -1,0 +1,81 @@
+"""The whole 3D humanoids in MuJoCo: the model against Pinocchio on the same URDF, standing, bad postures."""
+
+from __future__ import annotations
+
+import mujoco  # in the test extra: a missing MuJoCo fails these tests rather than skipping them
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import falldet.mujoco.humanoid.model as humanoid_model
+from falldet.errors import URDFError
+from falldet.mujoco.humanoid.model import build_humanoid
+from falldet.mujoco.humanoid.support import settled_state, sole_load, stand, support_torques
+from falldet.robots.reduce.humanoids import humanoid_spec, robots_dir
+
+ROBOTS = ("g1", "talos")
+
+
+@pytest.fixture(scope="module", params=ROBOTS)
+def humanoid(request):
+    return build_humanoid(request.param)
+
+
+def test_mass_and_joints_are_pinocchios_of_the_same_urdf(humanoid) -> None:
+    """MuJoCo's model of the URDF against Pinocchio's free-flyer model of it: the total mass, the joints and, at
+    the standing posture, the CoM relative to the base (the feet's sole plates are geometry, no mass)."""
+    path = robots_dir() / humanoid_spec(humanoid.name).urdf
+    model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+    assert humanoid.mass == pytest.approx(sum(i.mass for i in model.inertias), rel=1e-9)
+    names = [humanoid.model.joint(humanoid.model.actuator_trnid[a][0]).name for a in range(humanoid.model.nu)]
+    assert sorted(names) == sorted(n for n in model.names[2:])  # every actuated joint, each once
+    q = pin.neutral(model)
+    q[:7] = humanoid.q_ref[[0, 1, 2, 4, 5, 6, 3]]  # MuJoCo's (w, x, y, z) against Pinocchio's (x, y, z, w)
+    for name, address in zip(names, humanoid.qpos_index, strict=True):
+        q[model.joints[model.getJointId(name)].idx_q] = humanoid.q_ref[address]
+    com = pin.centerOfMass(model, model.createData(), q)
+    data = mujoco.MjData(humanoid.model)
+    data.qpos[:] = humanoid.q_ref
+    mujoco.mj_forward(humanoid.model, data)
+    np.testing.assert_allclose(data.subtree_com[0], com, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_stands_ten_seconds_within_2e_3_rad(name) -> None:
+    """Undisturbed from rest on the floor: every joint within 2e-3 rad of the posture for 10 s, the base within
+    2 mm, and the floor's normal force on the soles the robot's weight (static equilibrium)."""
+    result = stand(build_humanoid(name), 10.0)
+    assert result.max_deviation < 2e-3, result
+    assert abs(result.base_drift) < 2e-3, result
+    assert result.load_ratio == pytest.approx(1.0, abs=1e-3), result
+
+
+def test_the_support_torques_make_the_settled_state_a_static_equilibrium(humanoid) -> None:
+    """At rest on the floor, the PD target plus the gravity-and-support feed-forward leaves (almost) no
+    acceleration in any coordinate (the floor's contact forces do the rest); without the feed-forward the joints
+    accelerate at tens of rad/s^2: the torques are what holds the robot, not the PD's stiffness."""
+    model, data = humanoid.model, mujoco.MjData(humanoid.model)
+    data.qpos[:] = settled_state(humanoid)
+    target = humanoid.q_ref[humanoid.qpos_index]
+    data.ctrl[:] = target + support_torques(humanoid, data) / model.actuator_gainprm[:, 0]
+    mujoco.mj_forward(model, data)
+    assert np.abs(data.qacc[:6]).max() < 0.05 and np.abs(data.qacc[6:]).max() < 1.0  # measured 0.01 / 0.35
+    assert sole_load(humanoid, data) == pytest.approx(humanoid.mass * 9.81, rel=0.01)
+    data.ctrl[:] = target
+    mujoco.mj_forward(model, data)
+    assert np.abs(data.qacc[6:]).max() > 20.0  # measured 72-78
+
+
+def test_sole_plates_span_the_feet(humanoid) -> None:
+    """One flat plate per foot, its bottom on the floor at the posture, as long as the foot's collision geometry."""
+    half = humanoid.model.geom_size[list(humanoid.soles)]
+    np.testing.assert_allclose(half[0], half[1])  # left and right alike
+    assert 0.08 < half[0][0] < 0.2 and 0.02 < half[0][1] < 0.1 and half[0][2] == pytest.approx(0.005)
+
+
+def test_a_posture_outside_the_joint_limits_is_one_line(monkeypatch) -> None:
+    """Without its SRDF, Talos's spec posture (legs only) leaves the arms at 0, outside arm_left_2_joint's limits."""
+    monkeypatch.setattr(humanoid_model, "SRDF_POSTURES", {})
+    with pytest.raises(URDFError, match=r"robot 'talos': the standing posture puts 'arm_left_2_joint' at 0.0 rad, "
+                                        r"outside its limits \[0.00872665, 2.87107\]"):
+        build_humanoid("talos")

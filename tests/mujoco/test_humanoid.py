@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import re
+
 import mujoco  # in the test extra: a missing MuJoCo fails these tests rather than skipping them
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import falldet.mujoco.humanoid.model as humanoid_model
-from falldet.errors import URDFError
+from falldet.errors import ConfigError, URDFError
 from falldet.mujoco.humanoid.model import build_humanoid
+from falldet.mujoco.humanoid.push import Push, fall_threshold, simulate_push
 from falldet.mujoco.humanoid.support import settled_state, sole_load, stand, support_torques
 from falldet.robots.reduce.humanoids import humanoid_spec, robots_dir
 
@@ -79,3 +82,34 @@ def test_a_posture_outside_the_joint_limits_is_one_line(monkeypatch) -> None:
     with pytest.raises(URDFError, match=r"robot 'talos': the standing posture puts 'arm_left_2_joint' at 0.0 rad, "
                                         r"outside its limits \[0.00872665, 2.87107\]"):
         build_humanoid("talos")
+
+
+# ----------------------------------------------------------------------------- pushes from any direction
+@pytest.mark.parametrize("azimuth", [0.0, 90.0, 180.0, 270.0])
+def test_a_strong_push_falls_toward_its_side_and_none_stands(humanoid, azimuth) -> None:
+    """Pushed hard (400 N for 0.075 s at the torso's CoM) the robot falls, a non-sole geom on the floor, toward
+    the push's side; unpushed it stands the same 6 s."""
+    fell = simulate_push(humanoid, Push(400.0, azimuth))
+    assert fell.fell and 1.0 < fell.t_fall < 6.0 and fell.geom
+    assert abs((fell.fall_azimuth - azimuth + 180.0) % 360.0 - 180.0) < 30.0, fell
+    assert not simulate_push(humanoid, Push(0.0, azimuth)).fell
+
+
+def test_left_and_right_thresholds_mirror_each_other() -> None:
+    """The G1 is left-right symmetric: its abrupt fall thresholds at 90 and 270 degrees agree to the bisection's
+    tolerance, and a diagonal lies between the sagittal and the lateral one."""
+    g1 = build_humanoid("g1")
+    left, right = fall_threshold(g1, 90.0, tolerance=2.0), fall_threshold(g1, 270.0, tolerance=2.0)
+    assert abs(left[1] - right[1]) <= 2.0 and left[0] < left[1]
+    forward, diagonal = fall_threshold(g1, 0.0, tolerance=2.0), fall_threshold(g1, 45.0, tolerance=2.0)
+    assert forward[1] < diagonal[1] < left[1]
+
+
+@pytest.mark.parametrize("kwargs,message", [
+    ({"magnitude": 100.0, "kind": "sideways"}, "push kind must be one of ['abrupt', 'incipient'], got 'sideways'"),
+    ({"magnitude": -5.0}, "push magnitude must be a finite number >= 0 N, got -5.0"),
+    ({"magnitude": 5.0, "azimuth": float("nan")}, "push azimuth must be a finite number of degrees, got nan"),
+])
+def test_a_bad_push_is_one_line(kwargs, message) -> None:
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        Push(**kwargs)

@@ -4,7 +4,7 @@ The URDF is read by MuJoCo's own parser (its mesh paths made absolute: nothing i
 root link gets a free joint; the collision geometry is the URDF's, but each foot's is replaced by one
 plate 1 cm thick, the bottom of the bounding box of the foot's collision geoms in the foot's frame (the G1's
 four sole spheres, the Talos's ankle mesh), so that the sole is flat and its edges are where the foot's
-geometry ends. The
+geometry ends; the other links between the ankle pitch joint and the foot collide with nothing. The
 floor is a plane; the robot's geoms touch the floor but not each other (``contype`` / ``conaffinity``:
 a fall is the first floor contact of a geom other than the soles'). Every joint gets a PD actuator
 (MuJoCo's affine bias, so the damping is integrated implicitly with ``implicitfast``) whose force is
@@ -150,10 +150,14 @@ def build_humanoid(name: str, gains: HumanoidGains | None = None, *, timestep: f
     draft = spec.compile()  # to read the joints, the feet and their geometry's bounding boxes
     feet = _foot_bodies(draft, spec_robot)
     boxes = {draft.body(b).name: _sole_box(draft, b) for b in feet}
+    ankles = [int(draft.jnt_bodyid[draft.joint(j).id]) for j in spec_robot.ankle]
+    foot_chain = {draft.body(b).name for b in range(draft.nbody) if any(_descends(draft, b, a) for a in ankles)}
     for body in spec.bodies:
         for geom in list(body.geoms):
             if body.name in boxes:
                 spec.delete(geom)
+            elif body.name in foot_chain:  # the ankle's other links: inside the foot, never the floor's
+                geom.contype, geom.conaffinity = 0, 0
             else:
                 geom.contype, geom.conaffinity = ROBOT_BITS, 0
     for foot, (centre, half) in boxes.items():

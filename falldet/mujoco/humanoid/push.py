@@ -1,0 +1,139 @@
+"""Pushing a standing humanoid from any direction, and where its falls begin.
+
+A push is a horizontal force at the torso's CoM (the heaviest body named ``torso``, else the root), of a
+magnitude (N), an azimuth (degrees: 0 forward, 90 to the robot's left, the robot facing +x at the start),
+an onset and a duration (abrupt 0.075 s, incipient 1 s, as the planar pushes). The robot starts at rest on
+the floor (:func:`~falldet.mujoco.humanoid.support.settled_state`) under the standing controller. A fall is
+the first floor contact of any geom other than the two sole plates; its direction is the azimuth of the
+CoM's horizontal displacement from the start at that instant.
+
+:func:`fall_threshold` bisects the smallest magnitude that falls in one direction (the outcome is monotone
+in the magnitude there, as for the planar robots); :func:`direction_thresholds` does it at every 45 degrees.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from falldet.errors import ConfigError
+from falldet.mujoco.humanoid.model import HumanoidModel
+from falldet.mujoco.humanoid.support import settled_state, support_torques
+from falldet.mujoco.model import require_mujoco
+
+#: The pushes' durations (s), as the planar data sets'.
+DURATIONS: dict[str, float] = {"abrupt": 0.075, "incipient": 1.0}
+#: The eight azimuths of the direction tables (degrees).
+AZIMUTHS: tuple[float, ...] = (0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0)
+
+
+@dataclass(frozen=True)
+class Push:
+    """One push: ``magnitude`` (N, >= 0), ``azimuth`` (degrees, 0 forward, 90 left), ``onset`` (s), ``kind``."""
+
+    magnitude: float
+    azimuth: float = 0.0
+    onset: float = 1.0
+    kind: str = "abrupt"
+
+    def __post_init__(self) -> None:
+        if self.kind not in DURATIONS:
+            raise ConfigError(f"push kind must be one of {list(DURATIONS)}, got {self.kind!r}")
+        if not (math.isfinite(self.magnitude) and self.magnitude >= 0):
+            raise ConfigError(f"push magnitude must be a finite number >= 0 N, got {self.magnitude}")
+        if not math.isfinite(self.azimuth):
+            raise ConfigError(f"push azimuth must be a finite number of degrees, got {self.azimuth}")
+
+    @property
+    def duration(self) -> float:
+        """Seconds the force acts."""
+        return DURATIONS[self.kind]
+
+
+@dataclass(frozen=True)
+class PushOutcome:
+    """Whether it fell, when (s, NaN: not), the first non-sole geom on the floor and the fall's azimuth (deg)."""
+
+    fell: bool
+    t_fall: float
+    geom: str
+    fall_azimuth: float
+
+
+def torso_body(model) -> int:
+    """The heaviest body whose name holds ``torso`` (the push point), else the root body."""
+    named = [b for b in range(1, model.nbody) if "torso" in model.body(b).name]
+    return max(named, key=lambda b: model.body_mass[b]) if named else 1
+
+
+def _floor_contact(humanoid: HumanoidModel, data, floor: int) -> int | None:
+    """A geom other than the soles touching the floor, or None."""
+    for i in range(data.ncon):
+        pair = (data.contact[i].geom1, data.contact[i].geom2)
+        if floor in pair:
+            other = pair[1] if pair[0] == floor else pair[0]
+            if other not in humanoid.soles:
+                return int(other)
+    return None
+
+
+def simulate_push(humanoid: HumanoidModel, push: Push, t_final: float = 6.0, *, support_period: float = 0.02,
+                  start: np.ndarray | None = None) -> PushOutcome:
+    """Push the humanoid standing at rest and run to ``t_final`` or the fall (module doc)."""
+    mujoco = require_mujoco()
+    model = humanoid.model
+    data = mujoco.MjData(model)
+    data.qpos[:] = settled_state(humanoid) if start is None else start
+    mujoco.mj_forward(model, data)
+    com0 = data.subtree_com[0].copy()
+    body, floor = torso_body(model), model.geom("floor").id
+    angle = math.radians(push.azimuth)
+    force = push.magnitude * np.array([math.cos(angle), math.sin(angle), 0.0])
+    target = humanoid.q_ref[humanoid.qpos_index]
+    gains = model.actuator_gainprm[:, 0]
+    every = max(1, round(support_period / model.opt.timestep))
+    for step in range(round(t_final / model.opt.timestep)):
+        if step % every == 0:
+            data.ctrl[:] = target + support_torques(humanoid, data) / gains
+        pushing = push.onset <= data.time < push.onset + push.duration
+        data.xfrc_applied[body, :3] = force if pushing else 0.0
+        if pushing:  # at the body's CoM, not its frame origin: the force's moment about the origin
+            data.xfrc_applied[body, 3:] = np.cross(data.xipos[body] - data.xpos[body], force)
+        else:
+            data.xfrc_applied[body, 3:] = 0.0
+        mujoco.mj_step(model, data)
+        geom = _floor_contact(humanoid, data, floor)
+        if geom is not None:
+            shift = data.subtree_com[0] - com0
+            name = model.geom(geom).name or model.body(model.geom_bodyid[geom]).name
+            return PushOutcome(True, float(data.time), name, math.degrees(math.atan2(shift[1], shift[0])) % 360.0)
+    return PushOutcome(False, math.nan, "", math.nan)
+
+
+def fall_threshold(humanoid: HumanoidModel, azimuth: float, kind: str = "abrupt", *, high: float = 2000.0,
+                   tolerance: float = 1.0, t_final: float = 6.0) -> tuple[float, float]:
+    """``(largest safe, smallest falling)`` magnitude (N) in one direction, by bisection to ``tolerance`` N;
+    ``(high, inf)`` when even ``high`` N is safe."""
+    start = settled_state(humanoid)
+    low = 0.0
+    if not simulate_push(humanoid, Push(high, azimuth, kind=kind), t_final, start=start).fell:
+        return high, math.inf
+    while high - low > tolerance:
+        middle = 0.5 * (low + high)
+        if simulate_push(humanoid, Push(middle, azimuth, kind=kind), t_final, start=start).fell:
+            high = middle
+        else:
+            low = middle
+    return low, high
+
+
+def direction_thresholds(humanoid: HumanoidModel, kind: str = "abrupt", azimuths=AZIMUTHS, **kwargs
+                         ) -> dict[float, tuple[float, float]]:
+    """:func:`fall_threshold` at each azimuth."""
+    return {float(a): fall_threshold(humanoid, float(a), kind, **kwargs) for a in azimuths}
+
+
+__all__ = ["AZIMUTHS", "DURATIONS", "Push", "PushOutcome", "direction_thresholds", "fall_threshold",
+           "simulate_push", "torso_body"]

@@ -8,10 +8,11 @@ geometry ends; the other links between the ankle pitch joint and the foot collid
 floor is a plane; the robot's geoms touch the floor but not each other (``contype`` / ``conaffinity``:
 a fall is the first floor contact of a geom other than the soles'). Every joint gets a PD actuator
 (MuJoCo's affine bias, so the damping is integrated implicitly with ``implicitfast``) whose force is
-limited to the URDF's effort; the control is a target angle plus a feed-forward torque folded into
-it (:mod:`falldet.mujoco.humanoid.support`). The standing posture is the humanoid spec's
-(:mod:`falldet.robots.reduce.humanoids`: the SRDF's ``half_sitting`` or the documented keyframe), every
-other joint at 0, the base lowered until the soles rest on the floor.
+limited to the URDF's effort, the legs' gains half the planar law's each (:class:`HumanoidGains`); the
+control is a target angle plus a feed-forward torque folded into it (:mod:`falldet.mujoco.humanoid.support`).
+The standing posture is the SRDF's ``half_sitting`` where the robot ships one (:data:`SRDF_POSTURES`), else the
+humanoid spec's documented keyframe (:mod:`falldet.robots.reduce.humanoids`), every other joint at 0, the base
+lowered until the soles rest on the floor.
 """
 
 from __future__ import annotations
@@ -35,12 +36,38 @@ SRDF_POSTURES: dict[str, str] = {"talos": "talos_data/srdf/talos.srdf"}
 
 @dataclass(frozen=True)
 class HumanoidGains:
-    """PD gains of the joint actuators: ``kp`` (N m/rad) for the legs and the waist, ``kp_upper`` for the arms,
-    head and wrists, each with ``kd = kp * damping_time`` (N m s/rad)."""
+    """The joint PD gains and the ankle law's gains.
 
-    kp_legs: float = 200.0
+    ``pitch_kp`` / ``pitch_kd`` (ankle, knee, hip: N m/rad, N m s/rad) and ``d_com`` (N s/m), ``k_foot``
+    (N m/rad), ``d_foot`` (N m s/rad) are the planar law's, for both legs together: each leg's pitch joints
+    (and its ankle roll joint, with the ankle's) get half. They come from the robot's planar file
+    (``conf/robot/NAME.yaml``: biped4's tuned gains carried over by dynamic similarity, ``robots/gains.py``),
+    by :meth:`planar`. Every other joint (hip roll and yaw, waist, arms, head) is held with ``kp_other``
+    (legs, waist) or ``kp_upper``, ``kd = kp * damping_time``: stiff enough to stand, no planar counterpart.
+    """
+
+    pitch_kp: tuple[float, float, float] = (400.0, 400.0, 400.0)
+    pitch_kd: tuple[float, float, float] = (20.0, 20.0, 20.0)
+    d_com: float = 0.0
+    k_foot: float = 0.0
+    d_foot: float = 0.0
+    kp_other: float = 200.0
     kp_upper: float = 40.0
     damping_time: float = 0.05  # s
+
+    @classmethod
+    def planar(cls, name: str) -> HumanoidGains:
+        """The gains of the robot's planar file ``conf/robot/NAME.yaml`` (module doc of this class)."""
+        from omegaconf import OmegaConf
+
+        from falldet import CONF_DIR
+
+        path = CONF_DIR / "robot" / f"{name}.yaml"
+        if not path.is_file():
+            raise URDFError(f"robot '{name}' has no planar robot file {path} to take its gains from")
+        c = OmegaConf.load(path).controller
+        return cls(tuple(float(k) for k in c.kp), tuple(float(k) for k in c.kd), float(c.d_com),
+                   float(c.k_foot), float(c.d_foot))
 
 
 @dataclass(frozen=True)
@@ -55,6 +82,9 @@ class HumanoidModel:
     qpos_index: np.ndarray
     dof_index: np.ndarray
     mass: float
+    gains: HumanoidGains
+    ankle_pitch: tuple[int, int]  # actuator indices (left, right)
+    ankle_roll: tuple[int, int]
 
 
 def _urdf_text(spec: HumanoidSpec) -> str:
@@ -122,18 +152,31 @@ def _quat_matrix(quat: np.ndarray) -> np.ndarray:
     return out.reshape(3, 3)
 
 
-def _add_actuators(spec, model, gains: HumanoidGains) -> None:
-    """A PD actuator per joint (target angle in ``ctrl``), its force limited to the URDF's effort."""
+def leg_joints(model, spec: HumanoidSpec, feet: tuple[int, int]) -> dict[str, tuple[str, str]]:
+    """(left, right) joint names of the ankle, knee, hip pitch and the ankle roll (the joint of each foot body)."""
+    roll = tuple(model.joint(next(j for j in range(model.njnt) if model.jnt_bodyid[j] == f)).name for f in feet)
+    return {"ankle": spec.ankle, "knee": spec.knee, "hip": spec.hip, "roll": roll}
+
+
+def _add_actuators(spec, model, gains: HumanoidGains, legs: dict[str, tuple[str, str]]) -> None:
+    """A PD actuator per joint (target angle in ``ctrl``), its force limited to the URDF's effort; the leg joints'
+    gains half the planar law's each (:class:`HumanoidGains`)."""
     mujoco = require_mujoco()
+    per_leg = {name: (gains.pitch_kp[i] / 2, gains.pitch_kd[i] / 2)
+               for kind, i in (("ankle", 0), ("knee", 1), ("hip", 2), ("roll", 0)) for name in legs[kind]}
     for j in range(1, model.njnt):
         name = model.joint(j).name
-        legs = any(part in name for part in ("hip", "knee", "ankle", "waist", "torso", "leg"))
-        kp = gains.kp_legs if legs else gains.kp_upper
+        if name in per_leg:
+            kp, kd = per_leg[name]
+        else:
+            lower = any(part in name for part in ("hip", "knee", "ankle", "waist", "torso", "leg"))
+            kp = gains.kp_other if lower else gains.kp_upper
+            kd = kp * gains.damping_time
         actuator = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         actuator.gaintype = mujoco.mjtGain.mjGAIN_FIXED
         actuator.gainprm[0] = kp
         actuator.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-        actuator.biasprm[1], actuator.biasprm[2] = -kp, -kp * gains.damping_time
+        actuator.biasprm[1], actuator.biasprm[2] = -kp, -kd
         if model.jnt_actfrclimited[j]:
             actuator.forcelimited = True
             actuator.forcerange = list(model.jnt_actfrcrange[j])
@@ -165,13 +208,18 @@ def build_humanoid(name: str, gains: HumanoidGains | None = None, *, timestep: f
                                  contype=ROBOT_BITS, conaffinity=0, friction=[1.0, 0.005, 0.0001])
     spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1], contype=FLOOR_BITS,
                             conaffinity=ROBOT_BITS)
-    _add_actuators(spec, draft, gains or HumanoidGains())
+    gains = gains if gains is not None else HumanoidGains.planar(name)
+    legs = leg_joints(draft, spec_robot, feet)
+    _add_actuators(spec, draft, gains, legs)
     model = spec.compile()
     soles = (model.geom(f"{draft.body(feet[0]).name}_sole").id, model.geom(f"{draft.body(feet[1]).name}_sole").id)
     joints = [model.actuator_trnid[a][0] for a in range(model.nu)]
     q_ref = standing_posture(model, spec_robot, soles)
+    actuator_of = {model.joint(j).name: a for a, j in enumerate(joints)}
     return HumanoidModel(name, model, q_ref, soles, np.array([model.jnt_qposadr[j] for j in joints]),
-                         np.array([model.jnt_dofadr[j] for j in joints]), float(mujoco.mj_getTotalmass(model)))
+                         np.array([model.jnt_dofadr[j] for j in joints]), float(mujoco.mj_getTotalmass(model)),
+                         gains, tuple(actuator_of[j] for j in legs["ankle"]),
+                         tuple(actuator_of[j] for j in legs["roll"]))
 
 
 def posture_angles(spec: HumanoidSpec) -> dict[str, float]:

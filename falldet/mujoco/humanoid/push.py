@@ -20,7 +20,7 @@ import numpy as np
 
 from falldet.errors import ConfigError
 from falldet.mujoco.humanoid.model import HumanoidModel
-from falldet.mujoco.humanoid.support import settled_state, support_torques
+from falldet.mujoco.humanoid.support import control, settled_state
 from falldet.mujoco.model import require_mujoco
 
 #: The pushes' durations (s), as the planar data sets'.
@@ -91,12 +91,10 @@ def simulate_push(humanoid: HumanoidModel, push: Push, t_final: float = 6.0, *, 
     body, floor = torso_body(model), model.geom("floor").id
     angle = math.radians(push.azimuth)
     force = push.magnitude * np.array([math.cos(angle), math.sin(angle), 0.0])
-    target = humanoid.q_ref[humanoid.qpos_index]
-    gains = model.actuator_gainprm[:, 0]
     every = max(1, round(support_period / model.opt.timestep))
     for step in range(round(t_final / model.opt.timestep)):
         if step % every == 0:
-            data.ctrl[:] = target + support_torques(humanoid, data) / gains
+            data.ctrl[:] = control(humanoid, data)
         pushing = push.onset <= data.time < push.onset + push.duration
         data.xfrc_applied[body, :3] = force if pushing else 0.0
         if pushing:  # at the body's CoM, not its frame origin: the force's moment about the origin

@@ -1,4 +1,5 @@
-"""Standing a humanoid: joint PD about the posture plus gravity and contact-support torques, torque limited.
+"""Standing a humanoid: joint PD about the posture plus gravity and contact-support torques and the planar law's
+ankle terms over both legs (:func:`ankle_torques`), torque limited.
 
 The feed-forward torque is what holds the posture still with the weight on the feet:
 ``tau = (g(q) - J_c^T f)`` over the joints, where ``g`` is MuJoCo's bias force at rest (gravity), ``J_c``
@@ -17,6 +18,38 @@ import numpy as np
 
 from falldet.mujoco.humanoid.model import HumanoidModel
 from falldet.mujoco.model import require_mujoco
+
+
+def ankle_torques(humanoid: HumanoidModel, data) -> np.ndarray:
+    """The planar law's ankle terms over both legs, as joint torques on each foot (actuator order).
+
+    Per leg, half of: the CoM-velocity damping, ``+d_com v_x`` at the ankle pitch and ``-d_com v_y`` at the ankle
+    roll (a torque on the foot; its reaction turns the leg against the CoM's motion), and the foot-flat term
+    ``-(k_foot tilt + d_foot tilt rate)`` about each axis (the foot's pitch and roll from level). The signs
+    are the planar law's with the chain reversed: the planar ankle turns the shank on the foot, the URDF's
+    turns the foot on the shank. ``data`` must hold the velocities (``mj_forward`` done).
+    """
+    mujoco = require_mujoco()
+    g = humanoid.gains
+    model = humanoid.model
+    tau = np.zeros(model.nu)
+    if not (g.d_com or g.k_foot or g.d_foot):
+        return tau
+    mujoco.mj_subtreeVel(model, data)
+    v = data.subtree_linvel[0]
+    for pitch, roll, sole in zip(humanoid.ankle_pitch, humanoid.ankle_roll, humanoid.soles, strict=True):
+        rot = data.xmat[model.geom_bodyid[sole]].reshape(3, 3)
+        omega = data.cvel[model.geom_bodyid[sole]][:3]
+        tilt_pitch, tilt_roll = np.arctan2(-rot[2, 0], rot[2, 2]), np.arctan2(rot[2, 1], rot[2, 2])
+        tau[pitch] += 0.5 * (g.d_com * v[0] - g.k_foot * tilt_pitch - g.d_foot * omega[1])
+        tau[roll] += 0.5 * (-g.d_com * v[1] - g.k_foot * tilt_roll - g.d_foot * omega[0])
+    return tau
+
+
+def control(humanoid: HumanoidModel, data) -> np.ndarray:
+    """``ctrl``: the posture plus the support and ankle torques folded into the PD target."""
+    tau = support_torques(humanoid, data) + ankle_torques(humanoid, data)
+    return humanoid.q_ref[humanoid.qpos_index] + tau / humanoid.model.actuator_gainprm[:, 0]
 
 
 def support_torques(humanoid: HumanoidModel, data) -> np.ndarray:
@@ -62,12 +95,11 @@ def run_standing(humanoid: HumanoidModel, data, seconds: float, support_period: 
     mujoco = require_mujoco()
     model = humanoid.model
     target = humanoid.q_ref[humanoid.qpos_index]
-    gains = model.actuator_gainprm[:, 0]
     every = max(1, round(support_period / model.opt.timestep))
     worst = 0.0
     for step in range(round(seconds / model.opt.timestep)):
         if step % every == 0:
-            data.ctrl[:] = target + support_torques(humanoid, data) / gains
+            data.ctrl[:] = control(humanoid, data)
         mujoco.mj_step(model, data)
         worst = max(worst, float(np.abs(data.qpos[humanoid.qpos_index] - target).max()))
     return worst
@@ -98,4 +130,5 @@ def sole_load(humanoid: HumanoidModel, data) -> float:
     return total
 
 
-__all__ = ["Standing", "run_standing", "settled_state", "sole_load", "stand", "support_torques"]
+__all__ = ["Standing", "ankle_torques", "control", "run_standing", "settled_state", "sole_load", "stand",
+           "support_torques"]

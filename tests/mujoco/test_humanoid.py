@@ -141,3 +141,32 @@ def test_leg_gains_are_half_the_planar_files_and_the_ankle_law_holds_a_push() ->
     g = g1.gains
     without = build_humanoid("g1", HumanoidGains(g.pitch_kp, g.pitch_kd))  # the same PD, no ankle law
     assert simulate_push(without, push).fell
+
+
+# ----------------------------------------------------------------------------- the jobs
+def test_push3d_and_calibrate3d_from_the_command_line(monkeypatch, capsys, tmp_path) -> None:
+    """``+experiment=push3d`` prints a push's outcome, ``+experiment=calibrate3d`` writes the thresholds its
+    bisection finds (the same as the library's), and a bad setting is one line and exit 2."""
+    import pandas as pd
+    from helpers.cli import run_main
+
+    status, out, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=push3d", "humanoid3d.magnitude=400",
+                                "humanoid3d.direction=180", f"hydra.run.dir={tmp_path / 'push'}")
+    assert status == 0, err
+    assert re.search(r"^fell=True t_fall=\d+\.\d+ s first_contact=\S+ fall_direction=1[5-9]\d\.\d deg$", out,
+                     re.MULTILINE), out
+    status, out, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=calibrate3d", "humanoid3d.azimuths=[90]",
+                                "humanoid3d.tolerance_abrupt=8", "humanoid3d.tolerance_incipient=2",
+                                f"hydra.run.dir={tmp_path / 'cal'}")
+    assert status == 0, err
+    table = pd.read_csv(tmp_path / "cal" / "thresholds.csv")
+    assert list(table["kind"]) == ["abrupt", "incipient"] and (table["azimuth"] == 90.0).all()
+    expected = fall_threshold(build_humanoid("g1"), 90.0, "abrupt", tolerance=8.0, high=1500.0)
+    assert (table.loc[0, "largest_safe"], table.loc[0, "smallest_fall"]) == pytest.approx(expected)
+    for override, message in [("humanoid3d.direction=nan", "humanoid3d.direction must be a finite number, got nan"),
+                              ("humanoid3d.magnitude=-3", "humanoid3d.magnitude must be >= 0 N"),
+                              ("humanoid3d.onset=9", "humanoid3d.onset must be in [0, humanoid3d.t_final=6.0)")]:
+        status, out, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=push3d", override,
+                                    f"hydra.run.dir={tmp_path / 'bad'}")
+        lines = err.strip().splitlines()
+        assert status == 2 and len(lines) == 1 and message in lines[0], (override, err)

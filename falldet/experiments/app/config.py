@@ -37,6 +37,7 @@ from falldet.learn.config import (
 )
 from falldet.logs.ros.topic_map import RosMapConfig
 from falldet.mujoco.config import MujocoConfig
+from falldet.mujoco.humanoid.config import Humanoid3DConfig
 from falldet.parallel import ParallelConfig
 from falldet.sim.config import ScenarioConfig
 from falldet.viz.config import VizConfig
@@ -181,6 +182,7 @@ class RunConfig(ScenarioConfig):
     detect: DetectConfig = field(default_factory=DetectConfig)  # +experiment=detect
     logs: LogsConfig = field(default_factory=LogsConfig)  # +experiment=logs
     mujoco: MujocoConfig = field(default_factory=MujocoConfig)  # +experiment=mujoco_logs|mujoco_calibrate
+    humanoid3d: Humanoid3DConfig = field(default_factory=Humanoid3DConfig)  # +experiment=push3d|calibrate3d
     ttf: TTFConfig = field(default_factory=TTFConfig)  # the time-to-fall regressor (eval.ttf=true)
     cnn: CNNConfig = field(default_factory=CNNConfig)  # detectors=[..., cnn] (docs/cnn.md)
     transfer: TransferConfig = field(default_factory=TransferConfig)

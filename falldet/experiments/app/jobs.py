@@ -36,6 +36,8 @@ JOBS: dict[str, str] = {
     "mujoco_logs": f"{_RUNS}.mujoco_logs:run_mujoco_logs",
     "mujoco_calibrate": f"{_RUNS}.calibrate:run_mujoco_calibrate",
     "transfer": f"{_RUNS}.transfer:run_transfer",
+    "push3d": f"{_RUNS}.humanoid3d:run_push3d",
+    "calibrate3d": f"{_RUNS}.humanoid3d:run_calibrate3d",
 }
 
 

@@ -1,12 +1,18 @@
 """The whole-body humanoid standing in MuJoCo: the controlled 10 s against MuJoCo's bare ``mj_step`` loop.
 
     python benchmarks/bench_humanoid.py [--robots g1 talos] [--repeats 5] [--seconds 10]
+    python benchmarks/bench_humanoid.py --pushes 800 [--robots g1] [--n-jobs 2] [--seed 0]
 
 Per robot: the model's build time, then the median wall time over ``--repeats`` of 10 s of simulation with
 (a) a bare ``mj_step`` loop on the same model with the controls fixed at the posture (no controller; it
 falls), (b) the standing controller (:func:`falldet.mujoco.humanoid.support.run_standing`: PD actuators, the
 gravity-and-support feed-forward every 0.02 s), and their ratio; and the standing run's largest joint
 deviation. Issue 28's target: (b) within 2x of (a).
+
+``--pushes N``: instead, N seeded pushes of the first robot, half abrupt and half incipient, azimuth uniform
+in [0, 360), magnitude uniform in [0.5, 1.5] times the robot's forward threshold of its kind (``--abrupt``,
+``--incipient``, N), each simulated for 6 s (onset 1 s) on ``--n-jobs`` loky workers: the wall time, and the
+fraction that fell per 45-degree sector.
 """
 
 from __future__ import annotations
@@ -39,12 +45,56 @@ def controlled(humanoid, start_state: np.ndarray, seconds: float) -> tuple[float
     return time.perf_counter() - start, worst
 
 
+def push_outcomes(name: str, pushes: list[tuple[float, float, str]]) -> list[bool]:
+    """Whether each ``(magnitude, azimuth, kind)`` push of robot ``name`` falls (one worker's share)."""
+    from falldet.mujoco.humanoid.push import Push, simulate_push
+
+    humanoid = build_humanoid(name)
+    start = settled_state(humanoid)
+    return [simulate_push(humanoid, Push(m, a, kind=k), 6.0, start=start).fell for m, a, k in pushes]
+
+
+def many_pushes(args) -> None:
+    from joblib import Parallel, delayed
+
+    rng = np.random.default_rng(args.seed)
+    n = args.pushes
+    kinds = np.where(np.arange(n) < n // 2, "abrupt", "incipient")
+    base = np.where(kinds == "abrupt", args.abrupt, args.incipient)
+    magnitude = base * rng.uniform(0.5, 1.5, n)
+    azimuth = rng.uniform(0.0, 360.0, n)
+    pushes = list(zip(magnitude.tolist(), azimuth.tolist(), kinds.tolist(), strict=True))
+    chunks = [pushes[i::args.n_jobs] for i in range(args.n_jobs)]
+    start = time.perf_counter()
+    results = Parallel(n_jobs=args.n_jobs, backend="loky")(delayed(push_outcomes)(args.robots[0], c) for c in chunks)
+    wall = time.perf_counter() - start
+    fell = np.empty(n, dtype=bool)
+    for i, chunk in enumerate(results):
+        fell[i::args.n_jobs] = chunk
+    print(f"{n} pushes of {args.robots[0]} (seed {args.seed}), {args.n_jobs} workers: {wall:.1f} s wall, "
+          f"{wall / n * args.n_jobs * 1000:.0f} ms per push per worker; {fell.mean():.2f} fell")
+    print("| sector (deg) | pushes | fell |")
+    print("|---|---|---|")
+    sector = np.floor(((azimuth + 22.5) % 360.0) / 45.0).astype(int)
+    for k in range(8):
+        mask = sector == k
+        print(f"| {45 * k} | {int(mask.sum())} | {fell[mask].mean():.2f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", nargs="+", default=["g1", "talos"])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--pushes", type=int, default=0)
+    parser.add_argument("--n-jobs", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--abrupt", type=float, default=70.3, help="the robot's forward abrupt threshold (N)")
+    parser.add_argument("--incipient", type=float, default=8.2, help="the robot's forward incipient threshold (N)")
     args = parser.parse_args()
+    if args.pushes:
+        many_pushes(args)
+        return
     print("| robot | build (s) | bare mj_step loop (s) | standing controller (s) | ratio | largest deviation (rad) |")
     print("|---|---|---|---|---|---|")
     for name in args.robots:

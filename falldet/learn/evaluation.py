@@ -31,7 +31,7 @@ from falldet.learn.config import EvalConfig
 from falldet.learn.detectors.support_edge import SupportEdgeRule
 from falldet.learn.labels import window_labels
 from falldet.learn.metrics.outcomes import OutcomeMetrics, faulty_from_decision, outcome_metrics, trajectory_outcomes
-from falldet.learn.model_selection.rule_search import search_rule_number
+from falldet.learn.model_selection.rule_search import fit_with_number, search_rule_number
 from falldet.learn.model_selection.splits import FoldSplit, split_folds
 from falldet.learn.model_selection.tlt_search import new_detector, search_training_lead_time
 from falldet.learn.windows import Windows, check_trajectories, make_windows, select_samples, thin_windows
@@ -307,7 +307,7 @@ def _fit_fold(make_detector: Any, train: Windows, evaluation: Windows, trajector
         if getattr(detector, detector.parameter) is None:
             rule = search_rule_number(detector, evaluation, trajectories, eval_ids, cfg, train)
             return _FoldFit(float("nan"), rule.feasible, rule.model, rule.table, rule.search_s, 1, 0.0, rule.search_s)
-        model = detector.fit(train.X, window_labels(train, trajectories, cfg.tlt_max))
+        model = fit_with_number(detector, getattr(detector, detector.parameter), train, trajectories)
         return _FoldFit(float("nan"), True, model, None, 0.0, 1, time.perf_counter() - start, 0.0)
     if cfg.training_lead_time is None:
         search = search_training_lead_time(make_detector, train, evaluation, trajectories, eval_ids, cfg)

@@ -497,27 +497,30 @@ def test_equal_stamps_repeat_and_short_joint_states_are_one_line(data, compose_c
     log = samples_to_logs(data["samples"][data["samples"]["trajectory_id"] == tid], "realistic")
     good = write_bag(tmp_path / "good", log, cfg, storage="mcap", foot_points=data["feet"])
 
-    def same(msgtype: str, k: int, msg) -> bool:
-        if msgtype == IMU_TYPE and k == 40:
-            msg.header.stamp.nanosec -= 30_000_000
-            return True
-        return False
+    def refusal(name: str, msgtype: str, k: int, edit) -> str:
+        """The one-line error of reading the good bag with message ``k`` of ``msgtype`` edited by ``edit``."""
+        def change(kind: str, index: int, msg) -> bool:
+            if kind == msgtype and index == k:
+                edit(msg)
+                return True
+            return False
 
-    with pytest.raises(DatasetError) as excinfo:
-        read([rewrite(good, tmp_path / "repeat", same)], cfg, data["feet"])
-    assert one_line(excinfo) == ("bag repeat, topic /imu/torso, message 40: header stamps repeat the one before "
-                                 "(1200000000 ns after 1200000000 ns); a topic's stamps must strictly increase")
+        with pytest.raises(DatasetError) as excinfo:
+            read([rewrite(good, tmp_path / name, change)], cfg, data["feet"])
+        return one_line(excinfo)
 
-    def short(msgtype: str, k: int, msg) -> bool:
-        if msgtype == JOINT_STATE_TYPE and k == 5:
-            msg.position = msg.position[:2]
-            return True
-        return False
+    def repeat_stamp(msg) -> None:
+        msg.header.stamp.nanosec -= 30_000_000
 
-    with pytest.raises(DatasetError) as excinfo:
-        read([rewrite(good, tmp_path / "short", short)], cfg, data["feet"])
-    assert one_line(excinfo) == ("bag short, topic /joint_states, message 5: a JointState with 2 positions for 3 "
-                                 "joint names ['ankle', 'knee', 'hip']; it needs one position per name")
+    def drop_positions(msg) -> None:
+        msg.position = msg.position[:2]
+
+    assert refusal("repeat", IMU_TYPE, 40, repeat_stamp) == (
+        "bag repeat, topic /imu/torso, message 40: header stamps repeat the one before "
+        "(1200000000 ns after 1200000000 ns); a topic's stamps must strictly increase")
+    assert refusal("short", JOINT_STATE_TYPE, 5, drop_positions) == (
+        "bag short, topic /joint_states, message 5: a JointState with 2 positions for 3 "
+        "joint names ['ankle', 'knee', 'hip']; it needs one position per name")
 
 
 def test_bags_without_distinct_numbers_warn_and_refuse_outcomes(data, compose_config, tmp_path, caplog) -> None:

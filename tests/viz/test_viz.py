@@ -83,12 +83,19 @@ def clip_times(declared: float, fell: float) -> dict[str, float]:
     return {"before": declared - 0.3, "declared": 0.5 * (declared + fell), "fallen": fell + 0.5}
 
 
-def test_saved_animation_plays_offline_in_chromium(small_run, tmp_path) -> None:
-    result = run_app(tmp_path, "+experiment=animate", *PUSH, f"animate.model={small_run['dir']}",
-                     "animate.detector=svm", timeout=300)
+def animate_declared(tmp_path: Path, model: Path, detector: str):
+    """``+experiment=animate`` of the falling PUSH with a run's saved detector: its stdout and times, checked
+    (declared after the push, before the fall, the lead their difference)."""
+    result = run_app(tmp_path, "+experiment=animate", *PUSH, f"animate.model={model}",
+                     f"animate.detector={detector}", timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     declared, fell, lead = parse_times(result.stdout)
     assert 2.5 <= declared < fell and lead == pytest.approx(fell - declared, abs=2e-3)
+    return result, declared, fell
+
+
+def test_saved_animation_plays_offline_in_chromium(small_run, tmp_path) -> None:
+    result, declared, fell = animate_declared(tmp_path, small_run["dir"], "svm")
     html = Path(re.search(r"^animation: (.+)$", result.stdout, re.MULTILINE).group(1))
     text = html.read_text()
     assert "<script src" not in text and "http://" not in text.replace("http://www.w3.org", "")  # self-contained
@@ -277,8 +284,4 @@ def test_the_countdown_is_shown_only_once_declared() -> None:
 
 def test_a_model_based_rule_animates_like_a_learned_detector(rules_run, tmp_path) -> None:
     """The capture-point rule of a run, in the loop on a falling push, declares before the fall."""
-    result = run_app(tmp_path, "+experiment=animate", *PUSH, f"animate.model={rules_run['dir']}",
-                     "animate.detector=capture_point", timeout=300)
-    assert result.returncode == 0, result.stderr[-3000:]
-    declared, fell, lead = parse_times(result.stdout)
-    assert 2.5 <= declared < fell and lead == pytest.approx(fell - declared, abs=2e-3)
+    animate_declared(tmp_path, rules_run["dir"], "capture_point")

@@ -10,6 +10,7 @@ against it: the lead difference, and whether it beats the rule (a longer lead at
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -32,9 +33,10 @@ def _rule_entry(ev: Evaluation, oracle_lead: float) -> dict[str, Any]:
 
 
 def _rank(entry: Mapping[str, Any]) -> tuple[float, float]:
-    errors = entry["fpr"] + entry["fnr"]
+    """Fewest errors first (equal within :data:`_ERROR_TOL`), then the longest lead (a rule that never declares
+    last)."""
     lead = entry["mean_lead_time"]
-    return (round(errors / _ERROR_TOL) * _ERROR_TOL, -(lead if lead == lead else -1e9))
+    return round((entry["fpr"] + entry["fnr"]) / _ERROR_TOL), -lead if math.isfinite(lead) else math.inf
 
 
 def baselines_block(evaluations: Mapping[str, Evaluation], oracle: Mapping[str, Any]) -> dict[str, Any] | None:

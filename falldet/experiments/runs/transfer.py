@@ -53,7 +53,6 @@ from falldet.experiments.app.registry import input_names, make_detector
 from falldet.experiments.reports.transfer import feature_ranges, robot_summary, summary_lines, write_transfer_md
 from falldet.experiments.runs.pipeline import check_config, load_dataset, robot_scale, sample_features
 from falldet.experiments.runs.transfer_pool import make_pool
-from falldet.experiments.runs.transfer_pool import pool_name as make_pool_name
 from falldet.learn.evaluation import Evaluation, evaluate_detector, evaluate_transfer, prepare_windows
 from falldet.learn.metrics.bounds import oracle_lead_times, oracle_summary
 from falldet.learn.model_selection.splits import FoldSplit, split_folds
@@ -291,15 +290,16 @@ def run_transfer(cfg: RunConfig, run_dir: Path, config_yaml: str, overrides: lis
     names = list(dict.fromkeys([n for train, test in pairs for n in (*train, test)]))
     composed = {name: compose_robot(name, overrides) for name in names}  # every robot checked before any data
     robots = {name: load_robot(name, *composed[name], timings) for name in names}
-    pooled = cfg.transfer.mode != TransferMode.pairs
+    trained_on: dict[tuple[str, ...], str] = {}  # each pair's training robots -> the robot (or pool) trained
     for train, _ in pairs:
-        if pooled and len(train) > 1:
-            pool = make_pool([robots[n] for n in train], RobotData)
-            robots.setdefault(pool.name, pool)
-    named = [(robots[train[0]].name if len(train) == 1 else make_pool_name(train), test) for train, test in pairs]
+        if train not in trained_on:
+            trained = robots[train[0]] if len(train) == 1 else make_pool([robots[n] for n in train], RobotData)
+            robots[trained.name] = trained
+            trained_on[train] = trained.name
+    named = [(trained_on[train], test) for train, test in pairs]
     needed = {n for pair in named for n in pair}  # a pool's members need no in-domain evaluation of their own
     for name, robot in robots.items():
-        if not pooled or name in needed:
+        if cfg.transfer.mode == TransferMode.pairs or name in needed:
             evaluate_in_domain(cfg, robot, timings)
     scalings = [FeatureScaling(s) for s in cfg.transfer.scalings]
     with timings.stage("transfer"):

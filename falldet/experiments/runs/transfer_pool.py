@@ -33,9 +33,9 @@ def pool_name(members: list[str]) -> str:
     return f"pool({'+'.join(members)})"
 
 
-def pooled_tables(members: list, ) -> tuple[pd.DataFrame, pd.DataFrame, list[FoldSplit]]:
+def pooled_tables(members: list) -> tuple[pd.DataFrame, pd.DataFrame, list[FoldSplit]]:
     """``(trajectories, dimensionless features, folds)`` of the members (RobotData) as one data set."""
-    trajectories, features, parts = [], [], []
+    trajectories, features, offsets = [], [], []
     for i, robot in enumerate(members):
         offset = (i + 1) * ID_STRIDE
         if len(robot.trajectories) and int(robot.trajectories["trajectory_id"].max()) >= ID_STRIDE:
@@ -43,13 +43,14 @@ def pooled_tables(members: list, ) -> tuple[pd.DataFrame, pd.DataFrame, list[Fol
         trajectories.append(robot.trajectories.assign(trajectory_id=robot.trajectories["trajectory_id"] + offset))
         scaled = dimensionless(robot.raw, robot.scale)
         features.append(scaled.assign(trajectory_id=scaled["trajectory_id"] + offset))
-        parts.append({f.fold: f for f in robot.folds} | {"offset": offset})
+        offsets.append(offset)
+    by_fold = [{split.fold: split for split in robot.folds} for robot in members]
     folds = []
-    for fold in sorted(set.intersection(*(set(k for k in p if k != "offset") for p in parts))):
-        def joined(kind: str, fold: int = fold) -> np.ndarray:
-            return np.concatenate([getattr(p[fold], kind) + p["offset"] for p in parts])
-        folds.append(FoldSplit(fold, joined("train"), joined("val"), joined("test")))
-    return (pd.concat(trajectories, ignore_index=True), pd.concat(features, ignore_index=True), folds)
+    for fold in sorted(set.intersection(*(set(splits) for splits in by_fold))):
+        parts = [(splits[fold], offset) for splits, offset in zip(by_fold, offsets, strict=True)]
+        folds.append(FoldSplit(fold, *(np.concatenate([getattr(split, kind) + offset for split, offset in parts])
+                                       for kind in ("train", "val", "test"))))
+    return pd.concat(trajectories, ignore_index=True), pd.concat(features, ignore_index=True), folds
 
 
 def make_pool(members: list, robot_data: type):

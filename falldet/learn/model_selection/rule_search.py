@@ -136,11 +136,16 @@ def search_rule_number(rule: Any, evaluation: Windows, trajectories: pd.DataFram
     else:
         best = int(np.argmin((table["fpr"].fillna(0) + table["fnr"].fillna(0)).to_numpy()))
     number = float(table["number"].iloc[best])
+    return RuleSearch(number, bool(table["feasible"].iloc[best]), fit_with_number(rule, number, train, trajectories),
+                      table, search_s=time.perf_counter() - start)
+
+
+def fit_with_number(rule: Any, number: float, train: Windows, trajectories: pd.DataFrame) -> Any:
+    """A copy of ``rule`` with its number set and fitted on ``train`` (with the number fixed, the fit only takes
+    the classes, from the trajectories' outcomes: a falling trajectory's windows faulty)."""
     model = clone(rule).set_params(**{rule.parameter: number})
     fell = trajectories.set_index("trajectory_id")["fell"].reindex(train.trajectory_id).to_numpy(dtype=bool)
-    model.fit(train.X, np.where(fell, -1, 1))  # the number fixed: the labels only give the classes
-    return RuleSearch(number, bool(table["feasible"].iloc[best]), model, table,
-                      search_s=time.perf_counter() - start)
+    return model.fit(train.X, np.where(fell, -1, 1))
 
 
-__all__ = ["RuleSearch", "latched_risk", "rates_by_theta", "search_rule_number"]
+__all__ = ["RuleSearch", "fit_with_number", "latched_risk", "rates_by_theta", "search_rule_number"]

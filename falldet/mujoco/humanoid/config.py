@@ -13,6 +13,9 @@ from enum import StrEnum
 from falldet.checks import Checked
 from falldet.errors import ConfigError
 
+#: The eight azimuths of the direction tables (degrees): forward, every 45 degrees counter-clockwise.
+AZIMUTHS: tuple[float, ...] = (0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0)
+
 
 class Humanoid3D(StrEnum):
     """``humanoid3d.robot``: the whole 3D humanoids of example-robot-data (docs/robots3d.md)."""
@@ -40,7 +43,7 @@ class Humanoid3DConfig(Checked):
     onset: float = 1.0  # s after the robot is at rest
     t_final: float = 6.0  # s
     #: +experiment=calibrate3d: the azimuths (degrees) and the bisection's tolerance per kind (N)
-    azimuths: list[float] = field(default_factory=lambda: [0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0])
+    azimuths: list[float] = field(default_factory=lambda: list(AZIMUTHS))
     tolerance_abrupt: float = 2.0
     tolerance_incipient: float = 0.5
 
@@ -62,4 +65,4 @@ class Humanoid3DConfig(Checked):
             raise ConfigError("humanoid3d.tolerance_abrupt and humanoid3d.tolerance_incipient must be > 0 N")
 
 
-__all__ = ["Humanoid3D", "Humanoid3DConfig", "PushKind"]
+__all__ = ["AZIMUTHS", "Humanoid3D", "Humanoid3DConfig", "PushKind"]

@@ -135,14 +135,17 @@ def _sole_box(model, body: int) -> tuple[np.ndarray, np.ndarray]:
     lows, highs = [], []
     for g in range(model.body_geomadr[body], model.body_geomadr[body] + model.body_geomnum[body]):
         centre, half = model.geom_aabb[g][:3], model.geom_aabb[g][3:]
-        rotation = _quat_matrix(model.geom_quat[g])
-        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half + centre
-        points = corners @ rotation.T + model.geom_pos[g]
+        points = (_box_corners(half) + centre) @ _quat_matrix(model.geom_quat[g]).T + model.geom_pos[g]
         lows.append(points.min(axis=0))
         highs.append(points.max(axis=0))
     low, high = np.min(lows, axis=0), np.max(highs, axis=0)
     high[2] = low[2] + SOLE_THICKNESS
     return 0.5 * (low + high), 0.5 * (high - low)
+
+
+def _box_corners(half: np.ndarray) -> np.ndarray:
+    """The 8 corners (8, 3) of a box of half sizes ``half`` about its centre, in its own frame."""
+    return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
 
 
 def _quat_matrix(quat: np.ndarray) -> np.ndarray:
@@ -257,8 +260,7 @@ def standing_posture(model, spec: HumanoidSpec, soles: tuple[int, int]) -> np.nd
 
 
 def _lowest_corner(model, data, geom: int) -> float:
-    half = model.geom_size[geom]
-    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    corners = _box_corners(model.geom_size[geom])
     return float((corners @ data.geom_xmat[geom].reshape(3, 3).T + data.geom_xpos[geom])[:, 2].min())
 
 

@@ -19,14 +19,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from falldet.errors import ConfigError
+from falldet.mujoco.humanoid.config import AZIMUTHS
 from falldet.mujoco.humanoid.model import HumanoidModel
-from falldet.mujoco.humanoid.support import control, settled_state
+from falldet.mujoco.humanoid.support import settled_state, step_controlled
 from falldet.mujoco.model import require_mujoco
+from falldet.schema import FaultType
+from falldet.sim.config import DEFAULT_DURATION
 
-#: The pushes' durations (s), as the planar data sets'.
-DURATIONS: dict[str, float] = {"abrupt": 0.075, "incipient": 1.0}
-#: The eight azimuths of the direction tables (degrees).
-AZIMUTHS: tuple[float, ...] = (0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0)
+#: The push kinds a 3D humanoid takes, each with the planar faults' default duration (sim.config.DEFAULT_DURATION).
+KINDS: tuple[str, ...] = (FaultType.abrupt.value, FaultType.incipient.value)
 
 
 @dataclass(frozen=True)
@@ -39,8 +40,8 @@ class Push:
     kind: str = "abrupt"
 
     def __post_init__(self) -> None:
-        if self.kind not in DURATIONS:
-            raise ConfigError(f"push kind must be one of {list(DURATIONS)}, got {self.kind!r}")
+        if self.kind not in KINDS:
+            raise ConfigError(f"push kind must be one of {list(KINDS)}, got {self.kind!r}")
         if not (math.isfinite(self.magnitude) and self.magnitude >= 0):
             raise ConfigError(f"push magnitude must be a finite number >= 0 N, got {self.magnitude}")
         if not math.isfinite(self.azimuth):
@@ -49,7 +50,7 @@ class Push:
     @property
     def duration(self) -> float:
         """Seconds the force acts."""
-        return DURATIONS[self.kind]
+        return DEFAULT_DURATION[FaultType(self.kind)]
 
 
 @dataclass(frozen=True)
@@ -91,23 +92,27 @@ def simulate_push(humanoid: HumanoidModel, push: Push, t_final: float = 6.0, *, 
     body, floor = torso_body(model), model.geom("floor").id
     angle = math.radians(push.azimuth)
     force = push.magnitude * np.array([math.cos(angle), math.sin(angle), 0.0])
-    every = max(1, round(support_period / model.opt.timestep))
-    for step in range(round(t_final / model.opt.timestep)):
-        if step % every == 0:
-            data.ctrl[:] = control(humanoid, data)
-        pushing = push.onset <= data.time < push.onset + push.duration
-        data.xfrc_applied[body, :3] = force if pushing else 0.0
-        if pushing:  # at the body's CoM, not its frame origin: the force's moment about the origin
-            data.xfrc_applied[body, 3:] = np.cross(data.xipos[body] - data.xpos[body], force)
+    touched: list[int] = []
+
+    def apply_push(d) -> None:
+        if push.onset <= d.time < push.onset + push.duration:
+            d.xfrc_applied[body, :3] = force  # at the body's CoM, not its frame origin: its moment about the origin
+            d.xfrc_applied[body, 3:] = np.cross(d.xipos[body] - d.xpos[body], force)
         else:
-            data.xfrc_applied[body, 3:] = 0.0
-        mujoco.mj_step(model, data)
-        geom = _floor_contact(humanoid, data, floor)
+            d.xfrc_applied[body] = 0.0
+
+    def fallen(d) -> bool:
+        geom = _floor_contact(humanoid, d, floor)
         if geom is not None:
-            shift = data.subtree_com[0] - com0
-            name = model.geom(geom).name or model.body(model.geom_bodyid[geom]).name
-            return PushOutcome(True, float(data.time), name, math.degrees(math.atan2(shift[1], shift[0])) % 360.0)
-    return PushOutcome(False, math.nan, "", math.nan)
+            touched.append(geom)
+        return geom is not None
+
+    if not step_controlled(humanoid, data, t_final, support_period, before_step=apply_push, after_step=fallen):
+        return PushOutcome(False, math.nan, "", math.nan)
+    shift = data.subtree_com[0] - com0
+    geom = touched[0]
+    name = model.geom(geom).name or model.body(model.geom_bodyid[geom]).name
+    return PushOutcome(True, float(data.time), name, math.degrees(math.atan2(shift[1], shift[0])) % 360.0)
 
 
 def fall_threshold(humanoid: HumanoidModel, azimuth: float, kind: str = "abrupt", *, high: float = 2000.0,
@@ -133,5 +138,5 @@ def direction_thresholds(humanoid: HumanoidModel, kind: str = "abrupt", azimuths
     return {float(a): fall_threshold(humanoid, float(a), kind, **kwargs) for a in azimuths}
 
 
-__all__ = ["AZIMUTHS", "DURATIONS", "Push", "PushOutcome", "direction_thresholds", "fall_threshold",
+__all__ = ["AZIMUTHS", "KINDS", "Push", "PushOutcome", "direction_thresholds", "fall_threshold",
            "simulate_push", "torso_body"]

@@ -12,6 +12,7 @@ so that the joints settle where the soles really rest. The PD is MuJoCo's own ac
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,19 +91,37 @@ def settled_state(humanoid: HumanoidModel, seconds: float = 1.0, *, support_peri
     return data.qpos.copy()
 
 
-def run_standing(humanoid: HumanoidModel, data, seconds: float, support_period: float) -> float:
-    """Step ``data`` under the standing controller for ``seconds``; the largest joint deviation from the posture."""
+def step_controlled(humanoid: HumanoidModel, data, seconds: float, support_period: float = 0.02, *,
+                    before_step: Callable[[object], None] | None = None,
+                    after_step: Callable[[object], bool] | None = None) -> bool:
+    """Step ``data`` for ``seconds`` under the standing controller (its control updated every ``support_period``),
+    calling ``before_step(data)`` before each step (e.g. a push) and ``after_step(data)`` after it; True when
+    ``after_step`` said stop, else False. The one control loop of the 3D humanoids."""
     mujoco = require_mujoco()
     model = humanoid.model
-    target = humanoid.q_ref[humanoid.qpos_index]
     every = max(1, round(support_period / model.opt.timestep))
-    worst = 0.0
     for step in range(round(seconds / model.opt.timestep)):
         if step % every == 0:
             data.ctrl[:] = control(humanoid, data)
+        if before_step is not None:
+            before_step(data)
         mujoco.mj_step(model, data)
-        worst = max(worst, float(np.abs(data.qpos[humanoid.qpos_index] - target).max()))
-    return worst
+        if after_step is not None and after_step(data):
+            return True
+    return False
+
+
+def run_standing(humanoid: HumanoidModel, data, seconds: float, support_period: float) -> float:
+    """Step ``data`` under the standing controller for ``seconds``; the largest joint deviation from the posture."""
+    target = humanoid.q_ref[humanoid.qpos_index]
+    worst = [0.0]
+
+    def track(d) -> bool:
+        worst[0] = max(worst[0], float(np.abs(d.qpos[humanoid.qpos_index] - target).max()))
+        return False
+
+    step_controlled(humanoid, data, seconds, support_period, after_step=track)
+    return worst[0]
 
 
 def stand(humanoid: HumanoidModel, seconds: float = 10.0, *, support_period: float = 0.02) -> Standing:
@@ -131,4 +150,4 @@ def sole_load(humanoid: HumanoidModel, data) -> float:
 
 
 __all__ = ["Standing", "ankle_torques", "control", "run_standing", "settled_state", "sole_load", "stand",
-           "support_torques"]
+           "step_controlled", "support_torques"]

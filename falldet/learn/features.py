@@ -184,9 +184,8 @@ def feature_columns(
     l_cop = l_com + robot.mass * _cross_y(com_x - contact_x, com_z - contact_z, vcom_x, vcom_z)
     # Extrapolated CoM (capture point) of the linear inverted pendulum, a classic fall indicator (learn.support).
     xcom = capture_point(com_x, com_z, vcom_x, contact_z, robot.gravity)
-    # loaded by center_of_pressure's own rule (its CoP is finite), and not in flight
-    loaded = np.isfinite(center_of_pressure(heel_x, toe_x, f_heel_z, f_toe_z, min_load=min_load))
-    supported = loaded & (mode != _FLIGHT)
+    cop = center_of_pressure(heel_x, toe_x, f_heel_z, f_toe_z, min_load=min_load)  # finite where loaded
+    supported = np.isfinite(cop) & (mode != _FLIGHT)
 
     out = {
         "L_cop_minus_L_com": l_cop - l_com,

@@ -57,6 +57,33 @@ TRAJECTORY_COLUMNS: tuple[str, ...] = (
     "first_onset", "first_magnitude",
     *VARIATION_COLUMNS,
 )
+#: ``trajectories.parquet`` of a whole 3D robot (``robot.model=3d``), after TRAJECTORY_COLUMNS: the push's azimuth
+#: (degrees: 0 forward, 90 to the robot's left), the fall's (the azimuth of the CoM's horizontal shift from the
+#: start at the fall; NaN when it stood) and the first geom on the floor ("" when it stood). All or none.
+TRAJECTORY_3D_COLUMNS: tuple[str, ...] = ("azimuth", "fall_azimuth", "fall_geom")
+#: The feet of a whole 3D robot, in this order everywhere (columns, soles, legs).
+FEET: tuple[str, ...] = ("left", "right")
+#: A foot's columns in a 3D samples table: the floor's wrench on the sole (world axes, N and N m about the sole
+#: plate's centre), whether it carries load (1/0), and its sole's four bottom corners' horizontal positions (m,
+#: counter-clockwise seen from above, from the rear right corner in the foot's frame).
+FOOT_COLUMNS: tuple[str, ...] = tuple(
+    f"{{foot}}_{name}" for name in ("fx", "fy", "fz", "mx", "my", "mz", "loaded",
+                                    *(f"c{k}_{axis}" for k in range(4) for axis in "xy")))
+#: The columns every 3D samples table has (after the trajectory id), in order; the joints follow by their URDF
+#: names: ``q_<joint>`` (rad), ``v_<joint>`` (rad/s), ``tau_<joint>`` (N m, the actuator's). World frame, z up,
+#: the robot facing +x at the start. The base: the root link's position, orientation (quaternion x, y, z, w),
+#: linear velocity and angular velocity (world axes); the CoM, its velocity and the angular momentum about it
+#: (world axes); the trunk (the push body, ``torso``): orientation and angular velocity; the push (N).
+HUMANOID_SAMPLE_COLUMNS: tuple[str, ...] = (
+    "t",
+    *(f"base_{n}" for n in ("x", "y", "z", "qx", "qy", "qz", "qw", "vx", "vy", "vz", "wx", "wy", "wz")),
+    "com_x", "com_y", "com_z", "vcom_x", "vcom_y", "vcom_z", "L_com_x", "L_com_y", "L_com_z",
+    *(f"trunk_{n}" for n in ("qx", "qy", "qz", "qw", "wx", "wy", "wz")),
+    "f_ext_x", "f_ext_y",
+    *(c.format(foot=foot) for foot in FEET for c in FOOT_COLUMNS),
+)
+#: ``samples.parquet`` of a whole 3D robot: its required columns (the joints' follow).
+HUMANOID_SAMPLES_COLUMNS: tuple[str, ...] = ("trajectory_id", *HUMANOID_SAMPLE_COLUMNS)
 #: The trajectory columns the learning side needs (labels, selection, outcomes).
 OUTCOME_COLUMNS: tuple[str, ...] = ("trajectory_id", "fault_type", "onset", "fell", "t_fall")
 

@@ -28,7 +28,7 @@ def trajectory_row(cfg: ScenarioConfig, traj: Trajectory, trajectory_id: int = 0
         "heel_lift": bool(traj.heel_lift), "toe_lift": bool(traj.toe_lift), "seed": int(seed),
         "first_onset": float(cfg.fault.first_onset) if intermittent else math.nan,
         "first_magnitude": float(cfg.fault.first_magnitude) if intermittent else math.nan,
-        **variation.row(),
+        **variation.row(), **traj.extra_columns,
     }
 
 
@@ -37,6 +37,7 @@ def draw_scenario(scenario: ScenarioConfig, dataset: DatasetConfig, draw: FaultD
     cfg = copy.deepcopy(scenario)
     cfg.fault.type, cfg.fault.magnitude, cfg.fault.onset = draw.fault_type, draw.magnitude, draw.onset
     cfg.fault.duration = draw.duration
+    cfg.fault.direction = float(draw.azimuth)
     if draw.fault_type == FaultType.intermittent:
         cfg.fault.first_magnitude, cfg.fault.first_onset = draw.first_magnitude, draw.first_onset
     cfg.prepush.magnitude, cfg.prepush.onset = draw.prepush_magnitude, 0.0

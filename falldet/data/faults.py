@@ -24,6 +24,12 @@ class PushDirection(StrEnum):
 
     forward = "forward"  # every push along +x (the paper)
     both = "both"  # the sign drawn per trajectory
+    any = "any"  # the azimuth uniform in [0, 360) degrees (a whole 3D robot)
+    list = "list"  # the azimuth drawn from dataset.azimuths (a whole 3D robot)
+
+
+#: The azimuths (degrees) of a ``direction_scale``'s eight factors: forward, then every 45 degrees to the left.
+SCALE_AZIMUTHS: tuple[float, ...] = tuple(45.0 * k for k in range(8))
 
 
 @dataclass
@@ -33,6 +39,10 @@ class FaultRanges:
     magnitude: list[float]
     onset: list[float]
     duration: float
+    #: the magnitude range's factor at each of SCALE_AZIMUTHS (forward, 45, ... 315 degrees), interpolated linearly
+    #: between them: a whole 3D robot falls from other forces in other directions (+experiment=calibrate3d writes
+    #: them); empty: 1 in every direction
+    direction_scale: list[float] = field(default_factory=list)
 
 
 @dataclass
@@ -57,6 +67,7 @@ class DatasetConfig(Checked):
     chunk_size: int = 25
     fault_types: list[FaultType] = field(default_factory=lambda: [FaultType.abrupt, FaultType.incipient])
     direction: PushDirection = PushDirection.forward
+    azimuths: list[float] = field(default_factory=list)  # degrees: direction=list draws one of them per trajectory
     t_final: float = 8.0  # s: the 2 s transient cut plus the 6 s kept of safe trajectories
     # Ranges for our robot (paper: 0-320 N abrupt, 0-46 N incipient, 0-159 N pre-push), as
     # `+experiment=calibrate` found them (conf/dataset/calibrated.yaml, which the app uses):
@@ -99,6 +110,7 @@ class DatasetConfig(Checked):
         i = self.intermittent
         ranges["dataset.intermittent.first_magnitude"] = i.first_magnitude
         ranges["dataset.intermittent.first_onset"] = i.first_onset
+        self._check_directions()
         for key, values in ranges.items():
             if len(values) != 2:
                 raise ConfigError(f"{key} needs 2 values [min, max], got {list(values)}")
@@ -115,6 +127,32 @@ class DatasetConfig(Checked):
                               f"{i.onset[1] + i.duration}, got {i.t_final}")
 
 
+    def _check_directions(self) -> None:
+        """``azimuths`` with ``direction=list`` only, finite; each ``direction_scale`` 8 positive factors or none."""
+        if (self.direction == PushDirection.list) != bool(self.azimuths):
+            raise ConfigError(f"dataset.azimuths (degrees) go with dataset.direction=list and only with it, got "
+                              f"direction={self.direction} azimuths={list(self.azimuths)}")
+        if not all(math.isfinite(a) for a in self.azimuths):
+            raise ConfigError(f"dataset.azimuths must be finite degrees, got {list(self.azimuths)}")
+        for kind in ("abrupt", "incipient", "intermittent"):
+            scale = list(getattr(self, kind).direction_scale)
+            if scale and (len(scale) != len(SCALE_AZIMUTHS) or not all(math.isfinite(f) and f > 0 for f in scale)):
+                raise ConfigError(f"dataset.{kind}.direction_scale needs {len(SCALE_AZIMUTHS)} factors > 0 (at "
+                                  f"{list(SCALE_AZIMUTHS)} degrees) or none, got {scale}")
+
+    @property
+    def sideways(self) -> bool:
+        """Some pushes may come from outside the sagittal plane (``any``, or a listed azimuth other than 0, 180)."""
+        return self.direction == PushDirection.any or any(a % 360.0 not in (0.0, 180.0) for a in self.azimuths)
+
+
+def direction_factor(scale: list[float], azimuth: float) -> float:
+    """A ``direction_scale``'s factor at ``azimuth`` (degrees), linear between its eight azimuths; 1 when empty."""
+    if not scale:
+        return 1.0
+    return float(np.interp(azimuth % 360.0, [*SCALE_AZIMUTHS, 360.0], [*scale, scale[0]]))
+
+
 @dataclass(frozen=True)
 class FaultDraw:
     trajectory_id: int
@@ -125,6 +163,7 @@ class FaultDraw:
     prepush_magnitude: float
     first_magnitude: float = math.nan  # intermittent only: the first push
     first_onset: float = math.nan
+    azimuth: float = 0.0  # degrees: 0 forward (dataset.direction=forward|both: the sign is the magnitude's)
 
 
 def horizon(cfg: DatasetConfig, fault_type: FaultType | str) -> float:
@@ -133,7 +172,12 @@ def horizon(cfg: DatasetConfig, fault_type: FaultType | str) -> float:
 
 
 def sample_faults(cfg: DatasetConfig) -> list[FaultDraw]:
-    """All trajectories' faults: ids 0.. grouped by fault type in ``cfg.fault_types`` order."""
+    """All trajectories' faults: ids 0.. grouped by fault type in ``cfg.fault_types`` order.
+
+    The azimuth (``direction=any|list``) is drawn after everything else, so the other draws are those of
+    ``forward``; its ``direction_scale`` factor scales the fault's magnitude and the pre-push (by the abrupt
+    push's factor) and the intermittent first push (by the intermittent one's).
+    """
     draws = []
     for k, kind in enumerate(cfg.fault_types):
         r: FaultRanges = getattr(cfg, kind)
@@ -143,11 +187,19 @@ def sample_faults(cfg: DatasetConfig) -> list[FaultDraw]:
             magnitude = rng.uniform(*r.magnitude)
             onset = rng.uniform(*r.onset)
             prepush = rng.uniform(*cfg.prepush_magnitude)
-            sign = 1.0 if cfg.direction == PushDirection.forward else float(rng.choice([-1.0, 1.0]))
+            sign = 1.0 if cfg.direction != PushDirection.both else float(rng.choice([-1.0, 1.0]))
             first_magnitude = first_onset = math.nan
             if kind == FaultType.intermittent:  # drawn after the others: abrupt and incipient draws are unchanged
                 first_magnitude = sign * rng.uniform(*cfg.intermittent.first_magnitude)
                 first_onset = rng.uniform(*cfg.intermittent.first_onset)
-            draws.append(FaultDraw(tid, FaultType(kind), sign * magnitude, onset, float(r.duration), sign * prepush,
-                                   float(first_magnitude), float(first_onset)))
+            azimuth = 0.0
+            if cfg.direction == PushDirection.any:
+                azimuth = float(rng.uniform(0.0, 360.0))
+            elif cfg.direction == PushDirection.list:
+                azimuth = float(cfg.azimuths[int(rng.integers(len(cfg.azimuths)))]) % 360.0
+            factor, prepush_factor = direction_factor(r.direction_scale, azimuth), direction_factor(
+                cfg.abrupt.direction_scale, azimuth)
+            draws.append(FaultDraw(tid, FaultType(kind), sign * magnitude * factor, onset, float(r.duration),
+                                   sign * prepush * prepush_factor, float(first_magnitude) * factor,
+                                   float(first_onset), azimuth))
     return draws

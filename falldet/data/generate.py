@@ -45,7 +45,9 @@ from falldet.data.key import code_version, engine_identity
 from falldet.data.lock import SharedFileLock
 from falldet.data.store import (
     read_table,
+    required_sample_columns,
     sample_columns,
+    trajectory_columns,
     write_dataset,
     write_table_atomic,
     write_tables_streamed,
@@ -53,7 +55,13 @@ from falldet.data.store import (
 )
 from falldet.data.variability import VariabilityConfig
 from falldet.errors import ConfigError, DatasetError
-from falldet.schema import MEASURED_COLUMNS, SAMPLES_COLUMNS, TRAJECTORY_COLUMNS, FaultType
+from falldet.schema import (
+    HUMANOID_SAMPLES_COLUMNS,
+    MEASURED_COLUMNS,
+    SAMPLES_COLUMNS,
+    TRAJECTORY_COLUMNS,
+    FaultType,
+)
 from falldet.sim.config import ScenarioConfig
 from falldet.sim.scenario import simulate
 from falldet.sim.trajectory import SimulateFn
@@ -80,7 +88,7 @@ def dataset_key(scenario: ScenarioConfig, dataset: DatasetConfig, variability: V
         "dataset": {k: v for k, v in asdict(dataset).items() if k not in ("n_jobs", "root")},
         "variability": asdict(variability or VariabilityConfig()),
         "engine": engine_identity(simulate_fn),
-        "code": code_version(simulate_fn, robot.urdf_path),
+        "code": code_version(simulate_fn, scenario.robot.source_urdf() if scenario.robot.whole else robot.urdf_path),
     }
     return hashlib.sha256(json.dumps(identity, sort_keys=True, default=str).encode()).hexdigest()[:12]
 
@@ -123,7 +131,10 @@ def _chunk_ok(directory: Path, index: int, expected_ids: list[int]) -> bool:
         return False
     try:
         trajectories = read_table(traj_file, TRAJECTORY_COLUMNS)
-        samples = read_table(directory / f"chunk_{index:05d}.samples.parquet", SAMPLES_COLUMNS)
+        samples = read_table(directory / f"chunk_{index:05d}.samples.parquet", ("trajectory_id",))
+        missing = [c for c in required_sample_columns(samples.columns) if c not in samples.columns]
+        if missing:
+            raise DatasetError(f"chunk {index}'s samples lack columns {missing}")
     except DatasetError as exc:
         log.warning("chunk %d is unusable and will be simulated again: %s", index, exc)
         return False
@@ -168,6 +179,7 @@ def generate_dataset(scenario: ScenarioConfig, dataset: DatasetConfig, config_ya
     variability = variability or VariabilityConfig()
     check_all(scenario, dataset, variability)
     check_limits(dataset)
+    check_robot_model(scenario, dataset, variability)
     root = Path(dataset.root)
     key = dataset_key(scenario, dataset, variability, simulate_fn)
     if not final_tables_problem(root / key, dataset):
@@ -193,6 +205,18 @@ def check_limits(dataset: DatasetConfig) -> None:
                         kind, latest, name, t_final, name)
 
 
+def check_robot_model(scenario: ScenarioConfig, dataset: DatasetConfig, variability: VariabilityConfig) -> None:
+    """What the robot's model can be pushed with: a planar robot only in its sagittal plane; a whole 3D robot
+    without the planar robot variation."""
+    if dataset.sideways and not scenario.robot.whole:
+        raise ConfigError(f"dataset.direction={dataset.direction} pushes from the side, but robot={scenario.robot.name}"
+                          " is planar (sagittal plane only): use the whole robot (robot=g1_3d, robot=talos_3d) or "
+                          "dataset.direction=forward|both")
+    if scenario.robot.whole and variability.kind != "none":
+        raise ConfigError(f"variability={variability.kind} varies the planar robot's links; the whole 3D robot "
+                          f"robot.model=3d takes variability=none")
+
+
 def check_onset(scenario: ScenarioConfig) -> None:
     """One trajectory's push (``fault.onset``) must come before the end of the simulation (``sim.t_final``)."""
     if scenario.fault.type != FaultType.none and float(scenario.fault.onset) >= float(scenario.sim.t_final):
@@ -205,6 +229,8 @@ def estimated_bytes(scenario: ScenarioConfig, dataset: DatasetConfig) -> int:
     """An upper estimate of a data set's size on disk: every trajectory to its horizon at the record period,
     8 bytes a value, twice (the chunks and the merged table)."""
     columns = len(SAMPLES_COLUMNS) + (len(MEASURED_COLUMNS) if scenario.sensors.kind != "ideal" else 0)
+    if scenario.robot.whole:  # the core columns, every joint's three (Talos: 44 joints) and their measurements
+        columns = len(HUMANOID_SAMPLES_COLUMNS) + 3 * 50 + (100 if scenario.sensors.kind != "ideal" else 0)
     rows = sum(horizon(dataset, kind) / scenario.sim.record_period + 1 for kind in dataset.fault_types)
     return int(2 * 8 * columns * rows * dataset.n_per_fault)
 
@@ -228,7 +254,7 @@ def final_tables_problem(directory: Path, dataset: DatasetConfig) -> str:
     """"" when the merged tables read back (their footers, columns and number of trajectories: no data is
     read), else what is wrong with them."""
     expected = {"trajectories.parquet": (TRAJECTORY_COLUMNS, len(dataset.fault_types) * dataset.n_per_fault),
-                "samples.parquet": (SAMPLES_COLUMNS, None)}
+                "samples.parquet": (None, None)}
     for name, (columns, n_rows) in expected.items():
         path = directory / name
         if not path.is_file():
@@ -237,7 +263,8 @@ def final_tables_problem(directory: Path, dataset: DatasetConfig) -> str:
             metadata = pq.read_metadata(path)
         except Exception as exc:  # pyarrow raises ArrowInvalid / OSError on a truncated or corrupt footer
             return f"{path} does not read ({exc})"
-        missing = [c for c in columns if c not in metadata.schema.names]
+        names = metadata.schema.names
+        missing = [c for c in (columns or required_sample_columns(names)) if c not in names]
         if missing:
             return f"{path} lacks columns {missing}"
         if n_rows is not None and metadata.num_rows != n_rows:
@@ -267,7 +294,7 @@ def _generate_locked(scenario: ScenarioConfig, dataset: DatasetConfig, directory
     write_tables_streamed((_stored(pd.read_parquet(chunks_dir / f"chunk_{i:05d}.samples.parquet"))
                            for i in range(len(chunks))), directory / "samples.parquet")
     write_text_atomic(config_yaml, directory / "config.yaml")
-    write_table_atomic(trajectories[list(TRAJECTORY_COLUMNS)], final)
+    write_table_atomic(trajectories[trajectory_columns(trajectories.columns)], final)
     write_text_atomic(data_report(trajectories), directory / "report.txt")
     plot_report(trajectories, directory / "report.png")
     return directory

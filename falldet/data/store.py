@@ -16,14 +16,43 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from falldet.errors import DatasetError
-from falldet.schema import MEASURED_COLUMNS, SAMPLES_COLUMNS, TRAJECTORY_COLUMNS
+from falldet.schema import (
+    HUMANOID_SAMPLES_COLUMNS,
+    MEASURED_COLUMNS,
+    SAMPLES_COLUMNS,
+    TRAJECTORY_3D_COLUMNS,
+    TRAJECTORY_COLUMNS,
+)
+
+
+def is_whole_robot(columns) -> bool:
+    """A samples table (or its column names) of a whole 3D robot (:data:`HUMANOID_SAMPLES_COLUMNS`)."""
+    return "base_qw" in columns
+
+
+def required_sample_columns(columns) -> tuple[str, ...]:
+    """The columns a samples table with these columns must have: a whole 3D robot's or the planar schema's."""
+    return HUMANOID_SAMPLES_COLUMNS if is_whole_robot(columns) else SAMPLES_COLUMNS
+
+
+def trajectory_columns(columns) -> list[str]:
+    """The columns a trajectories table is stored with: TRAJECTORY_COLUMNS, then a whole 3D robot's
+    TRAJECTORY_3D_COLUMNS when it has them (all or none)."""
+    present = [c for c in TRAJECTORY_3D_COLUMNS if c in columns]
+    if present and len(present) != len(TRAJECTORY_3D_COLUMNS):
+        raise DatasetError(f"trajectories table has some of the 3D columns {list(TRAJECTORY_3D_COLUMNS)} but not "
+                           f"{[c for c in TRAJECTORY_3D_COLUMNS if c not in columns]}")
+    return list(TRAJECTORY_COLUMNS) + present
 
 
 def sample_columns(samples: pd.DataFrame) -> list[str]:
-    """The columns a samples table is stored with: SAMPLES_COLUMNS, then MEASURED_COLUMNS if it has them.
+    """The columns a samples table is stored with: SAMPLES_COLUMNS, then MEASURED_COLUMNS if it has them; a whole
+    3D robot's: HUMANOID_SAMPLES_COLUMNS, then its joint and measured columns in the order they came.
 
     The measured columns (``sensors=realistic``) come all or none; some without the others is an error.
     """
+    if is_whole_robot(samples.columns):
+        return [*HUMANOID_SAMPLES_COLUMNS, *(c for c in samples.columns if c not in HUMANOID_SAMPLES_COLUMNS)]
     present = [c for c in MEASURED_COLUMNS if c in samples.columns]
     if present and len(present) != len(MEASURED_COLUMNS):
         missing = [c for c in MEASURED_COLUMNS if c not in samples.columns]
@@ -95,13 +124,13 @@ def write_dataset(directory: Path, trajectories: pd.DataFrame, samples: pd.DataF
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     for name, frame, columns in (("trajectories", trajectories, TRAJECTORY_COLUMNS),
-                                 ("samples", samples, SAMPLES_COLUMNS)):
+                                 ("samples", samples, required_sample_columns(samples.columns))):
         missing = [c for c in columns if c not in frame.columns]
         if missing:
             raise DatasetError(f"{name} table lacks columns {missing}")
     write_table_atomic(samples[sample_columns(samples)], directory / "samples.parquet")
     write_text_atomic(config_yaml, directory / "config.yaml")
-    write_table_atomic(trajectories[list(TRAJECTORY_COLUMNS)], directory / "trajectories.parquet")
+    write_table_atomic(trajectories[trajectory_columns(trajectories.columns)], directory / "trajectories.parquet")
     return directory
 
 
@@ -111,8 +140,12 @@ def read_dataset(directory: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     if not directory.is_dir():
         raise DatasetError(f"dataset directory not found: {directory}")
     trajectories = read_table(directory / "trajectories.parquet", TRAJECTORY_COLUMNS)
-    samples = read_table(directory / "samples.parquet", SAMPLES_COLUMNS)
+    samples = read_table(directory / "samples.parquet", ())
+    missing = [c for c in required_sample_columns(samples.columns) if c not in samples.columns]
+    if missing:
+        raise DatasetError(f"{directory / 'samples.parquet'} lacks columns {missing}")
     sample_columns(samples)  # measured columns all or none
+    trajectory_columns(trajectories.columns)
     unknown = set(samples["trajectory_id"].unique()) - set(trajectories["trajectory_id"])
     if unknown:
         raise DatasetError(f"{directory}/samples.parquet has trajectory ids not in trajectories.parquet: "

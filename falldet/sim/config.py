@@ -6,6 +6,7 @@ them). They fix the keys and types, so a mistyped override is an error;
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -72,7 +73,9 @@ class ControllerConfig:
 @dataclass
 class FaultConfig:
     type: FaultType = FaultType.abrupt
-    magnitude: float = 0.0  # N, signed along +x
+    magnitude: float = 0.0  # N, signed along the direction
+    #: degrees: 0 forward (+x), 90 to the robot's left; a planar robot takes 0 or 180 (backward: the sign flipped)
+    direction: float = 0.0
     onset: float = 3.0  # s
     duration: float | None = None  # s; None: 0.075 (abrupt, intermittent) or 1.0 (incipient)
     # intermittent only: the first of its two pushes (same duration); magnitude/onset above are the second
@@ -143,8 +146,26 @@ class ScenarioConfig(Checked):
             values = list(getattr(self.controller, key))
             if len(values) != 3:
                 raise ConfigError(f"controller.{key} needs 3 values (ankle, knee, hip), got {values}")
+        self.robot.check_whole()
+        check_direction(self.fault.direction, self.robot, "fault.direction")
         if any(t <= 0 for t in self.controller.torque_limit):
             raise ConfigError(f"controller.torque_limit must be > 0, got {list(self.controller.torque_limit)}")
+
+
+def check_direction(azimuth: float, robot: RobotConfig, key: str) -> None:
+    """A push's azimuth (degrees) must be a finite number, and 0 or 180 for a planar robot (its sagittal plane)."""
+    if not math.isfinite(azimuth):
+        raise ConfigError(f"{key} must be a finite number of degrees (0 forward, 90 to the robot's left), got "
+                          f"{azimuth}")
+    if not robot.whole and azimuth % 360.0 not in (0.0, 180.0):
+        raise ConfigError(f"{key}={azimuth:g}: robot={robot.name} is planar and is pushed in its sagittal plane "
+                          f"only (0 or 180); a push from the side needs the whole robot (robot.model=3d: "
+                          f"robot=g1_3d, robot=talos_3d)")
+
+
+def direction_sign(azimuth: float) -> float:
+    """A planar push's sign from its azimuth: -1 backward (180), +1 forward (0)."""
+    return -1.0 if azimuth % 360.0 == 180.0 else 1.0
 
 
 def tuned_gains(c: ControllerConfig) -> Gains:

@@ -18,7 +18,7 @@ from falldet.sim.blocks.logger import Logger
 from falldet.sim.blocks.monitor import FallMonitor
 from falldet.sim.blocks.plant import BipedPlant
 from falldet.sim.blocks.sensors import Sensors
-from falldet.sim.config import FootPitchReference, ScenarioConfig, fault_duration
+from falldet.sim.config import FootPitchReference, ScenarioConfig, direction_sign, fault_duration
 from falldet.sim.contact.compliant import CompliantContact
 from falldet.sim.contact.foot import FootDynamics
 from falldet.sim.contact.rigid import RigidContact
@@ -27,17 +27,20 @@ from falldet.sim.engine.simulator import Simulator
 from falldet.sim.trajectory import Trajectory
 
 
-def pulses(cfg: ScenarioConfig) -> list[Pulse]:
-    """The pre-push and the fault's pulses (intermittent: its first push, then the second at ``fault.onset``)."""
-    out = [Pulse(float(cfg.prepush.magnitude), float(cfg.prepush.onset), float(cfg.prepush.duration))]
+def pulses(cfg: ScenarioConfig, sign: float | None = None) -> list[Pulse]:
+    """The pre-push and the fault's pulses (intermittent: its first push, then the second at ``fault.onset``), each
+    times ``sign`` (default: the planar sign of ``fault.direction``, -1 at 180; a 3D plant passes 1 and turns the
+    force to the azimuth itself)."""
+    sign = direction_sign(float(cfg.fault.direction)) if sign is None else sign
+    out = [Pulse(sign * float(cfg.prepush.magnitude), float(cfg.prepush.onset), float(cfg.prepush.duration))]
     f = cfg.fault
     if f.type == FaultType.intermittent:
         if f.first_onset < 0 or f.first_onset + fault_duration(f) > f.onset:
             raise ConfigError(f"fault.first_onset must be >= 0 and end (plus fault.duration {fault_duration(f)} s) "
                               f"before fault.onset {f.onset}, got {f.first_onset}")
-        out.append(Pulse(float(f.first_magnitude), float(f.first_onset), fault_duration(f)))
+        out.append(Pulse(sign * float(f.first_magnitude), float(f.first_onset), fault_duration(f)))
     if f.type != "none":
-        out.append(Pulse(float(f.magnitude), float(f.onset), fault_duration(f)))
+        out.append(Pulse(sign * float(f.magnitude), float(f.onset), fault_duration(f)))
     return out
 
 

@@ -6,7 +6,7 @@ the MuJoCo source produce data sets, chunks and resumes through one path.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import pandas as pd
@@ -25,6 +25,8 @@ class Trajectory:
     samples: pd.DataFrame
     simulator: Any = None  # falldet's Simulator (its contexts and step statistics); None for another engine
     steps: int | None = None  # the engine's fixed steps (MuJoCo's mj_step calls); None for adaptive stepping
+    #: the trajectories-table columns an engine adds (a whole 3D robot's schema.TRAJECTORY_3D_COLUMNS)
+    extra_columns: dict[str, Any] = field(default_factory=dict)
 
     def summary_line(self) -> str:
         t_fall = f"{self.t_fall:.3f} s ({self.cause})" if self.fell else "-"

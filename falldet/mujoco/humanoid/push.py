@@ -69,7 +69,7 @@ def torso_body(model) -> int:
     return max(named, key=lambda b: model.body_mass[b]) if named else 1
 
 
-def _floor_contact(humanoid: HumanoidModel, data, floor: int) -> int | None:
+def floor_contact(humanoid: HumanoidModel, data, floor: int) -> int | None:
     """A geom other than the soles touching the floor, or None."""
     for i in range(data.ncon):
         pair = (data.contact[i].geom1, data.contact[i].geom2)
@@ -102,7 +102,7 @@ def simulate_push(humanoid: HumanoidModel, push: Push, t_final: float = 6.0, *, 
             d.xfrc_applied[body] = 0.0
 
     def fallen(d) -> bool:
-        geom = _floor_contact(humanoid, d, floor)
+        geom = floor_contact(humanoid, d, floor)
         if geom is not None:
             touched.append(geom)
         return geom is not None
@@ -139,4 +139,4 @@ def direction_thresholds(humanoid: HumanoidModel, kind: str = "abrupt", azimuths
 
 
 __all__ = ["AZIMUTHS", "KINDS", "Push", "PushOutcome", "direction_thresholds", "fall_threshold",
-           "simulate_push", "torso_body"]
+           "floor_contact", "simulate_push", "torso_body"]

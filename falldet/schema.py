@@ -57,7 +57,7 @@ TRAJECTORY_COLUMNS: tuple[str, ...] = (
     "first_onset", "first_magnitude",
     *VARIATION_COLUMNS,
 )
-#: ``trajectories.parquet`` of a whole 3D robot (``robot.model=3d``), after TRAJECTORY_COLUMNS: the push's azimuth
+#: ``trajectories.parquet`` of a whole 3D robot (``robot.model=whole``), after TRAJECTORY_COLUMNS: the push's azimuth
 #: (degrees: 0 forward, 90 to the robot's left), the fall's (the azimuth of the CoM's horizontal shift from the
 #: start at the fall; NaN when it stood) and the first geom on the floor ("" when it stood). All or none.
 TRAJECTORY_3D_COLUMNS: tuple[str, ...] = ("azimuth", "fall_azimuth", "fall_geom")

@@ -190,7 +190,7 @@ def sample_faults(cfg: DatasetConfig) -> list[FaultDraw]:
             sign = 1.0 if cfg.direction != PushDirection.both else float(rng.choice([-1.0, 1.0]))
             first_magnitude = first_onset = math.nan
             if kind == FaultType.intermittent:  # drawn after the others: abrupt and incipient draws are unchanged
-                first_magnitude = sign * rng.uniform(*cfg.intermittent.first_magnitude)
+                first_magnitude = sign * rng.uniform(*cfg.intermittent.first_magnitude)  # scaled below
                 first_onset = rng.uniform(*cfg.intermittent.first_onset)
             azimuth = 0.0
             if cfg.direction == PushDirection.any:
@@ -199,7 +199,9 @@ def sample_faults(cfg: DatasetConfig) -> list[FaultDraw]:
                 azimuth = float(cfg.azimuths[int(rng.integers(len(cfg.azimuths)))]) % 360.0
             factor, prepush_factor = direction_factor(r.direction_scale, azimuth), direction_factor(
                 cfg.abrupt.direction_scale, azimuth)
+            if kind == FaultType.intermittent:
+                first_magnitude *= factor
             draws.append(FaultDraw(tid, FaultType(kind), sign * magnitude * factor, onset, float(r.duration),
-                                   sign * prepush * prepush_factor, float(first_magnitude) * factor,
-                                   float(first_onset), azimuth))
+                                   sign * prepush * prepush_factor, float(first_magnitude), float(first_onset),
+                                   azimuth))
     return draws

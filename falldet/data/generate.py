@@ -214,7 +214,7 @@ def check_robot_model(scenario: ScenarioConfig, dataset: DatasetConfig, variabil
                           "dataset.direction=forward|both")
     if scenario.robot.whole and variability.kind != "none":
         raise ConfigError(f"variability={variability.kind} varies the planar robot's links; the whole 3D robot "
-                          f"robot.model=3d takes variability=none")
+                          f"robot.model=whole takes variability=none")
 
 
 def check_onset(scenario: ScenarioConfig) -> None:

@@ -31,6 +31,7 @@ from falldet.learn.detectors.multiclass import MulticlassDetector, MulticlassOnl
 from falldet.learn.detectors.online import OnlineDetector
 from falldet.learn.estimation import CONTACT_OFF, CONTACT_ON, StreamingEstimator, estimate_states
 from falldet.learn.features import FEATURES_ALL, SampleFeatures, compute_features
+from falldet.learn.features3d import FEATURES_3D, compute_features_3d
 from falldet.learn.metrics.outcomes import declaration_times, faulty_from_decision, faulty_run_lengths
 from falldet.learn.scaling import RobotScale, dimensionless
 from falldet.learn.signals import SignalSelector, raw_signals, signal_columns
@@ -72,11 +73,16 @@ class ChainInputs:
     scale: RobotScale | None = None
     contact_on: float = CONTACT_ON
     contact_off: float = CONTACT_OFF
+    #: the samples are a whole 3D robot's (``robot.model=whole``): the features of :mod:`falldet.learn.features3d`
+    whole: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "names", tuple(self.names))
         signals = signal_columns(self.sensing)  # ConfigError for an unknown sensing
-        source = signals if self.raw else FEATURES_ALL
+        if self.whole and (self.raw or self.sensing != "ideal" or self.scale is not None):
+            raise ConfigError("a whole 3D robot's chain reads its ideal features (sensors=ideal, no raw signals, "
+                              "features.dimensionless=false) for now")
+        source = signals if self.raw else (FEATURES_3D if self.whole else FEATURES_ALL)
         unknown = [n for n in self.names if n not in source]
         if unknown or not self.names:
             kind = f"{self.sensing} signals" if self.raw else "features"
@@ -99,6 +105,8 @@ class ChainInputs:
         (estimated, scaled as set) or every signal of the sensing; the windows pick ``names``."""
         if self.raw:
             return raw_signals(samples, self.sensing)
+        if self.whole:
+            return compute_features_3d(samples)
         if self.estimates:
             samples = estimate_states(samples, self.robot, on=self.contact_on, off=self.contact_off)
         features = compute_features(samples, self.robot)
@@ -109,6 +117,8 @@ class ChainInputs:
         signals picked from the source's row (:data:`~falldet.learn.signals.SIGNAL_SOURCES`)."""
         if self.raw:
             return SignalSelector(self.names, self.sensing)
+        if self.whole:
+            raise ConfigError("a whole 3D robot's chain has no online input function yet (offline runs only)")
         return SampleFeatures(self.names, self.robot, scale=self.scale)
 
     def new_estimator(self) -> StreamingEstimator:

@@ -1,5 +1,7 @@
-"""Features of a whole 3D humanoid's state (issue 28): the CoM against the support polygon, angular momenta,
-the capture point's distance to the polygon's edge, the trunk's tilt, from Pinocchio on the robot's URDF.
+"""Features of a whole 3D humanoid's state: the CoM against the support polygon, angular momenta, the capture
+point's distance to the polygon's edge, the trunk's tilt; per sample of a 3D samples table
+(:func:`compute_features_3d`, from the recorded CoM, momentum, feet and trunk) and from Pinocchio on the robot's
+URDF for one state (:func:`state_features`, which the tests hold the table's against).
 
 Conventions: z up, the robot facing +x at the start; the support polygon is the convex hull of the loaded
 contact points' horizontal positions (the caller gives them: a foot's sole corners while it carries load).
@@ -17,6 +19,17 @@ the mass and ``p`` the centroid of ``P``:
   capture point: the side it is heading out of;
 - ``trunk_roll``, ``trunk_pitch`` (rad): the trunk frame's z axis tilt about the world x and y axes
   (:func:`trunk_tilt`); ``v_trunk_roll``, ``v_trunk_pitch`` (rad/s): the trunk's angular velocity about them.
+
+The table's features (:data:`FEATURES_3D`) are these, with the contact point ``p`` the centre of pressure of the
+feet's wrenches on the floor (z = 0) where they carry load (else the polygon's centroid), and:
+
+- ``L_cop_minus_L_com_x|y``: ``((c - p) x m c_dot)_x|y``, the paper's first feature about each horizontal axis;
+- ``com_height``: ``c_z - p_z`` (m);
+- ``xcom_past_edge``: ``xcom_to_edge`` over the sole's length (foot lengths; the planar feature of the same name
+  is the same signed distance on the sole's segment), which the capture-point rule reads.
+
+The support polygon of a sample is the hull of the sole corners of the feet whose vertical force is above
+``min_load`` N (both feet when neither is: in flight the polygon is where they are).
 """
 
 from __future__ import annotations
@@ -24,8 +37,23 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pandas as pd
 import pinocchio as pin
 from scipy.spatial import ConvexHull
+
+from falldet.errors import DatasetError
+from falldet.schema import FEET, HUMANOID_SAMPLES_COLUMNS
+
+#: Every per-sample feature :func:`compute_features_3d` produces (module doc).
+FEATURES_3D: tuple[str, ...] = (
+    "L_cop_minus_L_com_x", "L_cop_minus_L_com_y", "com_to_edge", "vcom_x", "vcom_y", "vcom_z", "com_height",
+    "L_com_x", "L_com_y", "L_com_z", "L_cop_x", "L_cop_y", "xcom_to_edge", "xcom_past_edge", "edge_azimuth",
+    "trunk_roll", "trunk_pitch", "v_trunk_roll", "v_trunk_pitch",
+)
+#: m/s^2: the gravity the capture point's omega takes (the simulations' and Pinocchio's default)
+GRAVITY = 9.81
+#: N: a foot carries load above this vertical force
+MIN_LOAD = 1.0
 
 
 def support_polygon(points: np.ndarray) -> np.ndarray:
@@ -84,4 +112,96 @@ def state_features(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarra
             "v_trunk_roll": float(twist.angular[0]), "v_trunk_pitch": float(twist.angular[1])}
 
 
-__all__ = ["signed_distance", "state_features", "support_polygon", "trunk_tilt"]
+def signed_distances(points: np.ndarray, polygon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`signed_distance` of many points (n, 2) to one convex polygon: ``(distances, azimuths)``."""
+    points = np.asarray(points, dtype=float)
+    a, b = polygon, np.roll(polygon, -1, axis=0)
+    edge = b - a
+    normal = np.stack([edge[:, 1], -edge[:, 0]], axis=1) / np.linalg.norm(edge, axis=1, keepdims=True)
+    rel = points[:, None, :] - a[None, :, :]  # (n, k, 2)
+    side = np.einsum("nkj,kj->nk", rel, normal)
+    t = np.clip(np.einsum("nkj,kj->nk", rel, edge) / np.einsum("kj,kj->k", edge, edge), 0.0, 1.0)
+    gap = np.linalg.norm(rel - t[..., None] * edge[None], axis=2)
+    nearest = gap.argmin(axis=1)
+    distance = gap[np.arange(len(points)), nearest]
+    azimuth = np.degrees(np.arctan2(normal[nearest, 1], normal[nearest, 0])) % 360.0
+    return np.where((side <= 0).all(axis=1), -distance, distance), azimuth
+
+
+def _quat_matrices(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (n, 3, 3) of unit quaternions (n, 4) in (x, y, z, w) order."""
+    x, y, z, w = q.T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], axis=1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], axis=1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], axis=1)], axis=1)
+
+
+def _polygon_features(corners: np.ndarray, loaded: np.ndarray, points: dict[str, np.ndarray]
+                      ) -> dict[str, np.ndarray]:
+    """Signed distances and nearest-edge azimuths of each named point set (n, 2) to each sample's support polygon
+    (corners (n, 2, 4, 2), loaded (n, 2)); one hull per distinct polygon (a standing robot's feet do not move)."""
+    n = len(corners)
+    use = np.where(loaded.any(axis=1, keepdims=True), loaded, True)  # in flight: both feet
+    out = {f"{name}_{kind}": np.empty(n) for name in points for kind in ("distance", "azimuth")}
+    keys = np.round(np.where(use[:, :, None, None], corners, np.nan).reshape(n, -1), 5)
+    _, group, = np.unique(np.nan_to_num(keys, nan=1e9), axis=0, return_inverse=True)
+    for g in np.unique(group):
+        rows = np.flatnonzero(group == g)
+        first = rows[0]
+        polygon = support_polygon(corners[first][use[first]].reshape(-1, 2))
+        for name, xy in points.items():
+            out[f"{name}_distance"][rows], out[f"{name}_azimuth"][rows] = signed_distances(xy[rows], polygon)
+    return out
+
+
+def compute_features_3d(samples: pd.DataFrame, *, min_load: float = MIN_LOAD, gravity: float = GRAVITY
+                        ) -> pd.DataFrame:
+    """``trajectory_id, t`` and every feature of :data:`FEATURES_3D` for each row of a 3D samples table."""
+    missing = [c for c in HUMANOID_SAMPLES_COLUMNS if c not in samples.columns]
+    if missing:
+        raise DatasetError(f"the 3D features need the whole robot's samples columns; missing {missing[:6]}")
+    col = {c: samples[c].to_numpy(dtype=float) for c in HUMANOID_SAMPLES_COLUMNS if c != "trajectory_id"}
+    corners = np.stack([np.stack([np.stack([col[f"{foot}_c{k}_x"], col[f"{foot}_c{k}_y"]], axis=1)
+                                  for k in range(4)], axis=1) for foot in FEET], axis=1)  # (n, 2, 4, 2)
+    fz = np.stack([col[f"{foot}_fz"] for foot in FEET], axis=1)
+    loaded = fz > min_load
+    com = np.stack([col["com_x"], col["com_y"], col["com_z"]], axis=1)
+    vcom = np.stack([col["vcom_x"], col["vcom_y"], col["vcom_z"]], axis=1)
+    l_com = np.stack([col["L_com_x"], col["L_com_y"], col["L_com_z"]], axis=1)
+    force = sum(np.stack([col[f"{f}_fx"], col[f"{f}_fy"], col[f"{f}_fz"]], axis=1) for f in FEET)
+    centres = [corners[:, i].mean(axis=1) for i in range(len(FEET))]  # the sole centres' horizontal positions
+    moment = sum(np.stack([col[f"{f}_mx"], col[f"{f}_my"], col[f"{f}_mz"]], axis=1)
+                 + np.cross(np.column_stack([centres[i], np.zeros(len(com))]),
+                            np.stack([col[f"{f}_fx"], col[f"{f}_fy"], col[f"{f}_fz"]], axis=1))
+                 for i, f in enumerate(FEET))  # about the world origin, the sole centres taken at z = 0
+    bearing = force[:, 2] > min_load
+    centroid = np.where(loaded[:, :, None, None], corners, 0).sum(axis=(1, 2)) / np.maximum(
+        4 * loaded.sum(axis=1, keepdims=True), 1)
+    cop = np.where(bearing[:, None], np.stack([-moment[:, 1], moment[:, 0]], axis=1)
+                   / np.where(bearing, force[:, 2], 1.0)[:, None], centroid)
+    arm = com - np.column_stack([cop, np.zeros(len(com))])
+    mass = float(np.median(force[bearing, 2]) / gravity) if bearing.any() else math.nan
+    transfer = np.cross(arm, mass * vcom)
+    omega = np.sqrt(gravity / np.maximum(com[:, 2], 1e-3))
+    xi = com[:, :2] + vcom[:, :2] / omega[:, None]
+    polygon = _polygon_features(corners, loaded, {"com": com[:, :2], "xcom": xi})
+    foot_length = float(np.median(np.linalg.norm(corners[:, 0, 1] - corners[:, 0, 0], axis=1)))
+    rotation = _quat_matrices(np.stack([col[f"trunk_q{a}"] for a in "xyzw"], axis=1))
+    features = {
+        "L_cop_minus_L_com_x": transfer[:, 0], "L_cop_minus_L_com_y": transfer[:, 1],
+        "com_to_edge": polygon["com_distance"], "vcom_x": vcom[:, 0], "vcom_y": vcom[:, 1], "vcom_z": vcom[:, 2],
+        "com_height": com[:, 2], "L_com_x": l_com[:, 0], "L_com_y": l_com[:, 1], "L_com_z": l_com[:, 2],
+        "L_cop_x": l_com[:, 0] + transfer[:, 0], "L_cop_y": l_com[:, 1] + transfer[:, 1],
+        "xcom_to_edge": polygon["xcom_distance"], "xcom_past_edge": polygon["xcom_distance"] / foot_length,
+        "edge_azimuth": polygon["xcom_azimuth"],
+        "trunk_roll": np.arctan2(-rotation[:, 1, 2], rotation[:, 2, 2]),
+        "trunk_pitch": np.arctan2(rotation[:, 0, 2], rotation[:, 2, 2]),
+        "v_trunk_roll": col["trunk_wx"], "v_trunk_pitch": col["trunk_wy"],
+    }
+    out = pd.DataFrame({"trajectory_id": samples["trajectory_id"].to_numpy(), "t": col["t"], **features})
+    return out[["trajectory_id", "t", *FEATURES_3D]]
+
+
+__all__ = ["FEATURES_3D", "compute_features_3d", "signed_distance", "signed_distances", "state_features",
+           "support_polygon", "trunk_tilt"]

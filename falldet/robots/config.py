@@ -11,7 +11,7 @@ from falldet.robots.model import Robot
 from falldet.robots.packaged import DEFAULT_ROBOT, packaged_urdf
 
 
-#: The whole 3D robots ``robot.model=3d`` simulates (in MuJoCo, docs/robots3d.md), by their planar name.
+#: The whole 3D robots ``robot.model=whole`` simulates (in MuJoCo, docs/robots3d.md), by their planar name.
 WHOLE_ROBOTS: tuple[str, ...] = ("g1", "talos")
 
 
@@ -19,14 +19,14 @@ class RobotModel(StrEnum):
     """``robot.model``: the planar reduction (falldet's own simulator) or the whole 3D robot (MuJoCo)."""
 
     planar = "planar"
-    whole = "3d"
+    whole = "whole"
 
 
 @dataclass
 class RobotConfig:
     """``robot``: which robot (group ``robot=NAME`` sets the name and the robot's own controller gains).
 
-    With ``model=3d`` (``robot=g1_3d``, ``robot=talos_3d``) the trajectories are the whole robot's, from its URDF in
+    With ``model=whole`` (``robot=g1_3d``, ``robot=talos_3d``) the trajectories are the whole robot's, from its URDF in
     example-robot-data; :meth:`load` is still the planar reduction of the same name, whose scales and gains the
     3D path takes.
     """
@@ -37,19 +37,19 @@ class RobotConfig:
 
     @property
     def whole(self) -> bool:
-        """The trajectories are the whole 3D robot's (``model=3d``)."""
+        """The trajectories are the whole 3D robot's (``model=whole``)."""
         return self.model == RobotModel.whole
 
     def check_whole(self) -> None:
         """A whole 3D robot must be one falldet models in 3D (not a user's planar URDF)."""
         if self.whole and (self.urdf or self.name not in WHOLE_ROBOTS):
-            raise ConfigError(f"robot.model=3d simulates the whole robots {list(WHOLE_ROBOTS)} "
+            raise ConfigError(f"robot.model=whole simulates the whole robots {list(WHOLE_ROBOTS)} "
                               f"(robot=g1_3d, robot=talos_3d), not robot.name={self.name!r}"
                               + (f" with robot.urdf={self.urdf}" if self.urdf else ""))
 
     def source_urdf(self) -> Path:
         """The URDF the trajectories are simulated from: the planar one, or the whole robot's in
-        example-robot-data (``model=3d``)."""
+        example-robot-data (``model=whole``)."""
         if not self.whole:
             return self.urdf_path()
         from falldet.robots.reduce.humanoids import humanoid_spec, robots_dir

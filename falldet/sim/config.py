@@ -159,7 +159,7 @@ def check_direction(azimuth: float, robot: RobotConfig, key: str) -> None:
                           f"{azimuth}")
     if not robot.whole and azimuth % 360.0 not in (0.0, 180.0):
         raise ConfigError(f"{key}={azimuth:g}: robot={robot.name} is planar and is pushed in its sagittal plane "
-                          f"only (0 or 180); a push from the side needs the whole robot (robot.model=3d: "
+                          f"only (0 or 180); a push from the side needs the whole robot (robot.model=whole: "
                           f"robot=g1_3d, robot=talos_3d)")
 
 

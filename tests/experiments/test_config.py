@@ -84,11 +84,16 @@ def test_a_bad_dataset_fault_type_is_rejected_at_compose_time(compose_config) ->
     assert "full_key: dataset.fault_types[1]" in message
 
 
+#: What a choice needs beside it to make a valid config.
+COMPANIONS: dict[str, tuple[str, ...]] = {"dataset.direction=list": ("dataset.azimuths=[0,90]",)}
+
+
 @pytest.mark.parametrize("key", list(CHOICES))
 def test_every_choice_arrives_typed(run_config, key) -> None:
     assert type(setting(run_config(), key)) is CHOICES[key]  # the default too
     for member in CHOICES[key]:
-        assert setting(run_config(f"{key}={member.value}"), key) is member
+        override = f"{key}={member.value}"
+        assert setting(run_config(override, *COMPANIONS.get(override, ())), key) is member
 
 
 def test_dataset_fault_types_arrive_typed_and_drive_the_sampling(run_config) -> None:

@@ -65,6 +65,7 @@ from falldet.experiments.runs.outputs import summary_lines, write_outputs
 from falldet.learn.chain import ChainInputs
 from falldet.learn.evaluation import Evaluation, evaluate_detector, prepare_windows
 from falldet.learn.features import FEATURES_ALL, feature_relevance
+from falldet.learn.features3d import FEATURES_3D
 from falldet.learn.metrics.bounds import oracle_lead_times, oracle_summary
 from falldet.learn.metrics.ttf import evaluate_ttf, make_cnn_head
 from falldet.learn.model_selection.splits import FoldSplit, split_folds
@@ -72,6 +73,8 @@ from falldet.learn.scaling import RobotScale
 from falldet.learn.signals import signal_columns
 from falldet.learn.windows import Windows
 from falldet.schema import MEASURED_COLUMNS
+from falldet.sim.scenario import simulate
+from falldet.sim.trajectory import SimulateFn
 
 log = logging.getLogger(__name__)
 
@@ -91,9 +94,11 @@ def check_config(cfg: RunConfig) -> None:
     if bad or not cfg.fault_types:
         raise ConfigError(f"fault_types {list(cfg.fault_types)} must be a non-empty subset of dataset.fault_types "
                          f"{[str(f) for f in cfg.dataset.fault_types]}")
-    unknown = [f for f in cfg.features.names if f not in FEATURES_ALL]
+    pool = FEATURES_3D if cfg.robot.whole else FEATURES_ALL
+    unknown = [f for f in cfg.features.names if f not in pool]
     if unknown:
-        raise ConfigError(f"features.names: unknown features {unknown}")
+        kind = "a whole 3D robot's (robot.model=whole)" if cfg.robot.whole else "the planar robot's"
+        raise ConfigError(f"features.names: {unknown} are not among {kind} features {list(pool)}")
     if cfg.features.n_window < 1:
         raise ConfigError(f"features.n_window must be >= 1, got {cfg.features.n_window}")
     for name in cfg.detectors:
@@ -105,7 +110,8 @@ def load_dataset(cfg: RunConfig, config_yaml: str) -> tuple[Path, pd.DataFrame, 
     from falldet.data.generate import generate_dataset
     from falldet.data.store import read_dataset
 
-    directory = generate_dataset(cfg.scenario(), cfg.dataset, config_yaml, variability=cfg.variability)
+    directory = generate_dataset(cfg.scenario(), cfg.dataset, config_yaml, variability=cfg.variability,
+                                 simulate_fn=simulate_function(cfg))
     trajectories, samples = read_dataset(directory)
     keep = trajectories["fault_type"].isin(list(cfg.fault_types))
     trajectories = trajectories[keep].reset_index(drop=True)
@@ -113,6 +119,16 @@ def load_dataset(cfg: RunConfig, config_yaml: str) -> tuple[Path, pd.DataFrame, 
     if trajectories.empty:
         raise DatasetError(f"the data set {directory} has no trajectories of fault types {list(cfg.fault_types)}")
     return directory, trajectories, samples
+
+
+def simulate_function(cfg: RunConfig) -> SimulateFn:
+    """The run's simulate function: falldet's planar simulator, or the whole 3D robot's in MuJoCo
+    (``robot.model=whole``)."""
+    if not cfg.robot.whole:
+        return simulate
+    from falldet.mujoco.humanoid.simulate import simulate_humanoid
+
+    return simulate_humanoid
 
 
 def robot_scale(cfg: RunConfig) -> RobotScale:
@@ -125,7 +141,8 @@ def chain_inputs(cfg: RunConfig, *, raw: bool = False) -> ChainInputs:
     the run's robot and sensing, over the robot's scales with ``features.dimensionless`` (features only)."""
     names = signal_columns(cfg.sensors.kind) if raw else tuple(cfg.features.names)
     scale = robot_scale(cfg) if cfg.features.dimensionless and not raw else None
-    return ChainInputs(names, cfg.robot.load(), sensing=cfg.sensors.kind, raw=raw, scale=scale)
+    return ChainInputs(names, cfg.robot.load(), sensing=cfg.sensors.kind, raw=raw, scale=scale,
+                       whole=cfg.robot.whole)
 
 
 def sample_features(cfg: RunConfig, samples: pd.DataFrame, directory: Path,
@@ -176,7 +193,8 @@ def start_run(cfg: RunConfig, run_dir: Path, config_yaml: str) -> Run:
         directory, trajectories, samples = load_dataset(cfg, config_yaml)
     counts = trajectories.groupby("fault_type")["fell"].agg(["size", "sum"])
     log.info("data set %s: %s", directory, {k: f"{r['sum']}/{r['size']} fell" for k, r in counts.iterrows()})
-    warning = horizon_warning(unsettled_at_horizon(trajectories, samples), cfg.dataset.t_final)
+    warning = None if cfg.robot.whole else horizon_warning(unsettled_at_horizon(trajectories, samples),
+                                                            cfg.dataset.t_final)
     if warning:
         log.warning("data set %s: %s", directory, warning)
     inputs = chain_inputs(cfg)
@@ -225,7 +243,8 @@ def relevance_table(
     if n_total > max_samples:
         rng = np.random.default_rng(seed)
         rows = rows.iloc[np.sort(rng.choice(n_total, max_samples, replace=False))]
-    table = feature_relevance(rows, trajectories, [f for f in FEATURES_ALL if f in rows.columns], t_min=t_min)
+    pool = [f for f in (*FEATURES_ALL, *FEATURES_3D) if f in rows.columns]
+    table = feature_relevance(rows, trajectories, list(dict.fromkeys(pool)), t_min=t_min)
     return table.assign(in_detectors=table["feature"].isin(selected), n_samples=len(rows), n_samples_total=n_total)
 
 

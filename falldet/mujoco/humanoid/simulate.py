@@ -1,6 +1,6 @@
 """One trajectory of a whole 3D humanoid: falldet's scenario (its pushes, horizon and record period) in MuJoCo.
 
-The :class:`~falldet.sim.trajectory.SimulateFn` of ``robot.model=3d``, so that data generation draws, chunks,
+The :class:`~falldet.sim.trajectory.SimulateFn` of ``robot.model=whole``, so that data generation draws, chunks,
 caches and resumes the whole robots' data sets by the same path as the planar ones. The robot
 (:func:`~falldet.mujoco.humanoid.model.build_humanoid`, once per worker) starts at rest on the floor
 (:func:`~falldet.mujoco.humanoid.support.settled_state`) under the standing controller; the pre-push and the fault
@@ -124,10 +124,10 @@ class Recorder:
 
 def _check(cfg: ScenarioConfig, q0) -> None:
     if not cfg.robot.whole:
-        raise ConfigError(f"the whole-robot simulation needs robot.model=3d, got robot.model={cfg.robot.model}")
+        raise ConfigError(f"the whole-robot simulation needs robot.model=whole, got robot.model={cfg.robot.model}")
     if q0 is not None:
         raise ConfigError("a whole 3D robot starts at rest from its own posture: robot variation (q0) is not "
-                          "supported for robot.model=3d (variability=none)")
+                          "supported for robot.model=whole (variability=none)")
 
 
 def simulate_humanoid(cfg: ScenarioConfig, robot=None, *, q0: np.ndarray | None = None,

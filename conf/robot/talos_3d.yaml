@@ -1,0 +1,13 @@
+# @package _global_
+# robot=talos_3d: the whole talos of example-robot-data in MuJoCo (robot.model=whole, docs/robots3d.md), pushed from
+# every direction. Its planar reduction's file (robot=talos) gives the standing controller's leg gains and the
+# robot's scales; the 3D features replace the planar ones.
+defaults:
+  - talos
+  - override /dataset: talos_3d
+  - _self_
+robot:
+  model: whole
+features:
+  names: [L_cop_minus_L_com_x, L_cop_minus_L_com_y, com_to_edge, vcom_x, vcom_y, xcom_past_edge, trunk_roll,
+          trunk_pitch, v_trunk_roll, v_trunk_pitch]

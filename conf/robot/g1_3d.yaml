@@ -8,6 +8,9 @@ defaults:
   - _self_
 robot:
   model: whole
+# the detectors whose inputs a whole robot has (the CNN reads the planar raw signals; edge_time and cop_edge the
+# planar support features)
+detectors: [svm, ward, threshold, capture_point]
 features:
   names: [L_cop_minus_L_com_x, L_cop_minus_L_com_y, com_to_edge, vcom_x, vcom_y, xcom_past_edge, trunk_roll,
           trunk_pitch, v_trunk_roll, v_trunk_pitch]

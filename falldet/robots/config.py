@@ -10,7 +10,6 @@ from falldet.errors import ConfigError
 from falldet.robots.model import Robot
 from falldet.robots.packaged import DEFAULT_ROBOT, packaged_urdf
 
-
 #: The whole 3D robots ``robot.model=whole`` simulates (in MuJoCo, docs/robots3d.md), by their planar name.
 WHOLE_ROBOTS: tuple[str, ...] = ("g1", "talos")
 

@@ -16,12 +16,13 @@ from falldet.experiments.app.artifacts import write_json
 from falldet.experiments.app.config import RunConfig
 from falldet.experiments.app.registry import BASELINE, MODEL_BASED, SIGNAL_DETECTORS
 from falldet.experiments.reports.baselines import BASELINES_NOTE, baseline_line, baselines_block, baselines_markdown
+from falldet.experiments.reports.directions import directions_block, directions_markdown, plot_polar
 from falldet.experiments.reports.numbers import number
 from falldet.experiments.reports.results import plot_decisions, plot_lead_time_histogram, write_results_md
 from falldet.experiments.runs.model_card import ModelCard, write_model
 from falldet.learn.chain import FittedChain
 from falldet.learn.evaluation import Evaluation
-from falldet.learn.metrics.bounds import beats
+from falldet.learn.metrics.bounds import beats, oracle_lead_times
 from falldet.learn.metrics.ttf import TTFRun
 
 if TYPE_CHECKING:  # the run's type only: the pipeline imports this module
@@ -128,11 +129,17 @@ def write_outputs(run: Run, evaluations: dict[str, Evaluation], ttf: TTFRun | No
             results["ttf_cnn_head_regressor"] = asdict(cfg.cnn) | {
                 "fit_s": [f.fit_s for f in cnn_head.folds], "n_train_windows": [f.n_train for f in cnn_head.folds]}
             appendix += "\n" + head_section
-    write_json(results, run_dir / "results.json")
     predictions, decisions = write_tables(run_dir, evaluations)
     figures = [plot_decisions(decisions, predictions, run_dir / f"decisions_{name}.png", detector=name,
                               seed=cfg.eval.seed).name for name in evaluations]
     figures.append(plot_lead_time_histogram(predictions, run_dir / "lead_time_histogram.png").name)
+    if "azimuth" in run.trajectories.columns:  # a whole 3D robot pushed from several directions
+        oracle = oracle_lead_times(run.features, run.trajectories)
+        results["directions"] = directions_block(predictions, run.trajectories, run.features, oracle)
+        figures.append(plot_polar(predictions, run.trajectories, oracle, run_dir / "lead_polar.png").name)
+        appendix = ("## By push direction\n\n" + directions_markdown(results["directions"]) + "\n"
+                    + ("\n" + appendix if appendix else ""))
+    write_json(results, run_dir / "results.json")
     save_models(run, evaluations)
     write_results_md(
         run_dir / "results.md",

@@ -103,6 +103,10 @@ def check_config(cfg: RunConfig) -> None:
         raise ConfigError(f"features.n_window must be >= 1, got {cfg.features.n_window}")
     for name in cfg.detectors:
         check_detector_settings(name, cfg)
+        if cfg.robot.whole and (name in SIGNAL_DETECTORS or not set(input_names(name, cfg)) <= set(FEATURES_3D)):
+            raise ConfigError(f"detectors: {name} reads {list(input_names(name, cfg))[:4]}, which a whole 3D robot's "
+                              f"runs (robot.model=whole) do not have; its detectors: svm, ward, threshold, "
+                              f"capture_point")
 
 
 def load_dataset(cfg: RunConfig, config_yaml: str) -> tuple[Path, pd.DataFrame, pd.DataFrame]:

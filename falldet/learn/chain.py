@@ -106,7 +106,7 @@ class ChainInputs:
         if self.raw:
             return raw_signals(samples, self.sensing)
         if self.whole:
-            return compute_features_3d(samples)
+            return compute_features_3d(samples, mass=self.robot.mass)
         if self.estimates:
             samples = estimate_states(samples, self.robot, on=self.contact_on, off=self.contact_off)
         features = compute_features(samples, self.robot)

@@ -86,14 +86,15 @@ def trunk_tilt(rotation: np.ndarray) -> tuple[float, float]:
 
 
 def state_features(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray, contacts: np.ndarray,
-                   trunk_frame: int) -> dict[str, float]:
-    """Every feature of the module doc for one state and its loaded contact points (n >= 3, not collinear)."""
+                   trunk_frame: int, cop: np.ndarray | None = None) -> dict[str, float]:
+    """Every feature of the module doc for one state and its loaded contact points (n >= 3, not collinear); ``p``
+    is ``cop`` (3,) when given (the table's centre of pressure), else the contacts' centroid."""
     contacts = np.asarray(contacts, dtype=float)
     pin.forwardKinematics(model, data, q, v)
     hg = pin.computeCentroidalMomentum(model, data, q, v)
     com, vcom = data.com[0].copy(), data.vcom[0].copy()
     mass = float(data.mass[0])
-    centroid = contacts.mean(axis=0)
+    centroid = contacts.mean(axis=0) if cop is None else np.asarray(cop, dtype=float)
     l_com = np.asarray(hg.angular)
     l_cop = l_com + np.cross(com - centroid, mass * vcom)
     polygon = support_polygon(contacts)
@@ -155,9 +156,31 @@ def _polygon_features(corners: np.ndarray, loaded: np.ndarray, points: dict[str,
     return out
 
 
-def compute_features_3d(samples: pd.DataFrame, *, min_load: float = MIN_LOAD, gravity: float = GRAVITY
-                        ) -> pd.DataFrame:
-    """``trajectory_id, t`` and every feature of :data:`FEATURES_3D` for each row of a 3D samples table."""
+def center_of_pressure(samples: pd.DataFrame, *, min_load: float = MIN_LOAD) -> np.ndarray:
+    """(n, 2): where the feet's summed floor wrench meets the floor (z = 0): with ``M`` its moment about the world
+    origin (each foot's moment about its sole centre plus the centre's arm, the centre at z = 0) and ``F`` its
+    force, ``p = (-M_y, M_x) / F_z``; where the feet carry no load, the centroid of both soles' corners."""
+    n = len(samples)
+    force, moment = np.zeros((n, 3)), np.zeros((n, 3))
+    corners = []
+    for foot in FEET:
+        f = samples[[f"{foot}_fx", f"{foot}_fy", f"{foot}_fz"]].to_numpy(dtype=float)
+        xy = np.stack([samples[[f"{foot}_c{k}_x", f"{foot}_c{k}_y"]].to_numpy(dtype=float) for k in range(4)], axis=1)
+        corners.append(xy)
+        centre = np.column_stack([xy.mean(axis=1), np.zeros(n)])
+        force += f
+        moment += samples[[f"{foot}_mx", f"{foot}_my", f"{foot}_mz"]].to_numpy(dtype=float) + np.cross(centre, f)
+    bearing = force[:, 2] > min_load
+    fallback = np.concatenate(corners, axis=1).mean(axis=1)
+    safe_fz = np.where(bearing, force[:, 2], 1.0)
+    return np.where(bearing[:, None], np.stack([-moment[:, 1], moment[:, 0]], axis=1) / safe_fz[:, None], fallback)
+
+
+def compute_features_3d(samples: pd.DataFrame, *, mass: float | None = None, min_load: float = MIN_LOAD,
+                        gravity: float = GRAVITY) -> pd.DataFrame:
+    """``trajectory_id, t`` and every feature of :data:`FEATURES_3D` for each row of a 3D samples table; ``mass``
+    (kg) the robot's (None: the median vertical floor force over ``gravity``, the weight of a robot that stands
+    most of the time)."""
     missing = [c for c in HUMANOID_SAMPLES_COLUMNS if c not in samples.columns]
     if missing:
         raise DatasetError(f"the 3D features need the whole robot's samples columns; missing {missing[:6]}")
@@ -169,19 +192,12 @@ def compute_features_3d(samples: pd.DataFrame, *, min_load: float = MIN_LOAD, gr
     com = np.stack([col["com_x"], col["com_y"], col["com_z"]], axis=1)
     vcom = np.stack([col["vcom_x"], col["vcom_y"], col["vcom_z"]], axis=1)
     l_com = np.stack([col["L_com_x"], col["L_com_y"], col["L_com_z"]], axis=1)
-    force = sum(np.stack([col[f"{f}_fx"], col[f"{f}_fy"], col[f"{f}_fz"]], axis=1) for f in FEET)
-    centres = [corners[:, i].mean(axis=1) for i in range(len(FEET))]  # the sole centres' horizontal positions
-    moment = sum(np.stack([col[f"{f}_mx"], col[f"{f}_my"], col[f"{f}_mz"]], axis=1)
-                 + np.cross(np.column_stack([centres[i], np.zeros(len(com))]),
-                            np.stack([col[f"{f}_fx"], col[f"{f}_fy"], col[f"{f}_fz"]], axis=1))
-                 for i, f in enumerate(FEET))  # about the world origin, the sole centres taken at z = 0
-    bearing = force[:, 2] > min_load
-    centroid = np.where(loaded[:, :, None, None], corners, 0).sum(axis=(1, 2)) / np.maximum(
-        4 * loaded.sum(axis=1, keepdims=True), 1)
-    cop = np.where(bearing[:, None], np.stack([-moment[:, 1], moment[:, 0]], axis=1)
-                   / np.where(bearing, force[:, 2], 1.0)[:, None], centroid)
+    cop = center_of_pressure(samples, min_load=min_load)
+    force_z = fz.sum(axis=1)
     arm = com - np.column_stack([cop, np.zeros(len(com))])
-    mass = float(np.median(force[bearing, 2]) / gravity) if bearing.any() else math.nan
+    bearing = force_z > min_load
+    if mass is None:
+        mass = float(np.median(force_z[bearing]) / gravity) if bearing.any() else math.nan
     transfer = np.cross(arm, mass * vcom)
     omega = np.sqrt(gravity / np.maximum(com[:, 2], 1e-3))
     xi = com[:, :2] + vcom[:, :2] / omega[:, None]
@@ -203,5 +219,5 @@ def compute_features_3d(samples: pd.DataFrame, *, min_load: float = MIN_LOAD, gr
     return out[["trajectory_id", "t", *FEATURES_3D]]
 
 
-__all__ = ["FEATURES_3D", "compute_features_3d", "signed_distance", "signed_distances", "state_features",
-           "support_polygon", "trunk_tilt"]
+__all__ = ["FEATURES_3D", "center_of_pressure", "compute_features_3d", "signed_distance", "signed_distances",
+           "state_features", "support_polygon", "trunk_tilt"]

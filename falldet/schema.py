@@ -84,6 +84,15 @@ HUMANOID_SAMPLE_COLUMNS: tuple[str, ...] = (
 )
 #: ``samples.parquet`` of a whole 3D robot: its required columns (the joints' follow).
 HUMANOID_SAMPLES_COLUMNS: tuple[str, ...] = ("trajectory_id", *HUMANOID_SAMPLE_COLUMNS)
+#: What a whole 3D robot measures (``sensors=realistic``), after its truth: the IMU on its link (orientation in the
+#: world, quaternion x, y, z, w; angular rate and specific force, both in the IMU's frame: rad/s, m/s^2) and each
+#: foot's 6-axis sensor (the floor's wrench on the sole in the sole's frame, about its centre: N, N m); every
+#: joint's encoder and filtered rate follow as ``meas_q_<joint>``, ``meas_v_<joint>``. NaN before the first
+#: published sample (``sensors.delay``).
+HUMANOID_MEASURED_COLUMNS: tuple[str, ...] = (
+    *(f"meas_imu_{n}" for n in ("qx", "qy", "qz", "qw", "wx", "wy", "wz", "ax", "ay", "az")),
+    *(f"meas_{foot}_{n}" for foot in FEET for n in ("fx", "fy", "fz", "mx", "my", "mz")),
+)
 #: The trajectory columns the learning side needs (labels, selection, outcomes).
 OUTCOME_COLUMNS: tuple[str, ...] = ("trajectory_id", "fault_type", "onset", "fell", "t_fall")
 

@@ -31,3 +31,9 @@ imu_rate_bias_walk: 1.0e-4
 # resolution ~0.25-0.5 N): noise 1 N per axis, zero offset after taring ~0.1 % of full scale (2 N) per trajectory.
 force_noise: 1.0
 force_offset: 2.0
+# A whole 3D robot's further channels (robot=g1_3d, robot=talos_3d): the IMU's accelerometer, ~0.01 m/s^2 RMS over
+# ~30 Hz (a BMI088-class noise density, ~175 ug/sqrt(Hz)), and the 6-axis foot sensors' moments (the load cell's
+# 1 N over a ~5 cm arm: 0.05 N m; zero offset 0.1 N m after taring).
+imu_accel_noise: 0.01
+torque_noise: 0.05
+torque_offset: 0.1

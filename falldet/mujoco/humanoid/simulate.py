@@ -9,7 +9,8 @@ azimuth ``fault.direction`` (degrees, 0 forward, 90 to the robot's left), each s
 over that step (every push delivers its impulse whatever its onset). A fall is the first floor contact of a
 geom other than the soles; the run stops there (``monitor.stop_on_fall``). Every ``sim.record_period`` the
 state is recorded in the 3D samples schema (:data:`falldet.schema.HUMANOID_SAMPLE_COLUMNS`, then every joint's
-``q_``, ``v_``, ``tau_`` columns): the truth, from MuJoCo's own kinematics.
+``q_``, ``v_``, ``tau_`` columns): the truth, from MuJoCo's own kinematics; with ``sensors=realistic`` what the
+robot measures follows (:mod:`falldet.mujoco.humanoid.sensing`).
 
 A heel (toe) lift is a sole's two rear (front) bottom corners both above their resting height by
 ``monitor.lift_height``, at a recorded sample.
@@ -26,6 +27,7 @@ import pandas as pd
 from falldet.errors import ConfigError
 from falldet.mujoco.humanoid.model import HumanoidModel, build_humanoid
 from falldet.mujoco.humanoid.push import floor_contact, torso_body
+from falldet.mujoco.humanoid.sensing import WholeSensors, measured_columns
 from falldet.mujoco.humanoid.support import settled_state, step_controlled
 from falldet.mujoco.model import require_mujoco
 from falldet.mujoco.simulate import step_force, ticks
@@ -61,8 +63,9 @@ def sample_columns(humanoid: HumanoidModel) -> list[str]:
 class Recorder:
     """Reads one sample of the 3D samples schema from MuJoCo's data (after ``mj_forward`` or a step)."""
 
-    def __init__(self, humanoid: HumanoidModel) -> None:
+    def __init__(self, humanoid: HumanoidModel, sensors: WholeSensors | None = None) -> None:
         self.mujoco = require_mujoco()
+        self.sensors = sensors
         self.humanoid, self.model = humanoid, humanoid.model
         self.torso = torso_body(self.model)
         self.floor = self.model.geom("floor").id
@@ -116,10 +119,14 @@ class Recorder:
             [data.time], data.qpos[:3], quat[1:], quat[:1], data.qvel[:3], rotation @ data.qvel[3:6],
             data.subtree_com[0], data.subtree_linvel[0], data.subtree_angmom[0],
             trunk[1:], trunk[:1], data.cvel[self.torso][:3], push[:2], *feet,
-            data.qpos[h.qpos_index], data.qvel[h.dof_index], data.actuator_force]))
+            data.qpos[h.qpos_index], data.qvel[h.dof_index], data.actuator_force,
+            *([] if self.sensors is None else [self.sensors.measure(data, wrench)])]))
 
     def table(self) -> pd.DataFrame:
-        return pd.DataFrame(np.array(self.rows), columns=sample_columns(self.humanoid))
+        columns = sample_columns(self.humanoid)
+        if self.sensors is not None:
+            columns += measured_columns(self.humanoid)
+        return pd.DataFrame(np.array(self.rows), columns=columns)
 
 
 def _check(cfg: ScenarioConfig, q0) -> None:
@@ -145,7 +152,9 @@ def simulate_humanoid(cfg: ScenarioConfig, robot=None, *, q0: np.ndarray | None 
     data = mujoco.MjData(model)
     data.qpos[:] = start
     mujoco.mj_forward(model, data)
-    recorder = Recorder(humanoid)
+    sensors = (WholeSensors(humanoid, cfg.sensors, float(cfg.sim.record_period))
+               if cfg.sensors.kind == "realistic" else None)
+    recorder = Recorder(humanoid, sensors)
     record_every = ticks(float(cfg.sim.record_period), dt, "sim.record_period")
     windows = [p for p in pulses(cfg, sign=1.0) if p.duration > 0 and p.magnitude != 0]
     angle = math.radians(float(cfg.fault.direction))

@@ -79,6 +79,10 @@ class SensorsConfig(Checked):
     imu_rate_bias_walk: float = 1.0e-4  # rad/s / sqrt(s), random walk of the gyro bias
     force_noise: float = 1.0  # N, per axis, strain-gauge load cell
     force_offset: float = 2.0  # N, per axis, zero offset left after taring, per trajectory
+    # a whole 3D robot's further channels (robot.model=whole): the IMU's accelerometer and the feet's moments
+    imu_accel_noise: float = 0.01  # m/s^2 per axis
+    torque_noise: float = 0.05  # N m per axis, a 6-axis foot sensor's moments
+    torque_offset: float = 0.1  # N m per axis, zero offset left after taring, per trajectory
 
     def check(self) -> None:
         """Reject sensor settings that make no sense, naming the setting."""
@@ -91,7 +95,8 @@ class SensorsConfig(Checked):
         if not self.velocity_cutoff > 0:
             raise ConfigError(f"sensors.velocity_cutoff must be > 0 Hz, got {self.velocity_cutoff}")
         for key in ("encoder_noise", "imu_pitch_noise", "imu_pitch_bias", "imu_pitch_bias_walk", "imu_rate_noise",
-                    "imu_rate_bias", "imu_rate_bias_walk", "force_noise", "force_offset"):
+                    "imu_rate_bias", "imu_rate_bias_walk", "force_noise", "force_offset", "imu_accel_noise",
+                    "torque_noise", "torque_offset"):
             value = getattr(self, key)
             if not value >= 0:
                 raise ConfigError(f"sensors.{key} must be >= 0, got {value}")

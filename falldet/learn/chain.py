@@ -30,6 +30,7 @@ from falldet.learn.config import EvalConfig
 from falldet.learn.detectors.multiclass import MulticlassDetector, MulticlassOnlineDetector
 from falldet.learn.detectors.online import OnlineDetector
 from falldet.learn.estimation import CONTACT_OFF, CONTACT_ON, StreamingEstimator, estimate_states
+from falldet.learn.estimation3d import estimate_whole_states
 from falldet.learn.features import FEATURES_ALL, SampleFeatures, compute_features
 from falldet.learn.features3d import FEATURES_3D, compute_features_3d
 from falldet.learn.metrics.outcomes import declaration_times, faulty_from_decision, faulty_run_lengths
@@ -37,6 +38,7 @@ from falldet.learn.scaling import RobotScale, dimensionless
 from falldet.learn.signals import SignalSelector, raw_signals, signal_columns
 from falldet.learn.windows import Windows, make_windows
 from falldet.robots.model import Robot
+from falldet.robots.whole import WholeBody
 from falldet.schema import DECLARATION_COLUMNS, FaultType
 
 #: The parts of a multi-class composite, each with its own features.
@@ -73,15 +75,19 @@ class ChainInputs:
     scale: RobotScale | None = None
     contact_on: float = CONTACT_ON
     contact_off: float = CONTACT_OFF
-    #: the samples are a whole 3D robot's (``robot.model=whole``): the features of :mod:`falldet.learn.features3d`
+    #: the samples are a whole 3D robot's (``robot.model=whole``): the features of :mod:`falldet.learn.features3d`,
+    #: with ``sensing=realistic`` of the state estimate on ``body``'s kinematics (:mod:`falldet.learn.estimation3d`)
     whole: bool = False
+    body: WholeBody | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "names", tuple(self.names))
         signals = signal_columns(self.sensing)  # ConfigError for an unknown sensing
-        if self.whole and (self.raw or self.sensing != "ideal" or self.scale is not None):
-            raise ConfigError("a whole 3D robot's chain reads its ideal features (sensors=ideal, no raw signals, "
+        if self.whole and (self.raw or self.scale is not None):
+            raise ConfigError("a whole 3D robot's chain reads its features in SI units (no raw signals, "
                               "features.dimensionless=false) for now")
+        if self.whole and self.measured and self.body is None:
+            raise ConfigError("a whole 3D robot's chain on measured signals needs its body (feet, IMU, trunk)")
         source = signals if self.raw else (FEATURES_3D if self.whole else FEATURES_ALL)
         unknown = [n for n in self.names if n not in source]
         if unknown or not self.names:
@@ -106,6 +112,8 @@ class ChainInputs:
         if self.raw:
             return raw_signals(samples, self.sensing)
         if self.whole:
+            if self.measured:
+                samples = estimate_whole_states(samples, self.body, on=self.contact_on, off=self.contact_off)
             return compute_features_3d(samples, mass=self.robot.mass)
         if self.estimates:
             samples = estimate_states(samples, self.robot, on=self.contact_on, off=self.contact_off)

@@ -72,7 +72,8 @@ from falldet.learn.model_selection.splits import FoldSplit, split_folds
 from falldet.learn.scaling import RobotScale
 from falldet.learn.signals import signal_columns
 from falldet.learn.windows import Windows
-from falldet.schema import MEASURED_COLUMNS
+from falldet.robots.whole import WholeBody
+from falldet.schema import HUMANOID_MEASURED_COLUMNS, MEASURED_COLUMNS
 from falldet.sim.scenario import simulate
 from falldet.sim.trajectory import SimulateFn
 
@@ -135,6 +136,14 @@ def simulate_function(cfg: RunConfig) -> SimulateFn:
     return simulate_humanoid
 
 
+def whole_body(cfg: RunConfig) -> WholeBody:
+    """The whole robot's body description (feet, soles, IMU, trunk) for its state estimate."""
+    from falldet.mujoco.humanoid.sensing import whole_body as body_of
+    from falldet.mujoco.humanoid.simulate import standing_humanoid
+
+    return body_of(standing_humanoid(str(cfg.robot.name))[0])
+
+
 def robot_scale(cfg: RunConfig) -> RobotScale:
     """The run's robot's scales (standing CoM height at ``controller.q_ref``, mass, gravity) of its nominal model."""
     return RobotScale.standing(cfg.robot.load(), cfg.controller.q_ref)
@@ -146,7 +155,7 @@ def chain_inputs(cfg: RunConfig, *, raw: bool = False) -> ChainInputs:
     names = signal_columns(cfg.sensors.kind) if raw else tuple(cfg.features.names)
     scale = robot_scale(cfg) if cfg.features.dimensionless and not raw else None
     return ChainInputs(names, cfg.robot.load(), sensing=cfg.sensors.kind, raw=raw, scale=scale,
-                       whole=cfg.robot.whole)
+                       whole=cfg.robot.whole, body=whole_body(cfg) if cfg.robot.whole else None)
 
 
 def sample_features(cfg: RunConfig, samples: pd.DataFrame, directory: Path,
@@ -158,7 +167,8 @@ def sample_features(cfg: RunConfig, samples: pd.DataFrame, directory: Path,
     Labels and outcomes still come from the true trajectories table.
     """
     if cfg.sensors.kind == "realistic":
-        missing = [c for c in MEASURED_COLUMNS if c not in samples.columns]
+        measured = HUMANOID_MEASURED_COLUMNS if cfg.robot.whole else MEASURED_COLUMNS
+        missing = [c for c in measured if c not in samples.columns]
         if missing:
             raise DatasetError(f"sensors=realistic computes the features from measured signals, but the data set "
                                f"{directory} has no measured columns {missing} (it was made with ideal sensors)")

@@ -186,8 +186,13 @@ def simulate_humanoid(cfg: ScenarioConfig, robot=None, *, q0: np.ndarray | None 
 
     step_controlled(humanoid, data, float(cfg.sim.t_final) + 0.5 * dt, SUPPORT_PERIOD, before_step=before_step,
                     after_step=after_step)
+    return _trajectory(model, data, state, recorder, com0, float(cfg.fault.direction))
+
+
+def _trajectory(model, data, state: dict, recorder: Recorder, com0: np.ndarray, azimuth: float) -> Trajectory:
+    """The run's Trajectory: its outcome (the first non-sole floor contact), samples and 3D trajectory columns."""
     fell = state["geom"] >= 0
-    extra = {"azimuth": float(cfg.fault.direction) % 360.0, "fall_azimuth": math.nan, "fall_geom": ""}
+    extra = {"azimuth": azimuth % 360.0, "fall_azimuth": math.nan, "fall_geom": ""}
     t_fall = math.nan
     if fell:
         geom = int(state["geom"])
@@ -195,7 +200,7 @@ def simulate_humanoid(cfg: ScenarioConfig, robot=None, *, q0: np.ndarray | None 
         t_fall = float(data.time)
         extra["fall_azimuth"] = math.degrees(math.atan2(shift[1], shift[0])) % 360.0
         extra["fall_geom"] = model.geom(geom).name or model.body(model.geom_bodyid[geom]).name
-    return Trajectory(fell, t_fall, state["heel"], state["toe"], extra["fall_geom"] or "", recorder.table(),
+    return Trajectory(fell, t_fall, state["heel"], state["toe"], extra["fall_geom"], recorder.table(),
                       steps=state["step"], extra_columns=extra)
 
 

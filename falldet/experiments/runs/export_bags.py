@@ -11,14 +11,18 @@ of :func:`falldet.logs.tables.samples_to_logs` (joint rates included), every mes
 from __future__ import annotations
 
 import shutil
+from collections.abc import Callable
 from pathlib import Path
+
+import pandas as pd
+from tqdm import tqdm
 
 from falldet.checks import check_all
 from falldet.data.store import write_table_atomic
 from falldet.errors import ConfigError
 from falldet.experiments.app.config import RunConfig
 from falldet.logs.tables import outcomes_of, samples_to_logs
-from falldet.schema import MEASURED_COLUMNS
+from falldet.schema import MEASURED_COLUMNS, TRAJECTORY_3D_COLUMNS
 
 
 def run_export_bags(cfg: RunConfig, run_dir: Path, config_yaml: str = "") -> Path:
@@ -30,31 +34,62 @@ def run_export_bags(cfg: RunConfig, run_dir: Path, config_yaml: str = "") -> Pat
     check_all(cfg.ros)
     if str(cfg.sensors.kind) != "realistic":
         raise ConfigError("+experiment=export writes the measured signals of sensors=realistic: add sensors=realistic")
-    directory = generate_dataset(cfg.scenario(), cfg.dataset, config_yaml, variability=cfg.variability)
+    from falldet.experiments.runs.pipeline import simulate_function
+
+    directory = generate_dataset(cfg.scenario(), cfg.dataset, config_yaml, variability=cfg.variability,
+                                 simulate_fn=simulate_function(cfg))
     trajectories, samples = read_dataset(directory)
+    if cfg.robot.whole:
+        return _export_whole(cfg, Path(run_dir) / "bags", directory, trajectories, samples)
     missing = [c for c in MEASURED_COLUMNS if c not in samples.columns]
     if missing:
         raise ConfigError(f"the data set {directory} has no measured columns {missing[:3]}...: use sensors=realistic")
     heel, toe = cfg.robot.load().foot_points()
     logs = samples_to_logs(samples, "realistic")
     folder = Path(run_dir) / "bags"
-    folder.mkdir(parents=True, exist_ok=True)
     storage = str(cfg.export.storage)
+    _write_bags(folder, logs, lambda path, log: write_bag(path, log, cfg.ros, storage=storage,
+                                                          foot_points=(float(heel[0]), float(toe[0]))))
+    write_table_atomic(outcomes_of(trajectories), folder / "outcomes.parquet")
+    topics = [cfg.ros.joint_states, cfg.ros.imu.topic, *(s.topic for s in cfg.ros.force_sensors())]
+    print(f"{len(trajectories)} trajectories of {directory.resolve()} as {storage} bags of map ros={cfg.ros.name} "
+          f"({len(logs)} samples a topic, topics {topics})")
+    print(f"bags: {folder.resolve()}")
+    return folder
+
+
+def _write_bags(folder: Path, logs: pd.DataFrame, write: Callable[[Path, pd.DataFrame], Path]) -> None:
+    """One bag per trajectory of ``logs`` in ``folder``, each written under ``.partial/`` and moved in place."""
+    folder.mkdir(parents=True, exist_ok=True)
     staging = folder / ".partial"  # a bag is written here (its storage file named after it), then moved in place
-    for tid, log in logs.groupby("trajectory_id", sort=True):
+    for tid, log in tqdm(logs.groupby("trajectory_id", sort=True), desc="bags", unit="bag"):
         target = folder / f"trajectory_{tid:05d}"
         partial = staging / target.name
         for stale in (partial, target):
             if stale.exists():
                 shutil.rmtree(stale)
         staging.mkdir(exist_ok=True)
-        write_bag(partial, log, cfg.ros, storage=storage, foot_points=(float(heel[0]), float(toe[0])))
+        write(partial, log)
         partial.rename(target)
     shutil.rmtree(staging, ignore_errors=True)
-    write_table_atomic(outcomes_of(trajectories), folder / "outcomes.parquet")
-    topics = [cfg.ros.joint_states, cfg.ros.imu.topic, *(s.topic for s in cfg.ros.force_sensors())]
-    print(f"{len(trajectories)} trajectories of {directory.resolve()} as {storage} bags of map ros={cfg.ros.name} "
-          f"({len(logs)} samples a topic, topics {topics})")
+
+
+def _export_whole(cfg: RunConfig, folder: Path, directory: Path, trajectories: pd.DataFrame,
+                  samples: pd.DataFrame) -> Path:
+    """A whole robot's data set as its drivers' bags (:mod:`falldet.logs.ros.write_whole`); outcomes.parquet
+    keeps the push and fall azimuths."""
+    from falldet.experiments.runs.pipeline import whole_body
+    from falldet.logs.ros.write_whole import write_whole_bag
+
+    if not any(c.startswith("meas_") for c in samples.columns):
+        raise ConfigError(f"the data set {directory} has no measured columns: use sensors=realistic")
+    body, storage = whole_body(cfg), str(cfg.export.storage)
+    _write_bags(folder, samples, lambda path, log: write_whole_bag(path, log, body, cfg.ros, storage=storage))
+    outcomes = outcomes_of(trajectories).merge(trajectories[["trajectory_id", *TRAJECTORY_3D_COLUMNS]],
+                                               on="trajectory_id")
+    write_table_atomic(outcomes, folder / "outcomes.parquet")
+    print(f"{len(trajectories)} trajectories of the whole {cfg.robot.name} ({directory.resolve()}) as {storage} "
+          f"bags of map ros={cfg.ros.name}")
     print(f"bags: {folder.resolve()}")
     return folder
 

@@ -40,6 +40,7 @@ class BagSignals:
     quats: np.ndarray
     omega: np.ndarray
     sensor_wrenches: dict[str, np.ndarray]
+    acceleration: np.ndarray | None = None  # the IMU's specific force (IMU frame, m/s^2); None: zeros
 
 
 def write_bag(path: Path, log_table: pd.DataFrame, cfg: RosMapConfig, *, storage: str,
@@ -61,7 +62,7 @@ def write_bag(path: Path, log_table: pd.DataFrame, cfg: RosMapConfig, *, storage
     signals = bag_signals(path, log_table, cfg, foot_points)
     plugin = rosbag2.StoragePlugin.MCAP if storage == "mcap" else rosbag2.StoragePlugin.SQLITE3
     with rosbag2.Writer(path, version=9, storage_plugin=plugin) as writer:
-        _write_messages(writer, ts, cfg, signals)
+        write_messages(writer, ts, cfg, signals)
     return path
 
 
@@ -117,9 +118,9 @@ def _sensor_wrenches(log_table: pd.DataFrame, cfg: RosMapConfig,
     return sensor_wrenches
 
 
-def _write_messages(writer: Any, ts: Any, cfg: RosMapConfig, signals: BagSignals) -> None:
+def write_messages(writer: Any, ts: Any, cfg: RosMapConfig, signals: BagSignals) -> None:
     """The map's connections on ``writer`` (a rosbags Writer) and, per stamp, one message on each: the same
-    header stamp and bag time, an empty frame id, zero covariances and linear acceleration."""
+    header stamp and bag time, an empty frame id, zero covariances (and linear acceleration, unless given)."""
     types = ts.types
     header, stamp_t = types["std_msgs/msg/Header"], types["builtin_interfaces/msg/Time"]
     quat_t, vec_t, wrench_t = (types["geometry_msgs/msg/Quaternion"], types["geometry_msgs/msg/Vector3"],
@@ -130,6 +131,7 @@ def _write_messages(writer: Any, ts: Any, cfg: RosMapConfig, signals: BagSignals
     c_f = {topic: writer.add_connection(topic, WRENCH_TYPE, typestore=ts) for topic in signals.sensor_wrenches}
     js_t, imu_t, ws_t = types[JOINT_STATE_TYPE], types[IMU_TYPE], types[WRENCH_TYPE]
     omega, velocities = signals.omega, signals.velocities
+    accel = signals.acceleration if signals.acceleration is not None else np.zeros((len(signals.stamps), 3))
     for k, ns in enumerate(signals.stamps.tolist()):
         head = header(stamp=stamp_t(sec=ns // NS, nanosec=ns % NS), frame_id="")
         js = js_t(header=head, name=signals.names, position=signals.positions[k],
@@ -138,7 +140,8 @@ def _write_messages(writer: Any, ts: Any, cfg: RosMapConfig, signals: BagSignals
         x, y, z, w = signals.quats[k]
         imu = imu_t(header=head, orientation=quat_t(x=x, y=y, z=z, w=w), orientation_covariance=zeros9,
                     angular_velocity=vec_t(x=omega[k, 0], y=omega[k, 1], z=omega[k, 2]),
-                    angular_velocity_covariance=zeros9, linear_acceleration=vec_t(x=0.0, y=0.0, z=0.0),
+                    angular_velocity_covariance=zeros9,
+                    linear_acceleration=vec_t(x=accel[k, 0], y=accel[k, 1], z=accel[k, 2]),
                     linear_acceleration_covariance=zeros9)
         writer.write(c_imu, ns, ts.serialize_cdr(imu, IMU_TYPE))
         for topic, values in signals.sensor_wrenches.items():
@@ -148,4 +151,4 @@ def _write_messages(writer: Any, ts: Any, cfg: RosMapConfig, signals: BagSignals
             writer.write(c_f[topic], ns, ts.serialize_cdr(msg, WRENCH_TYPE))
 
 
-__all__ = ["STORAGES", "BagSignals", "bag_signals", "write_bag"]
+__all__ = ["STORAGES", "BagSignals", "bag_signals", "write_bag", "write_messages"]

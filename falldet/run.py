@@ -1,7 +1,7 @@
 """Hydra entry point: ``python -m falldet.run +experiment=NAME [overrides]``.
 
 A :class:`~falldet.errors.FalldetError` (bad input) becomes one line on stderr and exit
-status 2; any other exception is a bug and keeps its traceback. Ctrl-C is one line and exit status 130.
+status 2, as does an override whose value its setting cannot take (``dataset.direction=sideways``); any other exception is a bug and keeps its traceback. Ctrl-C is one line and exit status 130.
 A run directory that is, or is inside, one of the job's inputs (a saved run, logs, a data set) is refused
 before Hydra writes anything into it: from the command line's overrides before Hydra starts, and again
 from the composed config before the job runs.
@@ -21,7 +21,7 @@ import yaml
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import CompactHydraException
 from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import OmegaConfBaseException
+from omegaconf.errors import OmegaConfBaseException, ValidationError
 
 from falldet import CONF_DIR
 from falldet.errors import FalldetError
@@ -97,6 +97,17 @@ def yaml_error(exc: BaseException | None) -> yaml.YAMLError | None:
     return exc
 
 
+def override_value_error(exc: CompactHydraException) -> str | None:
+    """One line for an override whose value its setting cannot take (a choice outside an enum, a word for a
+    number): ``dataset.direction=sideways: Invalid value 'sideways', expected one of [...]``; None otherwise."""
+    text = str(exc)
+    cause = exc.__cause__
+    if not text.startswith("Error merging override ") or not isinstance(cause, ValidationError):
+        return None
+    override = text[len("Error merging override "):].splitlines()[0]
+    return f"{override}: {str(cause).splitlines()[0]}"
+
+
 def report_hydra_error(exc: CompactHydraException) -> None:
     """Hydra's own compact report of a composition error (as it prints it), exit status 1."""
     print(exc, file=sys.stderr)
@@ -121,8 +132,12 @@ def main() -> None:
         found = yaml_error(exc)
         if found is not None:
             fail(f"a config file is not valid YAML: {' '.join(str(found).split())}")
-        if full_error != "1" and isinstance(exc, CompactHydraException):
-            report_hydra_error(exc)
+        if isinstance(exc, CompactHydraException):
+            bad_value = override_value_error(exc)
+            if bad_value:
+                fail(bad_value)
+            if full_error != "1":
+                report_hydra_error(exc)
         raise
     finally:
         if full_error is None:

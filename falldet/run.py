@@ -1,7 +1,8 @@
 """Hydra entry point: ``python -m falldet.run +experiment=NAME [overrides]``.
 
 A :class:`~falldet.errors.FalldetError` (bad input) becomes one line on stderr and exit
-status 2, as does an override whose value its setting cannot take (``dataset.direction=sideways``); any other exception is a bug and keeps its traceback. Ctrl-C is one line and exit status 130.
+status 2, as does an override whose value its setting cannot take (``dataset.direction=sideways``); any other
+exception is a bug and keeps its traceback. Ctrl-C is one line and exit status 130.
 A run directory that is, or is inside, one of the job's inputs (a saved run, logs, a data set) is refused
 before Hydra writes anything into it: from the command line's overrides before Hydra starts, and again
 from the composed config before the job runs.

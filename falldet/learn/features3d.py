@@ -141,13 +141,17 @@ def _quat_matrices(q: np.ndarray) -> np.ndarray:
 def _polygon_features(corners: np.ndarray, loaded: np.ndarray, points: dict[str, np.ndarray]
                       ) -> dict[str, np.ndarray]:
     """Signed distances and nearest-edge azimuths of each named point set (n, 2) to each sample's support polygon
-    (corners (n, 2, 4, 2), loaded (n, 2)); one hull per distinct polygon (a standing robot's feet do not move)."""
+    (corners (n, 2, 4, 2), loaded (n, 2)); one hull per distinct polygon (a standing robot's feet do not move);
+    NaN where a corner or the point is not known."""
     n = len(corners)
     use = np.where(loaded.any(axis=1, keepdims=True), loaded, True)  # in flight: both feet
-    out = {f"{name}_{kind}": np.empty(n) for name in points for kind in ("distance", "azimuth")}
+    out = {f"{name}_{kind}": np.full(n, np.nan) for name in points for kind in ("distance", "azimuth")}
+    known = np.isfinite(corners).all(axis=(1, 2, 3)) & np.all([np.isfinite(xy).all(axis=1) for xy in points.values()],
+                                                              axis=0)  # a state estimate's rows before its first
     keys = np.round(np.where(use[:, :, None, None], corners, np.nan).reshape(n, -1), 5)
     _, group, = np.unique(np.nan_to_num(keys, nan=1e9), axis=0, return_inverse=True)
-    for g in np.unique(group):
+    group = np.where(known, group, -1)
+    for g in np.unique(group[known]):
         rows = np.flatnonzero(group == g)
         first = rows[0]
         polygon = support_polygon(corners[first][use[first]].reshape(-1, 2))
@@ -202,7 +206,7 @@ def compute_features_3d(samples: pd.DataFrame, *, mass: float | None = None, min
     omega = np.sqrt(gravity / np.maximum(com[:, 2], 1e-3))
     xi = com[:, :2] + vcom[:, :2] / omega[:, None]
     polygon = _polygon_features(corners, loaded, {"com": com[:, :2], "xcom": xi})
-    foot_length = float(np.median(np.linalg.norm(corners[:, 0, 1] - corners[:, 0, 0], axis=1)))
+    foot_length = float(np.nanmedian(np.linalg.norm(corners[:, 0, 1] - corners[:, 0, 0], axis=1)))
     rotation = _quat_matrices(np.stack([col[f"trunk_q{a}"] for a in "xyzw"], axis=1))
     features = {
         "L_cop_minus_L_com_x": transfer[:, 0], "L_cop_minus_L_com_y": transfer[:, 1],

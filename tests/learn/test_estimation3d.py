@@ -94,3 +94,10 @@ def test_without_measurements_it_says_so() -> None:
     with pytest.raises(Exception, match="needs its measured columns"):
         estimate_whole_states(samples.drop(columns=["meas_imu_qx"]), body)
     assert replace(body, imu_link="no_such_link").imu_link == "no_such_link"
+
+
+def test_the_features_of_an_estimate_are_missing_only_before_the_first_measurement(g1_noisy) -> None:
+    samples, body = g1_noisy
+    features = compute_features_3d(estimate_whole_states(samples, body))
+    assert features.iloc[0].drop(["trajectory_id", "t"]).isna().all()  # sensors.delay: nothing published at t = 0
+    assert not features.iloc[1:].isna().any().any()

@@ -115,6 +115,15 @@ def rules_run(workdir, shared_datasets) -> dict:
                       f"dataset.root={shared_datasets}")
 
 
+@pytest.fixture(scope="session")
+def whole_run(workdir, shared_datasets) -> dict:
+    """``+experiment=both robot=g1_3d``: the whole G1 from every direction, 16 + 16 pushes, 2 folds, once per
+    session (as :func:`small_run`)."""
+    return cached_run(workdir, "whole_run", "+experiment=both", "robot=g1_3d", "dataset.n_per_fault=16",
+                      "eval.n_folds=2", "eval.tlt_step=0.3", "dataset.chunk_size=4",
+                      "detectors=[svm,threshold,capture_point]", f"dataset.root={shared_datasets}")
+
+
 def cached_run(workdir: Path, name: str, *overrides: str) -> dict:
     """One CLI run per session and name, shared by the xdist workers through a marker file under a lock:
     its run dir, stdout and results.json."""

@@ -4,41 +4,19 @@ cannot take (one line, exit 2)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
-from helpers.cli import run_main, strict_json
+from helpers.cli import run_main
 
 from falldet.experiments.reports.directions import SECTORS, angle_error
-
-SMALL_3D = ("dataset.n_per_fault=16", "eval.n_folds=2", "eval.tlt_step=0.3", "dataset.chunk_size=4",
-            "detectors=[svm,threshold,capture_point]")
-
-
-@pytest.fixture(scope="module")
-def whole_run(tmp_path_factory) -> dict:
-    from _pytest.monkeypatch import MonkeyPatch
-
-    tmp = tmp_path_factory.mktemp("whole_run")
-    monkeypatch = MonkeyPatch()
-
-    class Capture:  # capsys is function-scoped: read the streams through pytest's capture of the whole module
-        def readouterr(self):
-            return "", ""
-
-    try:
-        status, _, _ = run_main(monkeypatch, Capture(), tmp, "+experiment=both", "robot=g1_3d", *SMALL_3D,
-                                f"dataset.root={tmp / 'datasets'}", f"hydra.run.dir={tmp / 'run'}")
-    finally:
-        monkeypatch.undo()
-    assert status == 0
-    return {"dir": tmp / "run", "results": strict_json(tmp / "run" / "results.json")}
-
 
 def test_the_study_by_direction_is_the_predictions_by_sector(whole_run) -> None:
     run = whole_run["dir"]
     predictions = pd.read_parquet(run / "predictions.parquet")
-    trajectories = pd.read_parquet(next((run.parent / "datasets").glob("*/trajectories.parquet")))
+    trajectories = pd.read_parquet(Path(whole_run["results"]["dataset"]) / "trajectories.parquet")
     assert {"azimuth", "fall_azimuth", "fall_geom"} <= set(trajectories.columns)
     sectors = pd.DataFrame(whole_run["results"]["directions"]["sectors"])
     assert set(sectors["detector"]) == {"svm", "threshold", "capture_point"}

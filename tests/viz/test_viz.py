@@ -285,3 +285,32 @@ def test_the_countdown_is_shown_only_once_declared() -> None:
 def test_a_model_based_rule_animates_like_a_learned_detector(rules_run, tmp_path) -> None:
     """The capture-point rule of a run, in the loop on a falling push, declares before the fall."""
     animate_declared(tmp_path, rules_run["dir"], "capture_point")
+
+
+def test_a_whole_robot_falls_in_its_meshes_with_the_push_and_the_predicted_direction(whole_run, tmp_path) -> None:
+    """``+experiment=animate robot=g1_3d`` with the whole study's SVM: the G1's meshes in their colours while it
+    stands, the green push arrow from its left while pushed, amber once declared with the blue arrow of the predicted
+    fall direction, red once fallen; the printed lead is the fall less the declaration."""
+    result = run_app(tmp_path, "+experiment=animate", "robot=g1_3d", f"animate.model={whole_run['dir']}",
+                     "fault.magnitude=160", "fault.direction=90", "fault.onset=2.5", "sim.t_final=6.0",
+                     timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    declared, fell, lead = parse_times(result.stdout)
+    assert 2.5 <= declared < fell and lead == pytest.approx(fell - declared, abs=2e-3)
+    predicted = float(re.search(r"^predicted fall direction: ([\d.]+) deg", result.stdout, re.MULTILINE).group(1))
+    assert abs((predicted - 90.0 + 180.0) % 360.0 - 180.0) < 60.0  # toward the push's side
+    html = Path(re.search(r"^animation: (.+)$", result.stdout, re.MULTILINE).group(1))
+    with chromium() as page:
+        images = screenshots(page, html.as_uri(), {"pushed": 2.53, "before": declared - 0.2,
+                                                   "declared": 0.5 * (declared + fell), "fallen": fell + 0.5},
+                             tmp_path)
+    counts = {name: colour_counts(image) for name, image in images.items()}
+    pushed = images["pushed"]
+    green = int(((pushed[..., 1] > pushed[..., 0] + 60) & (pushed[..., 1] > pushed[..., 2] + 60)).sum())
+    assert green > 300, green  # the push arrow
+    blue_arrow = {name: int(((image[..., 2] > 180) & (image[..., 0] < 90) & (image[..., 1] < 120)).sum())
+                  for name, image in images.items()}
+    assert blue_arrow["before"] < 50 < blue_arrow["declared"], blue_arrow  # the predicted direction, once declared
+    assert counts["before"]["red"] < 50 and counts["before"]["amber"] < 200, counts["before"]
+    assert counts["declared"]["amber"] > 1000 and counts["declared"]["red"] < 50, counts["declared"]
+    assert counts["fallen"]["red"] > 1000 and counts["fallen"]["amber"] < 100, counts["fallen"]

@@ -173,7 +173,11 @@ def wait_for_enter(hold_s: float) -> None:
 
 
 def run_animate(cfg: RunConfig, run_dir: Path, config_yaml: str) -> Recording:
-    """The ``animate`` job; returns what it showed."""
+    """The ``animate`` job; returns what it showed (a whole robot's: :mod:`falldet.experiments.runs.animate_whole`)."""
+    if cfg.robot.whole:
+        from falldet.experiments.runs.animate_whole import run_animate_whole
+
+        return run_animate_whole(cfg, run_dir, config_yaml)
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     if cfg.animate.fold < 1:

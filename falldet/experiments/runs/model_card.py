@@ -25,7 +25,7 @@ from falldet.experiments.app.artifacts import save_model, to_jsonable
 from falldet.learn.chain import ChainInputs, FittedChain
 from falldet.learn.estimation import CONTACT_OFF, CONTACT_ON
 from falldet.learn.scaling import RobotScale
-from falldet.robots.config import RobotConfig
+from falldet.robots.config import RobotConfig, RobotModel
 
 #: The card's format version (``model_card`` in the file).
 CARD_FORMAT = 1
@@ -77,8 +77,14 @@ class ModelCard:
 
     def chain(self, model: Any, ttf: Any = None) -> FittedChain:
         """The chain of the saved ``model`` (the robot loaded; widths checked)."""
+        body = None
+        if self.robot.whole:  # the whole robot's feet, IMU and trunk, for its state estimate
+            from falldet.experiments.runs.pipeline import whole_body_of
+
+            body = whole_body_of(self.robot.name)
         inputs = ChainInputs(self.inputs, self.robot.load(), sensing=self.sensing, raw=self.raw, scale=self.scale,
-                             contact_on=self.contact_on, contact_off=self.contact_off)
+                             contact_on=self.contact_on, contact_off=self.contact_off, whole=self.robot.whole,
+                             body=body)
         return FittedChain(inputs, model, n_window=self.n_window, n_monitor=self.n_monitor, period=self.period,
                            t_transient=self.t_transient, incipient_from_onset=self.incipient_from_onset, ttf=ttf)
 
@@ -92,7 +98,8 @@ class ModelCard:
             "n_window": self.n_window, "n_monitor": self.n_monitor, "period": self.period,
             "t_transient": self.t_transient, "incipient_from_onset": self.incipient_from_onset,
             "training_lead_time": self.training_lead_time,
-            "robot": {"name": self.robot.name, "urdf": self.robot.urdf}, "scale": scale,
+            "robot": {"name": self.robot.name, "urdf": self.robot.urdf, "model": str(self.robot.model)},
+            "scale": scale,
             "estimator": estimator if self.sensing == "realistic" and not self.raw else None,
             "sensors": {"velocity_cutoff": self.velocity_cutoff, "period": self.sensor_period},
             "dataset": {"directory": self.dataset, "key": self.dataset_key},
@@ -132,6 +139,15 @@ class _Fields:
         return _Fields(self.get(key, dict), f"{self.where} '{key}'")
 
 
+def _robot_model(robot: _Fields) -> RobotModel:
+    """The card's robot model (a card without one is of a planar robot)."""
+    value = robot.data.get("model", RobotModel.planar.value)
+    if value not in {m.value for m in RobotModel}:
+        raise ConfigError(f"{robot.where}: field 'model' must be one of {[m.value for m in RobotModel]}, got "
+                          f"{value!r}")
+    return RobotModel(value)
+
+
 def _card_values(f: _Fields) -> dict[str, Any]:
     """The card's fields, typed, from its JSON object."""
     raw = "signals" in f.data
@@ -147,7 +163,8 @@ def _card_values(f: _Fields) -> dict[str, Any]:
         "t_transient": f.get("t_transient", float), "incipient_from_onset": f.get("incipient_from_onset", bool),
         "training_lead_time": (math.nan if f.data.get("training_lead_time", 0) is None
                                else f.get("training_lead_time", float)),
-        "robot": RobotConfig(name=robot.get("name", str), urdf=robot.get("urdf", str)),
+        "robot": RobotConfig(name=robot.get("name", str), urdf=robot.get("urdf", str),
+                             model=_robot_model(robot)),
         "scale": None if scale is None else RobotScale(*(scale.get(k, float) for k in ("length", "mass", "gravity"))),
         "contact_on": estimator.get("contact_on", float) if estimator else CONTACT_ON,
         "contact_off": estimator.get("contact_off", float) if estimator else CONTACT_OFF,

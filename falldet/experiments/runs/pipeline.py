@@ -137,11 +137,16 @@ def simulate_function(cfg: RunConfig) -> SimulateFn:
 
 
 def whole_body(cfg: RunConfig) -> WholeBody:
-    """The whole robot's body description (feet, soles, IMU, trunk) for its state estimate."""
+    """The run's whole robot's body description (feet, soles, IMU, trunk) for its state estimate."""
+    return whole_body_of(str(cfg.robot.name))
+
+
+def whole_body_of(name: str) -> WholeBody:
+    """The whole robot ``name``'s body description, from its MuJoCo model."""
     from falldet.mujoco.humanoid.sensing import whole_body as body_of
     from falldet.mujoco.humanoid.simulate import standing_humanoid
 
-    return body_of(standing_humanoid(str(cfg.robot.name))[0])
+    return body_of(standing_humanoid(name)[0])
 
 
 def robot_scale(cfg: RunConfig) -> RobotScale:

@@ -13,6 +13,7 @@ from helpers.cli import run_main
 
 from falldet.experiments.reports.directions import SECTORS, angle_error
 
+
 def test_the_study_by_direction_is_the_predictions_by_sector(whole_run) -> None:
     run = whole_run["dir"]
     predictions = pd.read_parquet(run / "predictions.parquet")

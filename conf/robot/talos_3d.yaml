@@ -8,9 +8,11 @@ defaults:
   - _self_
 robot:
   model: whole
-# the detectors whose inputs a whole robot has (the CNN reads the planar raw signals; edge_time and cop_edge the
-# planar support features)
-detectors: [svm, ward, threshold, capture_point]
+# the detectors whose inputs a whole robot has (edge_time and cop_edge read the planar support features); the CNN
+# reads its raw signals (80-130 channels), trained with JAX (the nn extra: pip install -e '.[nn]')
+detectors: [svm, ward, threshold, capture_point, cnn]
+cnn:
+  backend: jax
 features:
   names: [L_cop_minus_L_com_x, L_cop_minus_L_com_y, com_to_edge, vcom_x, vcom_y, xcom_past_edge, trunk_roll,
           trunk_pitch, v_trunk_roll, v_trunk_pitch]

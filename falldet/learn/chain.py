@@ -83,11 +83,14 @@ class ChainInputs:
     def __post_init__(self) -> None:
         object.__setattr__(self, "names", tuple(self.names))
         signals = signal_columns(self.sensing)  # ConfigError for an unknown sensing
-        if self.whole and (self.raw or self.scale is not None):
-            raise ConfigError("a whole 3D robot's chain reads its features in SI units (no raw signals, "
-                              "features.dimensionless=false) for now")
-        if self.whole and self.measured and self.body is None:
+        if self.whole and self.scale is not None:
+            raise ConfigError("a whole 3D robot's chain reads its features in SI units (features.dimensionless=false)")
+        if self.whole and self.measured and not self.raw and self.body is None:
             raise ConfigError("a whole 3D robot's chain on measured signals needs its body (feet, IMU, trunk)")
+        if self.whole and self.raw:  # its signals are named by its joints: checked against a table in table()
+            if not self.names:
+                raise ConfigError("a whole robot's raw-signal chain needs its signals' names")
+            return
         source = signals if self.raw else (FEATURES_3D if self.whole else FEATURES_ALL)
         unknown = [n for n in self.names if n not in source]
         if unknown or not self.names:
@@ -109,6 +112,12 @@ class ChainInputs:
     def table(self, samples: pd.DataFrame) -> pd.DataFrame:
         """``trajectory_id, t`` and the per-sample inputs of a samples table (data set schema): every feature
         (estimated, scaled as set) or every signal of the sensing; the windows pick ``names``."""
+        if self.raw and self.whole:
+            missing = [n for n in self.names if n not in samples.columns]
+            if missing:
+                raise DatasetError(f"a raw-signal chain of a whole robot reads {missing[:4]}, which the samples lack"
+                                   + (" (a data set made with sensors=ideal)" if self.measured else ""))
+            return samples[["trajectory_id", "t", *self.names]]
         if self.raw:
             return raw_signals(samples, self.sensing)
         if self.whole:

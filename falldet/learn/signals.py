@@ -10,6 +10,7 @@ rows); :class:`SignalSelector` picks the same columns from one sample online.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 
 import numpy as np
@@ -27,6 +28,19 @@ def signal_columns(sensing: str) -> tuple[str, ...]:
     if sensing not in SIGNAL_SOURCES:
         raise ConfigError(f"sensors.kind must be one of {list(SIGNAL_SOURCES)}, got {sensing!r}")
     return SIGNAL_SOURCES[sensing]
+
+
+def whole_signal_columns(columns: Sequence[str], sensing: str) -> tuple[str, ...]:
+    """A whole 3D robot's raw signals among a samples table's ``columns``: with ``sensors=realistic`` every measured
+    column (``meas_*``: the IMU, the feet's 6-axis sensors, every encoder and rate); ideal, their truth: the trunk's
+    orientation and angular velocity, the base's, the feet's wrenches, every joint's angle and rate."""
+    signal_columns(sensing)  # ConfigError for an unknown sensing
+    if sensing == "realistic":
+        return tuple(c for c in columns if c.startswith("meas_"))
+    base = [f"{part}_{n}" for part in ("trunk", "base") for n in ("qx", "qy", "qz", "qw", "wx", "wy", "wz")]
+    feet = [c for c in columns if re.fullmatch(r"(left|right)_[fm][xyz]", c)]
+    joints = [c for c in columns if c.startswith(("q_", "v_"))]
+    return tuple([*base, *feet, *joints])
 
 
 def raw_signals(samples: pd.DataFrame, sensing: str) -> pd.DataFrame:
@@ -55,4 +69,4 @@ class SignalSelector:
         return np.asarray(row, dtype=float)[self._index]
 
 
-__all__ = ["SIGNAL_SOURCES", "SignalSelector", "raw_signals", "signal_columns"]
+__all__ = ["SIGNAL_SOURCES", "SignalSelector", "raw_signals", "signal_columns", "whole_signal_columns"]

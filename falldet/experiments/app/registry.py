@@ -14,7 +14,7 @@ from falldet.errors import ConfigError
 from falldet.experiments.app.config import RunConfig
 from falldet.learn.detectors import CNNDetector, SVMDetector, ThresholdDetector, WardEffortDetector
 from falldet.learn.detectors.support_edge import SUPPORT_EDGE_DETECTORS, SupportEdgeRule
-from falldet.learn.signals import signal_columns
+from falldet.learn.signals import signal_columns, whole_signal_columns
 from falldet.learn.sklearn_compat import InvalidParameterError, validate_params
 
 Detector = SVMDetector | WardEffortDetector | ThresholdDetector | CNNDetector | SupportEdgeRule
@@ -39,7 +39,7 @@ DETECTOR_SETTINGS: dict[str, dict[str, str]] = {
     "cnn": {"n_window": "features.n_window", "n_conv": "cnn.n_conv", "n_filters": "cnn.n_filters",
             "kernel_size": "cnn.kernel_size", "hidden": "cnn.hidden", "n_epochs": "cnn.n_epochs",
             "batch_size": "cnn.batch_size", "learning_rate": "cnn.learning_rate", "alpha": "cnn.alpha",
-            "class_weight": "cnn.class_weight", "random_state": "eval.seed"},
+            "class_weight": "cnn.class_weight", "backend": "cnn.backend", "random_state": "eval.seed"},
     "capture_point": {"n_window": "features.n_window", "margin": "capture_point.margin"},
     "edge_time": {"n_window": "features.n_window", "bound": "edge_time.bound", "period": "sim.record_period"},
     "cop_edge": {"n_window": "features.n_window", "distance": "cop_edge.distance", "dwell": "cop_edge.dwell"},
@@ -63,10 +63,19 @@ def input_names(name: str, cfg: RunConfig) -> tuple[str, ...]:
     """The per-sample columns a detector's windows hold: the raw signals of ``sensors.kind``, a model-based rule's
     feature, or ``features.names``."""
     if name in SIGNAL_DETECTORS:
-        return signal_columns(cfg.sensors.kind)
+        return whole_signals(cfg) if cfg.robot.whole else signal_columns(cfg.sensors.kind)
     if name in SUPPORT_EDGE_DETECTORS:
         return (SUPPORT_EDGE_DETECTORS[name].feature,)
     return tuple(cfg.features.names)
+
+
+def whole_signals(cfg: RunConfig) -> tuple[str, ...]:
+    """A whole robot's raw signals (:func:`falldet.learn.signals.whole_signal_columns`) of its samples' columns."""
+    from falldet.mujoco.humanoid.sensing import measured_columns
+    from falldet.mujoco.humanoid.simulate import sample_columns, standing_humanoid
+
+    humanoid = standing_humanoid(str(cfg.robot.name))[0]
+    return whole_signal_columns([*sample_columns(humanoid), *measured_columns(humanoid)], str(cfg.sensors.kind))
 
 
 def check_detector_settings(name: str, cfg: RunConfig) -> None:

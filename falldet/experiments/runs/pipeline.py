@@ -70,7 +70,6 @@ from falldet.learn.metrics.bounds import oracle_lead_times, oracle_summary
 from falldet.learn.metrics.ttf import evaluate_ttf, make_cnn_head
 from falldet.learn.model_selection.splits import FoldSplit, split_folds
 from falldet.learn.scaling import RobotScale
-from falldet.learn.signals import signal_columns
 from falldet.learn.windows import Windows
 from falldet.robots.whole import WholeBody
 from falldet.schema import HUMANOID_MEASURED_COLUMNS, MEASURED_COLUMNS
@@ -104,10 +103,10 @@ def check_config(cfg: RunConfig) -> None:
         raise ConfigError(f"features.n_window must be >= 1, got {cfg.features.n_window}")
     for name in cfg.detectors:
         check_detector_settings(name, cfg)
-        if cfg.robot.whole and (name in SIGNAL_DETECTORS or not set(input_names(name, cfg)) <= set(FEATURES_3D)):
+        if cfg.robot.whole and name not in SIGNAL_DETECTORS and not set(input_names(name, cfg)) <= set(FEATURES_3D):
             raise ConfigError(f"detectors: {name} reads {list(input_names(name, cfg))[:4]}, which a whole 3D robot's "
                               f"runs (robot.model=whole) do not have; its detectors: svm, ward, threshold, "
-                              f"capture_point")
+                              f"capture_point, cnn")
 
 
 def load_dataset(cfg: RunConfig, config_yaml: str) -> tuple[Path, pd.DataFrame, pd.DataFrame]:
@@ -157,7 +156,7 @@ def robot_scale(cfg: RunConfig) -> RobotScale:
 def chain_inputs(cfg: RunConfig, *, raw: bool = False) -> ChainInputs:
     """The front of the run's fitted chains: ``features.names`` (or, ``raw``, the signals of ``sensors.kind``) of
     the run's robot and sensing, over the robot's scales with ``features.dimensionless`` (features only)."""
-    names = signal_columns(cfg.sensors.kind) if raw else tuple(cfg.features.names)
+    names = input_names("cnn", cfg) if raw else tuple(cfg.features.names)
     scale = robot_scale(cfg) if cfg.features.dimensionless and not raw else None
     return ChainInputs(names, cfg.robot.load(), sensing=cfg.sensors.kind, raw=raw, scale=scale,
                        whole=cfg.robot.whole, body=whole_body(cfg) if cfg.robot.whole else None)

@@ -46,6 +46,7 @@ _CONSTRAINTS: dict = {
     "batch_size": [Interval(Integral, 1, None, closed="left")],
     "learning_rate": [Interval(Real, 0.0, None, closed="neither")],
     "alpha": [Interval(Real, 0.0, None, closed="left")],
+    "backend": [StrOptions({"jax", "numpy"})],
     "random_state": ["random_state"],
 }
 
@@ -58,8 +59,9 @@ class _WindowCNN(BaseEstimator):
 
     def __init__(self, n_window: int | None = None, *, n_conv: int = 2, n_filters: int = 16, kernel_size: int = 3,
                  hidden: int = 16, n_epochs: int = 20, batch_size: int = 512, learning_rate: float = 3e-3,
-                 alpha: float = 1e-4, random_state: int | None = None) -> None:
+                 alpha: float = 1e-4, backend: str = "numpy", random_state: int | None = None) -> None:
         self.n_window = n_window
+        self.backend = backend
         self.n_conv = n_conv
         self.n_filters = n_filters
         self.kernel_size = kernel_size
@@ -92,9 +94,12 @@ class _WindowCNN(BaseEstimator):
         self.kernels_ = layer_kernels(self.n_window_, self.n_conv, self.kernel_size)
         self.coefs_, self.intercepts_ = init_params(rng, self.n_channels_, self.kernels_, self.n_filters, self.hidden)
         self.batch_size_ = min(self.batch_size, -(-X.shape[0] // MIN_BATCHES))
-        self.loss_curve_ = train((self.coefs_, self.intercepts_), self._scaled(X), target, weight, loss=self._loss,
-                                 alpha=self.alpha, n_epochs=self.n_epochs, batch_size=self.batch_size_,
-                                 learning_rate=self.learning_rate, rng=rng)
+        trainer = train
+        if self.backend == "jax":
+            from falldet.learn.detectors.convnet_jax import train_jax as trainer
+        self.loss_curve_ = trainer((self.coefs_, self.intercepts_), self._scaled(X), target, weight, loss=self._loss,
+                                   alpha=self.alpha, n_epochs=self.n_epochs, batch_size=self.batch_size_,
+                                   learning_rate=self.learning_rate, rng=rng)
         self.n_iter_ = self.n_epochs
 
     def _output(self, X) -> np.ndarray:
@@ -137,6 +142,9 @@ class CNNDetector(ClassifierMixin, _WindowCNN):
     n_epochs, batch_size, learning_rate, alpha : default=20, 512, 3e-3, 1e-4
         Adam's epochs, minibatch size (at most: an epoch has at least :data:`MIN_BATCHES` batches,
         ``batch_size_``) and step; the L2 penalty on the weights.
+    backend : {"numpy", "jax"}, default="numpy"
+        What trains the network: the numpy backward pass and Adam, or JAX's autodiff and optax's Adam
+        (:mod:`falldet.learn.detectors.convnet_jax`); either way the fitted model scores in numpy.
     class_weight : {"balanced"}, dict or None, default=None
         Weigh each class inversely to its frequency in the training windows, or by ``{label: weight}``.
     random_state : int, RandomState or None
@@ -147,10 +155,11 @@ class CNNDetector(ClassifierMixin, _WindowCNN):
 
     def __init__(self, n_window: int | None = None, *, n_conv: int = 2, n_filters: int = 16, kernel_size: int = 3,
                  hidden: int = 16, n_epochs: int = 20, batch_size: int = 512, learning_rate: float = 3e-3,
-                 alpha: float = 1e-4, class_weight: str | None = None, random_state: int | None = None) -> None:
+                 alpha: float = 1e-4, class_weight: str | None = None, backend: str = "numpy",
+                 random_state: int | None = None) -> None:
         super().__init__(n_window, n_conv=n_conv, n_filters=n_filters, kernel_size=kernel_size, hidden=hidden,
                          n_epochs=n_epochs, batch_size=batch_size, learning_rate=learning_rate, alpha=alpha,
-                         random_state=random_state)
+                         backend=backend, random_state=random_state)
         self.class_weight = class_weight
 
     @fit_context(prefer_skip_nested_validation=True)

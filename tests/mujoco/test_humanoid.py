@@ -84,6 +84,29 @@ def test_a_posture_outside_the_joint_limits_is_one_line(monkeypatch) -> None:
         build_humanoid("talos")
 
 
+def test_a_foot_without_collision_geometry_is_one_line(monkeypatch, capsys, tmp_path) -> None:
+    """The G1's left foot links stripped of their collision geometry: no sole to stand on, one line and exit 2."""
+    from helpers.cli import run_main
+
+    original = humanoid_model._urdf_text
+
+    def without_left_foot(spec):
+        text = original(spec)
+        for link in ("left_ankle_pitch_link", "left_ankle_roll_link"):
+            text = re.sub(rf'(<link name="{link}">.*?</link>)',
+                          lambda m: re.sub(r"<collision>.*?</collision>", "", m.group(1), flags=re.S), text,
+                          flags=re.S)
+        return text
+
+    monkeypatch.setattr(humanoid_model, "_urdf_text", without_left_foot)
+    with pytest.raises(URDFError, match="robot 'g1': no collision geometry at or below the joint "
+                                        "'left_ankle_pitch_joint' \\(a foot\\)"):
+        build_humanoid("g1")
+    status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=push3d", f"hydra.run.dir={tmp_path / 'r'}")
+    assert status == 2 and err.strip().splitlines() == [
+        "error: robot 'g1': no collision geometry at or below the joint 'left_ankle_pitch_joint' (a foot)"]
+
+
 # ----------------------------------------------------------------------------- pushes from any direction
 @pytest.mark.parametrize("azimuth", [0.0, 90.0, 180.0, 270.0])
 def test_a_strong_push_falls_toward_its_side_and_none_stands(humanoid, azimuth) -> None:

@@ -101,6 +101,10 @@ def check_config(cfg: RunConfig) -> None:
         raise ConfigError(f"features.names: {unknown} are not among {kind} features {list(pool)}")
     if cfg.features.n_window < 1:
         raise ConfigError(f"features.n_window must be >= 1, got {cfg.features.n_window}")
+    if "cnn" in cfg.detectors and cfg.cnn.backend == "jax":
+        from falldet.learn.detectors.convnet_jax import require_jax
+
+        require_jax()  # before any data is simulated: a missing extra is one line
     for name in cfg.detectors:
         check_detector_settings(name, cfg)
         if cfg.robot.whole and name not in SIGNAL_DETECTORS and not set(input_names(name, cfg)) <= set(FEATURES_3D):

@@ -7,7 +7,9 @@ Per robot: the model's build time, then the median wall time over ``--repeats`` 
 (a) a bare ``mj_step`` loop on the same model with the controls fixed at the posture (no controller; it
 falls), (b) the standing controller (:func:`falldet.mujoco.humanoid.support.run_standing`: PD actuators, the
 gravity-and-support feed-forward every 0.02 s), and their ratio; and the standing run's largest joint
-deviation. Issue 28's target: (b) within 2x of (a).
+deviation; then (c) one data set trajectory of the same length without a push (the whole robot's simulate
+function: the fall check every step, the recording at 33 Hz), ideal and realistic, against (a). The target:
+within 2x of (a).
 
 ``--pushes N``: instead, N seeded pushes of the first robot, half abrupt and half incipient, azimuth uniform
 in [0, 360), magnitude uniform in [0.5, 1.5] times the robot's forward threshold of its kind (``--abrupt``,
@@ -43,6 +45,23 @@ def controlled(humanoid, start_state: np.ndarray, seconds: float) -> tuple[float
     start = time.perf_counter()
     worst = run_standing(humanoid, data, seconds, 0.02)
     return time.perf_counter() - start, worst
+
+
+def data_set_trajectory(name: str, seconds: float, sensing: str) -> float:
+    """Wall time of one data set trajectory of ``seconds`` without a push (no fall: the whole horizon): the whole
+    robot's simulate function with its fall check every step and the recording at 33 Hz."""
+    from falldet.mujoco.humanoid.simulate import simulate_humanoid
+    from falldet.robots.config import RobotConfig, RobotModel
+    from falldet.schema import FaultType
+    from falldet.sim.blocks.sensors import SensorKind, SensorsConfig
+    from falldet.sim.config import ScenarioConfig
+
+    cfg = ScenarioConfig(robot=RobotConfig(name=name, model=RobotModel.whole),
+                         sensors=SensorsConfig(kind=SensorKind(sensing)))
+    cfg.fault.type, cfg.sim.t_final = FaultType.none, seconds
+    start = time.perf_counter()
+    simulate_humanoid(cfg)
+    return time.perf_counter() - start
 
 
 def push_outcomes(name: str, pushes: list[tuple[float, float, str]]) -> list[bool]:
@@ -95,8 +114,9 @@ def main() -> None:
     if args.pushes:
         many_pushes(args)
         return
-    print("| robot | build (s) | bare mj_step loop (s) | standing controller (s) | ratio | largest deviation (rad) |")
-    print("|---|---|---|---|---|---|")
+    print("| robot | build (s) | bare mj_step loop (s) | standing controller (s) | ratio | data set trajectory, "
+          "ideal (s) | ratio | realistic (s) | ratio | largest deviation (rad) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for name in args.robots:
         start = time.perf_counter()
         humanoid = build_humanoid(name)
@@ -105,7 +125,11 @@ def main() -> None:
         bare_s = [bare(humanoid, args.seconds) for _ in range(args.repeats)]
         runs = [controlled(humanoid, rest, args.seconds) for _ in range(args.repeats)]
         b, c = float(np.median(bare_s)), float(np.median([r[0] for r in runs]))
-        print(f"| {name} | {built:.2f} | {b:.3f} | {c:.3f} | {c / b:.2f} | {max(r[1] for r in runs):.2e} |")
+        data_set_trajectory(name, 1.0, "ideal")  # the model built and settled once, as a data set's worker does
+        ideal = float(np.median([data_set_trajectory(name, args.seconds, "ideal") for _ in range(args.repeats)]))
+        real = float(np.median([data_set_trajectory(name, args.seconds, "realistic") for _ in range(args.repeats)]))
+        print(f"| {name} | {built:.2f} | {b:.3f} | {c:.3f} | {c / b:.2f} | {ideal:.3f} | {ideal / b:.2f} | "
+              f"{real:.3f} | {real / b:.2f} | {max(r[1] for r in runs):.2e} |")
 
 
 if __name__ == "__main__":

@@ -70,13 +70,15 @@ def torso_body(model) -> int:
 
 
 def floor_contact(humanoid: HumanoidModel, data, floor: int) -> int | None:
-    """A geom other than the soles touching the floor, or None."""
-    for i in range(data.ncon):
-        pair = (data.contact[i].geom1, data.contact[i].geom2)
-        if floor in pair:
-            other = pair[1] if pair[0] == floor else pair[0]
-            if other not in humanoid.soles:
-                return int(other)
+    """A geom other than the soles touching the floor, or None (the contacts' geom pairs read as one array: this
+    runs every step)."""
+    if data.ncon == 0:
+        return None
+    soles = humanoid.soles
+    for first, second in data.contact.geom[: data.ncon].tolist():
+        other = second if first == floor else first if second == floor else None
+        if other is not None and other not in soles:
+            return int(other)
     return None
 
 

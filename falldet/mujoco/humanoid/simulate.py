@@ -97,8 +97,10 @@ class Recorder:
             force = np.asarray(contact.frame).reshape(3, 3).T @ self._force[:3]  # geom1 on geom2, world axes
             if pair[1] != other:
                 force = -force
+            arm = contact.pos - data.geom_xpos[other]
             out[foot, :3] += force
-            out[foot, 3:] += np.cross(contact.pos - data.geom_xpos[other], force)
+            out[foot, 3:] += (arm[1] * force[2] - arm[2] * force[1], arm[2] * force[0] - arm[0] * force[2],
+                              arm[0] * force[1] - arm[1] * force[0])
         return out
 
     def record(self, data, push: np.ndarray) -> None:
@@ -166,9 +168,13 @@ def simulate_humanoid(cfg: ScenarioConfig, robot=None, *, q0: np.ndarray | None 
     com0 = data.subtree_com[0].copy()
 
     def before_step(d) -> None:
-        push[:] = step_force(windows, d.time, dt) * direction
-        d.xfrc_applied[body, :3] = push  # at the body's CoM: its moment about the body's origin
-        d.xfrc_applied[body, 3:] = np.cross(d.xipos[body] - d.xpos[body], push)
+        force = step_force(windows, d.time, dt)
+        if force or push[0] or push[1]:  # a push, or the step after one: set the applied force
+            push[:] = force * direction
+            arm = d.xipos[body] - d.xpos[body]  # at the body's CoM: its moment about the body's origin
+            d.xfrc_applied[body, :3] = push
+            d.xfrc_applied[body, 3:] = (arm[1] * push[2] - arm[2] * push[1], arm[2] * push[0] - arm[0] * push[2],
+                                        arm[0] * push[1] - arm[1] * push[0])
         if state["step"] % record_every == 0:
             recorder.record(d, push)
             for foot in range(len(FEET)):

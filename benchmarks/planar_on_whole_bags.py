@@ -40,7 +40,7 @@ def main() -> None:
         name = str(predictions["detector"].iloc[0])
         planar = sector_table(predictions, outcomes, no_oracle).set_index("sector")[columns]
         trained = whole[whole["detector"] == name].set_index("sector")[columns]
-        table = planar.join(trained, lsuffix=" planar", rsuffix=" whole", how="outer").reindex(planar.index)
+        table = planar.add_suffix(" planar").join(trained.add_suffix(" whole"), how="outer").reindex(planar.index)
         print(f"\n{name}: planar-trained through the planar map on the whole robot's bags, beside the whole robot's")
         print(table.to_string(float_format=lambda v: f"{v:.3f}"))
 

@@ -23,8 +23,10 @@ import math
 import select
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -196,19 +198,26 @@ def run_animate(cfg: RunConfig, run_dir: Path, config_yaml: str) -> Recording:
     detector = f"{cfg.animate.detector} fold {cfg.animate.fold}, {saved.model_path}" if saved is not None else ""
     for line in summary(rec, detector):
         print(line)
-    if cfg.viz.html or cfg.viz.live:
-        with MeshcatServer(cfg.viz.port, cfg.viz.start_timeout_s) as server:
-            FallAnimation(server.visualizer, robot).show(rec, scenario.sim.record_period)
-            if cfg.viz.html:
-                target = run_dir / "animation.html"
-                target.write_text(server.visualizer.static_html(), encoding="utf-8")
-                print(f"animation: {target.resolve()}")
-            if cfg.viz.live:
-                print(f"live view: {server.web_url}", flush=True)
-                print(f"press Enter to close the server (it closes by itself after viz.hold_s={cfg.viz.hold_s:g} s)",
-                      flush=True)
-                wait_for_enter(cfg.viz.hold_s)
+    show_view(cfg, run_dir, lambda vis: FallAnimation(vis, robot).show(rec, scenario.sim.record_period))
     return rec
+
+
+def show_view(cfg: RunConfig, run_dir: Path, draw: Callable[[Any], None]) -> None:
+    """As ``viz.*`` asks: a meshcat server on 127.0.0.1 where ``draw(visualizer)`` builds the scene, saved as
+    ``animation.html`` (``viz.html``) and served until Enter or ``viz.hold_s`` (``viz.live``)."""
+    if not (cfg.viz.html or cfg.viz.live):
+        return
+    with MeshcatServer(cfg.viz.port, cfg.viz.start_timeout_s) as server:
+        draw(server.visualizer)
+        if cfg.viz.html:
+            target = run_dir / "animation.html"
+            target.write_text(server.visualizer.static_html(), encoding="utf-8")
+            print(f"animation: {target.resolve()}")
+        if cfg.viz.live:
+            print(f"live view: {server.web_url}", flush=True)
+            print(f"press Enter to close the server (it closes by itself after viz.hold_s={cfg.viz.hold_s:g} s)",
+                  flush=True)
+            wait_for_enter(cfg.viz.hold_s)
 
 
 __all__ = [
@@ -218,6 +227,7 @@ __all__ = [
     "robot_to_show",
     "run_animate",
     "scenario_to_show",
+    "show_view",
     "summary",
     "wait_for_enter",
 ]

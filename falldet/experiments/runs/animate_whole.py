@@ -61,10 +61,9 @@ def declaration(cfg: RunConfig, samples: pd.DataFrame) -> tuple[float, float, tu
 
 def run_animate_whole(cfg: RunConfig, run_dir: Path, config_yaml: str) -> WholeRecording:
     """The ``animate`` job of a whole robot; returns what it showed."""
-    from falldet.experiments.runs.animate import wait_for_enter
+    from falldet.experiments.runs.animate import show_view
     from falldet.experiments.runs.pipeline import whole_body
     from falldet.mujoco.humanoid.simulate import simulate_humanoid
-    from falldet.viz.server import MeshcatServer
     from falldet.viz.whole_view import WholeFallAnimation
 
     if cfg.animate.trajectory_id is not None:
@@ -84,16 +83,7 @@ def run_animate_whole(cfg: RunConfig, run_dir: Path, config_yaml: str) -> WholeR
                          f"{f.type} push {f.magnitude:.0f} N from {f.direction:.0f} deg at {f.onset:.2f} s")
     for line in summary_lines(rec, detector, traj.extra_columns.get("fall_azimuth", math.nan)):
         print(line)
-    if cfg.viz.html or cfg.viz.live:
-        with MeshcatServer(cfg.viz.port, cfg.viz.start_timeout_s) as server:
-            WholeFallAnimation(server.visualizer, body).show(rec, scenario.sim.record_period)
-            if cfg.viz.html:
-                target = run_dir / "animation.html"
-                target.write_text(server.visualizer.static_html(), encoding="utf-8")
-                print(f"animation: {target.resolve()}")
-            if cfg.viz.live:
-                print(f"live view: {server.web_url}", flush=True)
-                wait_for_enter(cfg.viz.hold_s)
+    show_view(cfg, run_dir, lambda vis: WholeFallAnimation(vis, body).show(rec, scenario.sim.record_period))
     return rec
 
 

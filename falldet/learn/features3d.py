@@ -29,7 +29,11 @@ feet's wrenches on the floor (z = 0) where they carry load (else the polygon's c
   is the same signed distance on the sole's segment), which the capture-point rule reads.
 
 The support polygon of a sample is the hull of the sole corners of the feet whose vertical force is above
-``min_load`` N (both feet when neither is: in flight the polygon is where they are).
+``min_load`` N (both feet when neither is: in flight the polygon is where they are): ``com_to_edge`` is against it.
+The capture point (``xcom_to_edge``, ``xcom_past_edge``, ``edge_azimuth``) is against the hull of both soles
+whatever their load: a lateral push unloads one foot, which comes back down; against the loaded foot alone the
+capture point of the G1's safe lateral pushes went up to 1.03 foot lengths past its edge (44-50 % of them peaked
+on one foot), against both soles 0.024, while every fall's passed 4.16 (docs/robots3d.md).
 """
 
 from __future__ import annotations
@@ -86,9 +90,11 @@ def trunk_tilt(rotation: np.ndarray) -> tuple[float, float]:
 
 
 def state_features(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray, contacts: np.ndarray,
-                   trunk_frame: int, cop: np.ndarray | None = None) -> dict[str, float]:
+                   trunk_frame: int, cop: np.ndarray | None = None, soles: np.ndarray | None = None
+                   ) -> dict[str, float]:
     """Every feature of the module doc for one state and its loaded contact points (n >= 3, not collinear); ``p``
-    is ``cop`` (3,) when given (the table's centre of pressure), else the contacts' centroid."""
+    is ``cop`` (3,) when given (the table's centre of pressure), else the contacts' centroid; the capture point is
+    against the hull of ``soles`` (both soles' corners) when given, else of the contacts."""
     contacts = np.asarray(contacts, dtype=float)
     pin.forwardKinematics(model, data, q, v)
     hg = pin.computeCentroidalMomentum(model, data, q, v)
@@ -101,7 +107,7 @@ def state_features(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarra
     omega = math.sqrt(-float(model.gravity.linear[2]) / max(com[2] - centroid[2], 1e-3))
     xi = com[:2] + vcom[:2] / omega
     com_edge, _ = signed_distance(com[:2], polygon)
-    xi_edge, azimuth = signed_distance(xi, polygon)
+    xi_edge, azimuth = signed_distance(xi, polygon if soles is None else support_polygon(soles))
     pin.updateFramePlacements(model, data)
     rotation = data.oMf[trunk_frame].rotation
     roll, pitch = trunk_tilt(rotation)
@@ -205,7 +211,8 @@ def compute_features_3d(samples: pd.DataFrame, *, mass: float | None = None, min
     transfer = np.cross(arm, mass * vcom)
     omega = np.sqrt(gravity / np.maximum(com[:, 2], 1e-3))
     xi = com[:, :2] + vcom[:, :2] / omega[:, None]
-    polygon = _polygon_features(corners, loaded, {"com": com[:, :2], "xcom": xi})
+    polygon = _polygon_features(corners, loaded, {"com": com[:, :2]})
+    polygon |= _polygon_features(corners, np.ones_like(loaded), {"xcom": xi})  # both soles: module doc
     foot_length = float(np.nanmedian(np.linalg.norm(corners[:, 0, 1] - corners[:, 0, 0], axis=1)))
     rotation = _quat_matrices(np.stack([col[f"trunk_q{a}"] for a in "xyzw"], axis=1))
     features = {

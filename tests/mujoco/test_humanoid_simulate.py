@@ -101,21 +101,35 @@ def test_at_rest_the_centre_of_pressure_is_under_the_com(pushed) -> None:
     np.testing.assert_allclose(cop, rest[["com_x", "com_y"]].to_numpy(float), atol=1e-3)
 
 
-def test_the_table_features_are_pinocchios_state_features(pushed) -> None:
+@pytest.fixture(scope="module")
+def lateral() -> pd.DataFrame:
+    """A G1 pushed 112 N to its left (below its 117 N threshold): it rides on one foot at times and recovers."""
+    samples = simulate_humanoid(whole_scenario(magnitude=112.0, direction=90.0, t_final=3.0,
+                                               record_period=0.002)).samples
+    return samples.assign(trajectory_id=0)
+
+
+def test_the_table_features_are_pinocchios_state_features(lateral) -> None:
     """compute_features_3d on the recorded table against state_features (Pinocchio on the URDF) at the same
-    states, the loaded soles' recorded corners as the contacts and the table's centre of pressure."""
+    states, the loaded soles' recorded corners as the contacts, both soles' for the capture point, and the table's
+    centre of pressure; a push that lifts a foot, so the two polygons differ."""
     model = pin.buildModelFromUrdf(str(robots_dir() / humanoid_spec("g1").urdf), pin.JointModelFreeFlyer())
     data = model.createData()
-    table = compute_features_3d(pushed)
-    cops = center_of_pressure(pushed)
-    for k in np.flatnonzero((pushed["t"] > 1.0).to_numpy())[::60]:
-        row = pushed.iloc[k]
+    table = compute_features_3d(lateral)
+    cops = center_of_pressure(lateral)
+    one_foot = ((lateral["left_fz"] < 1.0) | (lateral["right_fz"] < 1.0)).to_numpy()
+    after = (lateral["t"] > 1.0).to_numpy()
+    rows = np.concatenate([np.flatnonzero(one_foot)[::8], np.flatnonzero(after & ~one_foot)[::100]])
+    assert one_foot[rows].sum() >= 5 and (~one_foot[rows]).sum() >= 5  # both polygons are exercised
+    for k in rows:
+        row = lateral.iloc[k]
         loaded = [foot for foot in FEET if row[f"{foot}_fz"] > 1.0]
         corners = np.array([[row[f"{foot}_c{c}_x"], row[f"{foot}_c{c}_y"], 0.0] for foot in loaded
                             for c in range(4)])
+        soles = np.array([[row[f"{foot}_c{c}_x"], row[f"{foot}_c{c}_y"], 0.0] for foot in FEET for c in range(4)])
         q, v = pinocchio_state(model, row)
         expected = state_features(model, data, q, v, corners, model.getFrameId("torso_link"),
-                                  cop=np.append(cops[k], 0.0))
+                                  cop=np.append(cops[k], 0.0), soles=soles)
         for name in ("com_to_edge", "xcom_to_edge", "vcom_x", "vcom_y", "trunk_roll", "trunk_pitch", "L_cop_x",
                      "L_cop_y"):
             assert table[name].iloc[k] == pytest.approx(expected[name], abs=2e-4), name

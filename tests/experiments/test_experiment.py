@@ -209,7 +209,8 @@ def test_each_saved_model_has_its_model_card(small_run) -> None:
             assert card[key] == entry["config"][key], key
         assert card["training_lead_time"] == fold_entry["training_lead_time"]
         assert card["period"] == run.sim.record_period and card["sensing"] == "ideal" == run.sensors.kind
-        assert card["robot"] == {"name": "biped4", "urdf": "", "model": "planar"} and card["scale"] is None and card["estimator"] is None
+        assert card["robot"] == {"name": "biped4", "urdf": "", "model": "planar"}
+        assert card["scale"] is None and card["estimator"] is None
         assert card["sensors"] == {"velocity_cutoff": run.sensors.velocity_cutoff, "period": run.sensors.period}
         assert card["dataset"] == {"directory": r["dataset"], "key": Path(r["dataset"]).name}
         assert card["falldet_version"] == falldet.__version__

@@ -151,7 +151,7 @@ def plot_polar(predictions: pd.DataFrame, trajectories: pd.DataFrame, oracle: pd
         tp = group[group["outcome"] == "TP"]
         ax.plot(centres, binned(tp["trajectory_id"], (tp["t_fall"] - tp["t_declare"]).to_numpy(dtype=float)),
                 marker="o", ms=3, label=str(name))
-    ax.set_title("mean lead time (s) of the true positives by push azimuth (0 forward, 90 left)")
+    ax.set_title("lead time (s) of the true positives by push azimuth\n(0 forward, 90 to the left)", fontsize=10)
     ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.1), fontsize=8)
     tmp = path.with_name(f".{path.name}.tmp.png")
     fig.savefig(tmp, dpi=100)

@@ -231,7 +231,7 @@ class CNNConfig:
     alpha: float = 1e-4  # L2 penalty on the weights
     class_weight: str | None = None  # None or "balanced"
     #: what trains it: "numpy" (the hand-written backward pass; the planar robots' measured figures) or "jax" (JAX's
-    #: autodiff and optax's Adam, the nn extra: 3.5x faster on a whole robot's 80-130 channels, docs/cnn.md)
+    #: autodiff and optax's Adam, the nn extra: 2.9x faster on the whole G1's 80 measured channels, docs/cnn.md)
     backend: str = "numpy"
 
 

@@ -9,7 +9,7 @@ defaults:
 robot:
   model: whole
 # the detectors whose inputs a whole robot has (edge_time and cop_edge read the planar support features); the CNN
-# reads its raw signals (80-130 channels), trained with JAX (the nn extra: pip install -e '.[nn]')
+# reads its raw signals (80-114 channels), trained with JAX (the nn extra: pip install -e '.[nn]')
 detectors: [svm, ward, threshold, capture_point, cnn]
 cnn:
   backend: jax

@@ -57,6 +57,8 @@ TRAJECTORY_COLUMNS: tuple[str, ...] = (
     "first_onset", "first_magnitude",
     *VARIATION_COLUMNS,
 )
+#: The eight push directions of the tables and scales (degrees): forward, then every 45 degrees to the robot's left.
+SECTOR_AZIMUTHS: tuple[float, ...] = tuple(45.0 * k for k in range(8))
 #: ``trajectories.parquet`` of a whole 3D robot (``robot.model=whole``), after TRAJECTORY_COLUMNS: the push's azimuth
 #: (degrees: 0 forward, 90 to the robot's left), the fall's (the azimuth of the CoM's horizontal shift from the
 #: start at the fall; NaN when it stood) and the first geom on the floor ("" when it stood). All or none.

@@ -16,7 +16,7 @@ import numpy as np
 
 from falldet.checks import Checked
 from falldet.errors import ConfigError
-from falldet.schema import DATASET_FAULT_TYPES, FaultType
+from falldet.schema import DATASET_FAULT_TYPES, SECTOR_AZIMUTHS, FaultType
 
 
 class PushDirection(StrEnum):
@@ -28,8 +28,6 @@ class PushDirection(StrEnum):
     list = "list"  # the azimuth drawn from dataset.azimuths (a whole 3D robot)
 
 
-#: The azimuths (degrees) of a ``direction_scale``'s eight factors: forward, then every 45 degrees to the left.
-SCALE_AZIMUTHS: tuple[float, ...] = tuple(45.0 * k for k in range(8))
 
 
 @dataclass
@@ -39,9 +37,9 @@ class FaultRanges:
     magnitude: list[float]
     onset: list[float]
     duration: float
-    #: the magnitude range's factor at each of SCALE_AZIMUTHS (forward, 45, ... 315 degrees), interpolated linearly
-    #: between them: a whole 3D robot falls from other forces in other directions (+experiment=calibrate3d writes
-    #: them); empty: 1 in every direction
+    #: the magnitude range's factor at each of schema.SECTOR_AZIMUTHS (forward, 45, ... 315 degrees), interpolated
+    #: linearly between them: a whole 3D robot falls from other forces in other directions (+experiment=calibrate3d
+    #: writes them); empty: 1 in every direction
     direction_scale: list[float] = field(default_factory=list)
 
 
@@ -136,9 +134,9 @@ class DatasetConfig(Checked):
             raise ConfigError(f"dataset.azimuths must be finite degrees, got {list(self.azimuths)}")
         for kind in ("abrupt", "incipient", "intermittent"):
             scale = list(getattr(self, kind).direction_scale)
-            if scale and (len(scale) != len(SCALE_AZIMUTHS) or not all(math.isfinite(f) and f > 0 for f in scale)):
-                raise ConfigError(f"dataset.{kind}.direction_scale needs {len(SCALE_AZIMUTHS)} factors > 0 (at "
-                                  f"{list(SCALE_AZIMUTHS)} degrees) or none, got {scale}")
+            if scale and (len(scale) != len(SECTOR_AZIMUTHS) or not all(math.isfinite(f) and f > 0 for f in scale)):
+                raise ConfigError(f"dataset.{kind}.direction_scale needs {len(SECTOR_AZIMUTHS)} factors > 0 (at "
+                                  f"{list(SECTOR_AZIMUTHS)} degrees) or none, got {scale}")
 
     @property
     def sideways(self) -> bool:
@@ -150,7 +148,7 @@ def direction_factor(scale: list[float], azimuth: float) -> float:
     """A ``direction_scale``'s factor at ``azimuth`` (degrees), linear between its eight azimuths; 1 when empty."""
     if not scale:
         return 1.0
-    return float(np.interp(azimuth % 360.0, [*SCALE_AZIMUTHS, 360.0], [*scale, scale[0]]))
+    return float(np.interp(azimuth % 360.0, [*SECTOR_AZIMUTHS, 360.0], [*scale, scale[0]]))
 
 
 @dataclass(frozen=True)

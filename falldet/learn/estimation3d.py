@@ -6,7 +6,8 @@ Per sample of a trajectory, from the encoders, the IMU on its link and the feet'
 1. **Orientation**: the base's rotation from the IMU's, through the joints between the IMU's link and the base
    (``R_base = R_imu B^T`` with ``B`` the IMU link's rotation in the base frame at the measured joints); the base's
    angular velocity from the IMU's rate less what the joints between them add.
-2. **Contact**: a foot carries load while its sensor's normal force is above ``on`` N, until it falls below ``off``.
+2. **Contact**: a foot carries load while its sensor's normal force is above ``on`` N, until it falls below ``off``
+   (the planar estimator's thresholds, :data:`falldet.learn.estimation.CONTACT_ON` / ``CONTACT_OFF``).
 3. **Leg odometry**: a loaded foot does not move. The base's velocity is minus the loaded feet's mean velocity
    with the base's linear velocity zero; its position keeps each loaded foot where it was when it came down (the
    first sample: the base above the origin, the loaded soles on z = 0). With no foot loaded it holds its last
@@ -26,11 +27,9 @@ import pandas as pd
 import pinocchio as pin
 
 from falldet.errors import DatasetError
+from falldet.learn.estimation import CONTACT_OFF, CONTACT_ON
 from falldet.robots.whole import WholeBody
 from falldet.schema import FEET, HUMANOID_MEASURED_COLUMNS, HUMANOID_SAMPLE_COLUMNS
-
-#: N: a foot's sensor normal force that starts (above) and ends (below) its contact
-CONTACT_ON, CONTACT_OFF = 15.0, 8.0
 
 
 class WholeEstimator:
@@ -54,7 +53,6 @@ class WholeEstimator:
         self.imu, self.trunk = frames[body.imu_link], frames[body.trunk_link]
         self.feet = [frames[s.link] for s in body.soles]
         self.corners = [s.bottom_corners() for s in body.soles]
-        self.centres = [np.asarray(s.centre) for s in body.soles]
         self.loaded = [False, False]
         self.anchors: list[np.ndarray | None] = [None, None]
         self.position: np.ndarray | None = None
@@ -158,4 +156,4 @@ def estimate_whole_states(samples: pd.DataFrame, body: WholeBody, *, on: float =
     return out
 
 
-__all__ = ["CONTACT_OFF", "CONTACT_ON", "WholeEstimator", "estimate_whole_states"]
+__all__ = ["WholeEstimator", "estimate_whole_states"]

@@ -25,10 +25,11 @@ import pandas as pd
 
 from falldet.experiments.reports.numbers import number
 from falldet.learn.metrics.outcomes import outcome_metrics
+from falldet.schema import SECTOR_AZIMUTHS
 
 #: The eight sectors, by their centre azimuth (degrees, 0 forward, 90 to the robot's left).
-SECTORS: dict[float, str] = {0.0: "forward", 45.0: "forward-left", 90.0: "left", 135.0: "backward-left",
-                             180.0: "backward", 225.0: "backward-right", 270.0: "right", 315.0: "forward-right"}
+SECTORS: dict[float, str] = dict(zip(SECTOR_AZIMUTHS, ("forward", "forward-left", "left", "backward-left", "backward",
+                                                        "backward-right", "right", "forward-right"), strict=True))
 #: The fall-direction predictors: their name and the features they read at the declaration.
 PREDICTORS: dict[str, tuple[str, ...]] = {"com_velocity": ("vcom_x", "vcom_y"), "capture_edge": ("edge_azimuth",)}
 

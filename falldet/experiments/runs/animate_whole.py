@@ -22,13 +22,13 @@ from falldet.errors import ConfigError
 from falldet.experiments.app.config import RunConfig
 from falldet.experiments.runs.saved_run import load_saved_run
 from falldet.robots.whole import WholeBody
-from falldet.viz.whole_view import WholeRecording, whole_model
+from falldet.viz.whole_view import WholeRecording
 
 
 def configurations(samples: pd.DataFrame, body: WholeBody) -> np.ndarray:
     """(n, nq): Pinocchio's free-flyer configurations of the body's URDF at each recorded sample (every joint by
     its name)."""
-    model = whole_model(body)[0]
+    model = pin.buildModelFromUrdf(str(body.urdf), pin.JointModelFreeFlyer())
     q = np.tile(np.asarray(pin.neutral(model)), (len(samples), 1))
     q[:, :7] = samples[[f"base_{a}" for a in ("x", "y", "z", "qx", "qy", "qz", "qw")]].to_numpy(dtype=float)
     for joint_id in range(2, model.njoints):
@@ -75,7 +75,7 @@ def run_animate_whole(cfg: RunConfig, run_dir: Path, config_yaml: str) -> WholeR
     traj = simulate_humanoid(scenario)
     samples = traj.samples.assign(trajectory_id=0)
     t_declare, predicted, point, detector = declaration(cfg, samples)
-    body = whole_body(cfg)
+    body = whole_body(str(cfg.robot.name))
     f = scenario.fault
     rec = WholeRecording(samples["t"].to_numpy(dtype=float), configurations(samples, body),
                          samples[["f_ext_x", "f_ext_y"]].to_numpy(dtype=float), t_declare,

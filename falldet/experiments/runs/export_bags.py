@@ -83,7 +83,7 @@ def _export_whole(cfg: RunConfig, folder: Path, directory: Path, trajectories: p
 
     if not any(c.startswith("meas_") for c in samples.columns):
         raise ConfigError(f"the data set {directory} has no measured columns: use sensors=realistic")
-    body, storage = whole_body(cfg), str(cfg.export.storage)
+    body, storage = whole_body(str(cfg.robot.name)), str(cfg.export.storage)
     _write_bags(folder, samples, lambda path, log: write_whole_bag(path, log, body, cfg.ros, storage=storage))
     outcomes = outcomes_of(trajectories).merge(trajectories[["trajectory_id", *TRAJECTORY_3D_COLUMNS]],
                                                on="trajectory_id")

@@ -79,9 +79,9 @@ class ModelCard:
         """The chain of the saved ``model`` (the robot loaded; widths checked)."""
         body = None
         if self.robot.whole:  # the whole robot's feet, IMU and trunk, for its state estimate
-            from falldet.experiments.runs.pipeline import whole_body_of
+            from falldet.experiments.runs.pipeline import whole_body
 
-            body = whole_body_of(self.robot.name)
+            body = whole_body(self.robot.name)
         inputs = ChainInputs(self.inputs, self.robot.load(), sensing=self.sensing, raw=self.raw, scale=self.scale,
                              contact_on=self.contact_on, contact_off=self.contact_off, whole=self.robot.whole,
                              body=body)

@@ -139,13 +139,9 @@ def simulate_function(cfg: RunConfig) -> SimulateFn:
     return simulate_humanoid
 
 
-def whole_body(cfg: RunConfig) -> WholeBody:
-    """The run's whole robot's body description (feet, soles, IMU, trunk) for its state estimate."""
-    return whole_body_of(str(cfg.robot.name))
-
-
-def whole_body_of(name: str) -> WholeBody:
-    """The whole robot ``name``'s body description, from its MuJoCo model."""
+def whole_body(name: str) -> WholeBody:
+    """The whole robot ``name``'s body description (feet, soles, IMU, trunk) for its state estimate, from its
+    MuJoCo model."""
     from falldet.mujoco.humanoid.sensing import whole_body as body_of
     from falldet.mujoco.humanoid.simulate import standing_humanoid
 
@@ -163,7 +159,7 @@ def chain_inputs(cfg: RunConfig, *, raw: bool = False) -> ChainInputs:
     names = input_names("cnn", cfg) if raw else tuple(cfg.features.names)
     scale = robot_scale(cfg) if cfg.features.dimensionless and not raw else None
     return ChainInputs(names, cfg.robot.load(), sensing=cfg.sensors.kind, raw=raw, scale=scale,
-                       whole=cfg.robot.whole, body=whole_body(cfg) if cfg.robot.whole else None)
+                       whole=cfg.robot.whole, body=whole_body(str(cfg.robot.name)) if cfg.robot.whole else None)
 
 
 def sample_features(cfg: RunConfig, samples: pd.DataFrame, directory: Path,

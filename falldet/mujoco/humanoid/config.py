@@ -12,16 +12,15 @@ from enum import StrEnum
 
 from falldet.checks import Checked
 from falldet.errors import ConfigError
+from falldet.robots.config import WHOLE_ROBOTS
+from falldet.schema import SECTOR_AZIMUTHS
 
 #: The eight azimuths of the direction tables (degrees): forward, every 45 degrees counter-clockwise.
-AZIMUTHS: tuple[float, ...] = (0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0)
+AZIMUTHS: tuple[float, ...] = SECTOR_AZIMUTHS
 
 
-class Humanoid3D(StrEnum):
-    """``humanoid3d.robot``: the whole 3D humanoids of example-robot-data (docs/robots3d.md)."""
-
-    g1 = "g1"
-    talos = "talos"
+#: ``humanoid3d.robot``: the whole 3D humanoids of example-robot-data (docs/robots3d.md), robots.config's list.
+Humanoid3D = StrEnum("Humanoid3D", [(name, name) for name in WHOLE_ROBOTS])
 
 
 class PushKind(StrEnum):

@@ -69,6 +69,22 @@ def torso_body(model) -> int:
     return max(named, key=lambda b: model.body_mass[b]) if named else 1
 
 
+def apply_push(data, body: int, force: np.ndarray) -> None:
+    """``force`` (3,) at the body's CoM, not its frame origin: the force and its moment about the origin in
+    ``xfrc_applied`` (the cross product written out: this runs every step of a push)."""
+    arm = data.xipos[body] - data.xpos[body]
+    data.xfrc_applied[body, :3] = force
+    data.xfrc_applied[body, 3:] = (arm[1] * force[2] - arm[2] * force[1], arm[2] * force[0] - arm[0] * force[2],
+                                   arm[0] * force[1] - arm[1] * force[0])
+
+
+def fall_of(model, data, geom: int, com0: np.ndarray) -> tuple[str, float]:
+    """``(name of the geom on the floor, azimuth of the CoM's horizontal shift from com0 in degrees)`` at a fall."""
+    shift = data.subtree_com[0] - com0
+    name = model.geom(geom).name or model.body(model.geom_bodyid[geom]).name
+    return name, math.degrees(math.atan2(shift[1], shift[0])) % 360.0
+
+
 def floor_contact(humanoid: HumanoidModel, data, floor: int) -> int | None:
     """A geom other than the soles touching the floor, or None (the contacts' geom pairs read as one array: this
     runs every step)."""
@@ -96,12 +112,8 @@ def simulate_push(humanoid: HumanoidModel, push: Push, t_final: float = 6.0, *, 
     force = push.magnitude * np.array([math.cos(angle), math.sin(angle), 0.0])
     touched: list[int] = []
 
-    def apply_push(d) -> None:
-        if push.onset <= d.time < push.onset + push.duration:
-            d.xfrc_applied[body, :3] = force  # at the body's CoM, not its frame origin: its moment about the origin
-            d.xfrc_applied[body, 3:] = np.cross(d.xipos[body] - d.xpos[body], force)
-        else:
-            d.xfrc_applied[body] = 0.0
+    def pushing(d) -> None:
+        apply_push(d, body, force if push.onset <= d.time < push.onset + push.duration else np.zeros(3))
 
     def fallen(d) -> bool:
         geom = floor_contact(humanoid, d, floor)
@@ -109,12 +121,9 @@ def simulate_push(humanoid: HumanoidModel, push: Push, t_final: float = 6.0, *, 
             touched.append(geom)
         return geom is not None
 
-    if not step_controlled(humanoid, data, t_final, support_period, before_step=apply_push, after_step=fallen):
+    if not step_controlled(humanoid, data, t_final, support_period, before_step=pushing, after_step=fallen):
         return PushOutcome(False, math.nan, "", math.nan)
-    shift = data.subtree_com[0] - com0
-    geom = touched[0]
-    name = model.geom(geom).name or model.body(model.geom_bodyid[geom]).name
-    return PushOutcome(True, float(data.time), name, math.degrees(math.atan2(shift[1], shift[0])) % 360.0)
+    return PushOutcome(True, float(data.time), *fall_of(model, data, touched[0], com0))
 
 
 def fall_threshold(humanoid: HumanoidModel, azimuth: float, kind: str = "abrupt", *, high: float = 2000.0,
@@ -140,5 +149,5 @@ def direction_thresholds(humanoid: HumanoidModel, kind: str = "abrupt", azimuths
     return {float(a): fall_threshold(humanoid, float(a), kind, **kwargs) for a in azimuths}
 
 
-__all__ = ["AZIMUTHS", "KINDS", "Push", "PushOutcome", "direction_thresholds", "fall_threshold",
-           "floor_contact", "simulate_push", "torso_body"]
+__all__ = ["AZIMUTHS", "KINDS", "Push", "PushOutcome", "apply_push", "direction_thresholds", "fall_of",
+           "fall_threshold", "floor_contact", "simulate_push", "torso_body"]

@@ -26,7 +26,7 @@ import pandas as pd
 
 from falldet.errors import ConfigError
 from falldet.mujoco.humanoid.model import HumanoidModel, build_humanoid
-from falldet.mujoco.humanoid.push import floor_contact, torso_body
+from falldet.mujoco.humanoid.push import apply_push, fall_of, floor_contact, torso_body
 from falldet.mujoco.humanoid.sensing import WholeSensors, measured_columns
 from falldet.mujoco.humanoid.support import settled_state, step_controlled
 from falldet.mujoco.model import require_mujoco
@@ -103,9 +103,10 @@ class Recorder:
                               arm[0] * force[1] - arm[1] * force[0])
         return out
 
-    def record(self, data, push: np.ndarray) -> None:
+    def record(self, data, push: np.ndarray) -> list[np.ndarray]:
         """Append the sample of ``data``'s state: ``mj_forward`` first, so every quantity is of this state (a step
-        leaves the kinematics of the state before it); it does not change the trajectory."""
+        leaves the kinematics of the state before it); it does not change the trajectory. Returns each sole's world
+        corners (4, 3)."""
         mujoco, model, h = self.mujoco, self.model, self.humanoid
         mujoco.mj_forward(model, data)
         mujoco.mj_subtreeVel(model, data)
@@ -113,16 +114,16 @@ class Recorder:
         quat = data.qpos[3:7]  # MuJoCo's (w, x, y, z)
         trunk = data.xquat[self.torso]
         wrench = self.wrenches(data)
-        feet = []
-        for foot in range(len(FEET)):
-            corners = self.sole_corners(data, foot)
-            feet.append(np.concatenate([wrench[foot], [float(wrench[foot, 2] > 0.0)], corners[:, :2].ravel()]))
+        corners = [self.sole_corners(data, foot) for foot in range(len(FEET))]
+        feet = [np.concatenate([wrench[foot], [float(wrench[foot, 2] > 0.0)], corners[foot][:, :2].ravel()])
+                for foot in range(len(FEET))]
         self.rows.append(np.concatenate([
             [data.time], data.qpos[:3], quat[1:], quat[:1], data.qvel[:3], rotation @ data.qvel[3:6],
             data.subtree_com[0], data.subtree_linvel[0], data.subtree_angmom[0],
             trunk[1:], trunk[:1], data.cvel[self.torso][:3], push[:2], *feet,
             data.qpos[h.qpos_index], data.qvel[h.dof_index], data.actuator_force,
             *([] if self.sensors is None else [self.sensors.measure(data, wrench)])]))
+        return corners
 
     def table(self) -> pd.DataFrame:
         columns = sample_columns(self.humanoid)
@@ -166,19 +167,16 @@ def simulate_humanoid(cfg: ScenarioConfig, robot=None, *, q0: np.ndarray | None 
     state = {"step": 0, "geom": -1, "heel": False, "toe": False}
     push = np.zeros(3)
     com0 = data.subtree_com[0].copy()
+    lift_height = float(cfg.monitor.lift_height)
 
     def before_step(d) -> None:
         force = step_force(windows, d.time, dt)
         if force or push[0] or push[1]:  # a push, or the step after one: set the applied force
             push[:] = force * direction
-            arm = d.xipos[body] - d.xpos[body]  # at the body's CoM: its moment about the body's origin
-            d.xfrc_applied[body, :3] = push
-            d.xfrc_applied[body, 3:] = (arm[1] * push[2] - arm[2] * push[1], arm[2] * push[0] - arm[0] * push[2],
-                                        arm[0] * push[1] - arm[1] * push[0])
+            apply_push(d, body, push)
         if state["step"] % record_every == 0:
-            recorder.record(d, push)
-            for foot in range(len(FEET)):
-                lift = recorder.sole_corners(d, foot)[:, 2] - rest[foot] > float(cfg.monitor.lift_height)
+            for foot, corners in enumerate(recorder.record(d, push)):
+                lift = corners[:, 2] - rest[foot] > lift_height
                 state["heel"] |= bool(lift[0] and lift[3])
                 state["toe"] |= bool(lift[1] and lift[2])
         state["step"] += 1
@@ -201,11 +199,8 @@ def _trajectory(model, data, state: dict, recorder: Recorder, com0: np.ndarray, 
     extra = {"azimuth": azimuth % 360.0, "fall_azimuth": math.nan, "fall_geom": ""}
     t_fall = math.nan
     if fell:
-        geom = int(state["geom"])
-        shift = data.subtree_com[0] - com0
         t_fall = float(data.time)
-        extra["fall_azimuth"] = math.degrees(math.atan2(shift[1], shift[0])) % 360.0
-        extra["fall_geom"] = model.geom(geom).name or model.body(model.geom_bodyid[geom]).name
+        extra["fall_geom"], extra["fall_azimuth"] = fall_of(model, data, int(state["geom"]), com0)
     return Trajectory(fell, t_fall, state["heel"], state["toe"], extra["fall_geom"], recorder.table(),
                       steps=state["step"], extra_columns=extra)
 

@@ -7,10 +7,11 @@ defaults:
   - variability: none
   - features: default
   - sensors: ideal
-  # after dataset: a robot's file may set its own push ranges (dataset.*), found by +experiment=calibrate
-  - robot: biped4
-  # the topic map of ROS 2 bags (detect.logs=BAG, +experiment=export; docs/logs.md)
+  # the topic map of ROS 2 bags (detect.logs=BAG, +experiment=export; docs/logs.md); a whole robot's file picks its own
   - ros: falldet
+  # after dataset and ros: a robot's file may set its own push ranges (dataset.*), found by +experiment=calibrate,
+  # and a whole robot's its topic map
+  - robot: biped4
   - _self_
 
 hydra:

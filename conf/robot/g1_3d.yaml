@@ -5,6 +5,7 @@
 defaults:
   - g1
   - override /dataset: g1_3d
+  - override /ros: g1_3d
   - _self_
 robot:
   model: whole

@@ -5,6 +5,7 @@
 defaults:
   - talos
   - override /dataset: talos_3d
+  - override /ros: talos_3d
   - _self_
 robot:
   model: whole

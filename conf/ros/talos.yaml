@@ -1,34 +1,25 @@
-# PAL Robotics' Talos (example-robot-data talos_full_v2.urdf) read as the reduced planar robot=talos
-# (urdf/reduced/talos.urdf, docs/robots.md; docs/logs.md "ROS 2 bags"). Talos's names, frames and stamps:
-# wall-clock header stamps (t = 0 at the bag's first mapped message).
+# PAL Robotics' Talos (example-robot-data talos_full_v2.urdf) read as the reduced planar robot=talos (docs/robots.md)
+# through the whole robot's kinematics (docs/logs.md "Whole robots"): the map names topics and URDF frames only.
+# Each planar joint is the reduction's (the mean of the two legs' pitch joints from their half_sitting angles), the
+# planar torso angle the pelvis's pitch, brought from the IMU's link through torso_1_joint and torso_2_joint at
+# their measured angles (so the torso joints stay out of the foot angle), and heel and toe forces from the ankle
+# sensors by their frames. PAL's drivers stamp each reading when it was taken.
 name: talos
 robot: talos
+model: planar
+whole: talos
+stamps: acquisition
 time_origin: first
 joint_states: /joint_states
 # A driver's velocities are not the filtered 33 Hz encoder differences a sensors=realistic model learnt from:
-# leave them out, and detect computes the rates from the held encoders as falldet's Sensors block does
+# leave them out, and detect filters the rates from the held encoders as falldet's sensors do
 velocities: false
-# Planar joint = sign * (mean of the left and right pitch joints - their half_sitting angle): the reduction puts
-# the planar joint at the mean of the two legs' pitch joints, q = 0 at the SRDF's half_sitting, and the 3D chain
-# runs pelvis -> foot while the planar one runs foot -> torso, so q_planar = -(q_3d - q_standing) (each joint's
-# axis is +y with the robot facing +x: falldet/robots/reduce/humanoids.py signs (1, 1, 1)).
-ankle: {names: [leg_left_5_joint, leg_right_5_joint], sign: -1, offset: -0.448041}
-knee: {names: [leg_left_4_joint, leg_right_4_joint], sign: -1, offset: 0.859395}
-hip: {names: [leg_left_3_joint, leg_right_3_joint], sign: -1, offset: -0.411354}
 imu:
-  # sensor_msgs/Imu of imu_link (on torso_2_link, rpy = (pi, 0, pi/2)): x left, y forward, z down. The topic names
-  # here are PAL's; change them to your driver's
   topic: /base_imu
-  axis: x  # the robot's left
-  up: -z   # z points down
-  # half_sitting has torso_2_joint at 0.006761 rad (leaning forward), so the IMU reads that pitch when the planar
-  # torso angle is 0 (tests/logs/test_ros.py checks it with Pinocchio on the 3D model)
-  offset: 0.006761
+  link: imu_link  # on torso_2_link
 feet:
-  kind: wrench
-  # The ankle force/torque sensors, frame leg_{left,right}_6_link: axes as the sole's (x forward, z up), origin
-  # above the sole's centre at the ankle axis, 0.107398 m above the lowest point of the feet (the planar sole);
-  # the reading taken as the ground's wrench on the foot (the 1.6 kg of leg_6_link below the sensor neglected)
+  kind: frames
+  # the ankle force/torque sensors; each reading the floor's wrench on the foot in its frame, about its origin
   wrenches:
-    - {topic: /left_ankle_ft, forward: x, up: z, sign: 1, position: [0.0, 0.107398]}
-    - {topic: /right_ankle_ft, forward: x, up: z, sign: 1, position: [0.0, 0.107398]}
+    - {topic: /left_ankle_ft, frame: leg_left_6_link}
+    - {topic: /right_ankle_ft, frame: leg_right_6_link}

@@ -55,12 +55,16 @@ SENSING_COLUMNS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 @dataclass(frozen=True)
 class LogSet:
     """The logs as read: ``samples`` (every table's rows, in file order, plus ``_file`` and ``_row``: where each
-    row comes from), the files, the outcomes table (None without one) and the robot the logs name (None)."""
+    row comes from), the files, the outcomes table (None without one), the robot the logs name (None) and what
+    their times are."""
 
     samples: pd.DataFrame
     files: tuple[Path, ...]
     outcomes: pd.DataFrame | None
     robot: str | None
+    #: what ``t`` is: ``publication`` (when each measurement was published, as a data set's rows) or
+    #: ``acquisition`` (when it was taken: detect adds the model's sensor delay, docs/logs.md "Time")
+    stamps: str = "publication"
 
     @property
     def trajectory_ids(self) -> np.ndarray:
@@ -97,12 +101,16 @@ def _header(path: Path) -> list[str]:
 
 
 def _read_log(file: Path) -> pd.DataFrame:
-    """A log table's columns that falldet reads, after its header shows the index columns and one sensing's."""
+    """A log table's columns that falldet reads, after its header shows the index columns and one sensing's (or,
+    with joint columns ``meas_q_<joint>``, a whole robot's: :mod:`falldet.logs.whole_logs`)."""
     header = _header(file)
     missing = [c for c in LOG_INDEX_COLUMNS if c not in header]
     if missing:
         raise DatasetError(f"log {file} lacks columns {missing} (a log has {list(LOG_INDEX_COLUMNS)} and the "
                            "measured signals, docs/logs.md)")
+    if any(c.startswith("meas_q_") for c in header):  # a whole robot's log: its sensors named by its URDF
+        return _read_table(file, [c for c in header if c in (*LOG_INDEX_COLUMNS, LOG_ROBOT_COLUMN)
+                                  or c.startswith("meas_")])
     lacking = {kind: [c for c in required if c not in header] for kind, (required, _) in SENSING_COLUMNS.items()}
     if all(lacking.values()):
         raise DatasetError(f"log {file} lacks the columns of either sensing: {lacking['realistic']} of "

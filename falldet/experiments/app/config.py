@@ -35,7 +35,7 @@ from falldet.learn.config import (
     TTFConfig,
     WardConfig,
 )
-from falldet.logs.ros.topic_map import RosMapConfig
+from falldet.logs.ros.topic_map import RosMapConfig, Stamps
 from falldet.mujoco.config import MujocoConfig
 from falldet.mujoco.humanoid.config import Humanoid3DConfig
 from falldet.parallel import ParallelConfig
@@ -129,6 +129,9 @@ class DetectConfig:
     robot: str = ""  # the robot the logs are of (checked against the run's); "": the logs' robot column, if any
     from_onset: bool = True  # with outcomes: incipient faults from their onset, as the run's selection; false: all
     # from the transient cut, as a robot that does not know the onset
+    #: what a log table's t is: publication (a data set's rows, falldet's logs) or acquisition (a robot's sensor
+    #: times: the model's sensors.delay is added); bags say it in their map (ros.stamps)
+    stamps: Stamps = Stamps.publication
 
 
 @dataclass

@@ -26,6 +26,7 @@ from __future__ import annotations
 import json
 import logging
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -36,10 +37,12 @@ from falldet.data.store import write_table_atomic, write_text_atomic
 from falldet.errors import ConfigError, DatasetError
 from falldet.experiments.app.artifacts import Timings, to_jsonable
 from falldet.experiments.app.config import RunConfig
+from falldet.experiments.runs.detect_whole import is_whole_log, log_kinematics, whole_inputs
 from falldet.experiments.runs.saved_run import SavedRun, load_saved_run
 from falldet.learn.metrics.bounds import oracle_lead_times
 from falldet.learn.metrics.outcomes import classify_outcomes, outcome_metrics
 from falldet.logs.resample import add_contact_modes, add_joint_rates, resample
+from falldet.logs.ros.check_map import check_map_names
 from falldet.logs.ros.discover import bag_paths
 from falldet.logs.tables import LogSet, check_logs, read_logs
 from falldet.schema import LOG_OPTIONAL_MEASURED_COLUMNS, PREDICTION_COLUMNS
@@ -133,7 +136,7 @@ def read_detect_logs(cfg: RunConfig, saved: SavedRun) -> LogSet:
     d = cfg.detect
     bags = bag_paths(d.logs)
     if bags is None:
-        return read_logs(d.logs, d.outcomes or None)
+        return replace(read_logs(d.logs, d.outcomes or None), stamps=str(d.stamps))
     from falldet.logs.ros.read import read_bags
 
     heel, toe = saved.load_robot().foot_points()
@@ -150,25 +153,50 @@ def held_samples(saved: SavedRun, logs: LogSet, columns: tuple[str, ...]) -> pd.
     return add_contact_modes(held)
 
 
-def detect_logs(saved: SavedRun, logs: LogSet, from_onset: bool, timings: Timings
+def publication_times(logs: LogSet, saved: SavedRun) -> LogSet:
+    """The logs with ``t`` the publication times the model learnt on: acquisition times plus its sensors' delay
+    (``sensors.delay`` samples of ``sensors.period``; a data set's row holds the measurement taken that long before)."""
+    if logs.stamps != "acquisition" or saved.sensor_delay == 0:
+        return logs
+    shifted = logs.samples.assign(t=logs.samples["t"].to_numpy(dtype=float) + saved.sensor_delay * saved.sensor_period)
+    return replace(logs, samples=shifted, stamps="publication")
+
+
+def detect_logs(saved: SavedRun, logs: LogSet, from_onset: bool, timings: Timings, kinematics: Any = None
                 ) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
-    """``(resampled log, fed samples, declarations)``: the training run's chain on checked logs, timed by stage."""
+    """``(resampled log, fed samples, declarations)``: the training run's chain on checked logs, timed by stage;
+    a whole robot's logs through ``kinematics`` (:mod:`falldet.experiments.runs.detect_whole`, its model's robot
+    when None)."""
+    logs = publication_times(logs, saved)
+    if is_whole_log(logs):
+        resampled, inputs = whole_inputs(saved, logs, kinematics or log_kinematics(saved), timings)
+    else:
+        resampled, inputs = _planar_inputs(saved, logs, timings)
+    chain = saved.chain
+    with timings.stage("detect"):
+        starts = start_times(logs.trajectory_ids, saved, logs.outcomes, from_onset)
+        kept = chain.fed_samples(inputs, starts)
+        declarations = chain.declarations(kept)
+    return resampled, kept, declarations
+
+
+def _planar_inputs(saved: SavedRun, logs: LogSet, timings: Timings) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """``(resampled log, the chain's per-sample inputs)`` of a planar robot's logs, checked first."""
     columns = check_logs(logs, saved.sensing, saved.period, robot=saved.load_robot())  # the model's robot
     rates = all(c in columns for c in LOG_OPTIONAL_MEASURED_COLUMNS)
     if saved.sensing == "realistic" and not rates and abs(saved.sensor_period - saved.period) > 1e-12:
         raise DatasetError(f"the logs have no joint rates {list(LOG_OPTIONAL_MEASURED_COLUMNS)}, and this model's "
                            f"sensors differenced the encoders every sensors.period={saved.sensor_period:g} s, not at "
                            f"its {saved.period:g} s period: give the joint rates in the logs")
-    chain = saved.chain
     with timings.stage("resample"):
         resampled = held_samples(saved, logs, tuple(columns))
     with timings.stage("features"):
-        inputs = chain.inputs.table(resampled)
-    with timings.stage("detect"):
-        starts = start_times(logs.trajectory_ids, saved, logs.outcomes, from_onset)
-        kept = chain.fed_samples(inputs, starts)
-        declarations = chain.declarations(kept)
-    return resampled, kept, declarations
+        return resampled, saved.chain.inputs.table(resampled)
+
+
+def _kinematic_bags(cfg: RunConfig) -> bool:
+    """``detect.logs`` are bags and their map reads them through a whole robot's URDF."""
+    return bag_paths(cfg.detect.logs) is not None and cfg.ros.kinematic
 
 
 def run_detect(cfg: RunConfig, run_dir: Path, config_yaml: str = "") -> dict[str, Any]:
@@ -178,9 +206,12 @@ def run_detect(cfg: RunConfig, run_dir: Path, config_yaml: str = "") -> dict[str
     d = cfg.detect
     with timings.stage("read"):
         saved = load_saved_run(d.model, d.detector, d.fold)
+        kinematics = log_kinematics(saved, cfg.ros.whole) if _kinematic_bags(cfg) else None
+        if kinematics is not None:  # the map's names against the URDF before any bag is read
+            check_map_names(cfg.ros, kinematics)
         logs = read_detect_logs(cfg, saved)
         robot_name = check_robot(saved, logs, d.robot)
-    resampled, kept, declarations = detect_logs(saved, logs, d.from_onset, timings)
+    resampled, kept, declarations = detect_logs(saved, logs, d.from_onset, timings, kinematics)
     declared = per_trajectory(declarations)
     results: dict[str, Any] = {
         "experiment": "detect", "logs": str(Path(d.logs).resolve()), "files": [p.name for p in logs.files],
@@ -219,6 +250,7 @@ __all__ = [
     "check_robot",
     "detect_logs",
     "held_samples",
+    "publication_times",
     "per_trajectory",
     "read_detect_logs",
     "run_detect",

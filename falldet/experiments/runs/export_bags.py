@@ -76,20 +76,28 @@ def _write_bags(folder: Path, logs: pd.DataFrame, write: Callable[[Path, pd.Data
 
 def _export_whole(cfg: RunConfig, folder: Path, directory: Path, trajectories: pd.DataFrame,
                   samples: pd.DataFrame) -> Path:
-    """A whole robot's data set as its drivers' bags (:mod:`falldet.logs.ros.write_whole`); outcomes.parquet
-    keeps the push and fall azimuths."""
+    """A whole robot's data set as its drivers' bags (:mod:`falldet.logs.ros.write_whole`) on a map read through
+    its URDF, the map's names checked against it first; outcomes.parquet keeps the push and fall azimuths."""
     from falldet.experiments.runs.pipeline import whole_body
+    from falldet.logs.kinematics import RobotKinematics
+    from falldet.logs.ros.check_map import check_map_names
     from falldet.logs.ros.write_whole import write_whole_bag
+    from falldet.logs.whole_logs import samples_to_whole_logs
 
-    if not any(c.startswith("meas_") for c in samples.columns):
-        raise ConfigError(f"the data set {directory} has no measured columns: use sensors=realistic")
-    body, storage = whole_body(str(cfg.robot.name)), str(cfg.export.storage)
-    _write_bags(folder, samples, lambda path, log: write_whole_bag(path, log, body, cfg.ros, storage=storage))
+    ros = cfg.ros
+    if not ros.kinematic or ros.whole != cfg.robot.name:
+        raise ConfigError(f"ros={ros.name} does not read the whole {cfg.robot.name} through its URDF (ros.whole="
+                          f"{ros.whole!r}): use ros={cfg.robot.name}_3d, or ros=talos for the planar reading")
+    kin = RobotKinematics(whole_body(str(cfg.robot.name)))
+    check_map_names(ros, kin)
+    logs = samples_to_whole_logs(samples, kin, tuple(s.frame for s in ros.feet.wrenches))
+    storage, delay = str(cfg.export.storage), int(cfg.sensors.delay) * float(cfg.sensors.period)
+    _write_bags(folder, logs, lambda path, log: write_whole_bag(path, log, ros, storage=storage, delay=delay))
     outcomes = outcomes_of(trajectories).merge(trajectories[["trajectory_id", *TRAJECTORY_3D_COLUMNS]],
                                                on="trajectory_id")
     write_table_atomic(outcomes, folder / "outcomes.parquet")
     print(f"{len(trajectories)} trajectories of the whole {cfg.robot.name} ({directory.resolve()}) as {storage} "
-          f"bags of map ros={cfg.ros.name}")
+          f"bags of map ros={ros.name} (stamps: {ros.stamps})")
     print(f"bags: {folder.resolve()}")
     return folder
 

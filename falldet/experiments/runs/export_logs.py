@@ -29,6 +29,23 @@ def write_log(frame: pd.DataFrame, path: Path) -> None:
         write_text_atomic(frame.to_csv(index=False), path)
 
 
+def _whole_logs(cfg: RunConfig, samples: pd.DataFrame, robot: str) -> pd.DataFrame:
+    """A whole robot's data set in the whole robots' log format (:mod:`falldet.logs.whole_logs`): the feet's
+    sensors in their soles' links' frames (the Talos's ankle sensors on leg_*_6_link)."""
+    from falldet.experiments.runs.pipeline import whole_body
+    from falldet.logs.kinematics import RobotKinematics
+    from falldet.logs.whole_logs import samples_to_whole_logs
+
+    if str(cfg.sensors.kind) != "realistic":
+        raise ConfigError("a whole robot's logs are what it measures: add sensors=realistic")
+    body = whole_body(str(cfg.robot.name))
+    logs = samples_to_whole_logs(samples, RobotKinematics(body), (body.soles[0].link, body.soles[1].link),
+                                 robot=f"{robot}_3d")
+    if cfg.logs.drop_rates:
+        logs = logs.drop(columns=[c for c in logs.columns if c.startswith("meas_v_")])
+    return logs
+
+
 def run_export_logs(cfg: RunConfig, run_dir: Path, config_yaml: str = "") -> Path:
     """The ``logs`` job: the data set as logs in ``run_dir/logs``; returns that folder."""
     from falldet.data.generate import generate_dataset
@@ -37,12 +54,18 @@ def run_export_logs(cfg: RunConfig, run_dir: Path, config_yaml: str = "") -> Pat
     suffix = f".{cfg.logs.format}"
     if suffix not in LOG_SUFFIXES:
         raise ConfigError(f"logs.format must be one of {[s[1:] for s in LOG_SUFFIXES]}, got {cfg.logs.format!r}")
-    directory = generate_dataset(cfg.scenario(), cfg.dataset, config_yaml, variability=cfg.variability)
+    from falldet.experiments.runs.pipeline import simulate_function
+
+    directory = generate_dataset(cfg.scenario(), cfg.dataset, config_yaml, variability=cfg.variability,
+                                 simulate_fn=simulate_function(cfg))
     trajectories, samples = read_dataset(directory)
     robot = cfg.robot.name if not cfg.robot.urdf else cfg.robot.load().model.name
-    logs = samples_to_logs(samples, str(cfg.sensors.kind), robot=robot)
-    if cfg.logs.drop_rates:
-        logs = logs.drop(columns=[c for c in LOG_OPTIONAL_MEASURED_COLUMNS if c in logs.columns])
+    if cfg.robot.whole:
+        logs = _whole_logs(cfg, samples, str(robot))
+    else:
+        logs = samples_to_logs(samples, str(cfg.sensors.kind), robot=robot)
+        if cfg.logs.drop_rates:
+            logs = logs.drop(columns=[c for c in LOG_OPTIONAL_MEASURED_COLUMNS if c in logs.columns])
     folder = Path(run_dir) / "logs"
     folder.mkdir(parents=True, exist_ok=True)
     if cfg.logs.per_trajectory:

@@ -54,6 +54,9 @@ class SavedRun:
     fold_result: dict[str, Any] = field(repr=False)  # the fold's entry of results.json
     model_path: Path = field(repr=False)
     card: ModelCard | None = field(default=None, repr=False)  # None: an older run, read from its results
+    #: sensors.delay of a sensors=realistic run (samples between a measurement and its publication, as its data
+    #: set's rows hold them); 0 for an ideal-sensing run
+    sensor_delay: int = 0
 
     @property
     def model(self) -> Any:
@@ -281,7 +284,8 @@ def load_saved_run(run_dir: str | Path, detector: str, fold: int, *, key: str = 
     robot_names = _robot_names(robot, chain.inputs.robot)
     return SavedRun(run_dir=run_dir, job=job, detector=detector, fold=fold, chain=chain, velocity_cutoff=cutoff,
                     sensor_period=sensor_period, robot=robot, robot_names=robot_names,
-                    fold_result=entry["fold_result"], model_path=model[1], card=card)
+                    fold_result=entry["fold_result"], model_path=model[1], card=card,
+                    sensor_delay=int(run.sensors.get("delay", 0)) if chain.inputs.sensing == "realistic" else 0)
 
 
 __all__ = ["TRAINING_JOBS", "SavedRun", "load_saved_run"]

@@ -123,12 +123,14 @@ def decode_joint_states(raws: list[bytes]) -> tuple[np.ndarray, list[str], np.nd
     return _stamps(arr), names, positions, velocities
 
 
-def joint_streams(raws: list[bytes], topic: str, wanted: Sequence[str]) -> tuple[dict[str, Stream], bool]:
-    """Per wanted joint name, its stream ``(position, velocity)`` (velocity NaN where absent), and whether every
-    message carried velocities. DatasetError for a name no message carries (naming those present)."""
+def joint_streams(raws: list[bytes], topic: str, wanted: Sequence[str] | None) -> tuple[dict[str, Stream], bool]:
+    """Per wanted joint name (None: every name the messages carry), its stream ``(position, velocity)`` (velocity
+    NaN where absent), and whether every message carried velocities. DatasetError for a name no message carries
+    (naming those present)."""
     fast = decode_joint_states(raws)
     if fast is not None:
         stamps, names, positions, velocities = fast
+        wanted = names if wanted is None else wanted
         missing = [n for n in wanted if n not in names]
         if missing:
             raise DatasetError(f"topic {topic}: no joint {missing} in its JointState messages (ros.<joint>.names); "
@@ -140,12 +142,16 @@ def joint_streams(raws: list[bytes], topic: str, wanted: Sequence[str]) -> tuple
             out[name] = Stream(f"joint {name} of topic {topic}", stamps, np.column_stack([positions[:, j], vel]))
         return out, velocities is not None
     ts = typestore()
-    rows: dict[str, list[tuple[int, float, float]]] = {n: [] for n in wanted}
+    every = wanted is None
+    rows: dict[str, list[tuple[int, float, float]]] = {n: [] for n in wanted or ()}
     seen: set[str] = set()
     with_rates = True
     for i, raw in enumerate(raws):
         msg = ts.deserialize_cdr(raw, JOINT_STATE_TYPE)
         names = list(msg.name)
+        if every:
+            for name in names:
+                rows.setdefault(name, [])
         if len(msg.position) != len(names):
             raise DatasetError(f"topic {topic}, message {i}: a JointState with {len(msg.position)} positions for "
                                f"{len(names)} joint names {names[:6]}; it needs one position per name")
@@ -153,16 +159,16 @@ def joint_streams(raws: list[bytes], topic: str, wanted: Sequence[str]) -> tuple
         has_v = len(msg.velocity) == len(names)
         with_rates &= has_v
         stamp = _stamp_of(msg)
-        for name in wanted:
+        for name in rows:
             if name in names:
                 j = names.index(name)
                 rows[name].append((stamp, float(msg.position[j]), float(msg.velocity[j]) if has_v else np.nan))
-    missing = [n for n in wanted if not rows[n]]
-    if missing:
+    missing = [n for n in rows if not rows[n]]
+    if missing and not every:
         raise DatasetError(f"topic {topic}: no joint {missing} in its JointState messages (ros.<joint>.names); "
                            f"they name {sorted(seen)}")
     out = {}
-    for name in wanted:
+    for name in rows:
         data = np.asarray(rows[name], dtype=float)
         out[name] = Stream(f"joint {name} of topic {topic}", np.asarray([r[0] for r in rows[name]], dtype=np.int64),
                            data[:, 1:])
@@ -179,25 +185,26 @@ def _fixed_layout(raws: list[bytes], msgtype: str, fields: int) -> tuple[np.ndar
 
 
 def imu_stream(raws: list[bytes], topic: str) -> Stream:
-    """``(qx, qy, qz, qw, wx, wy, wz)`` of each Imu message."""
-    fast = _fixed_layout(raws, IMU_TYPE, 4 + 9 + 3)  # orientation, its covariance, angular velocity
+    """``(qx, qy, qz, qw, wx, wy, wz, ax, ay, az)`` of each Imu message: orientation, rate, specific force."""
+    fast = _fixed_layout(raws, IMU_TYPE, 4 + 9 + 3 + 9 + 3)  # orientation, rate, acceleration and covariances
     ts = typestore()
     stream = None
     if fast is not None:
         stamps, floats = fast
-        values = np.column_stack([floats[:, :4], floats[:, 13:16], floats[:, 4]])
+        values = np.column_stack([floats[:, :4], floats[:, 13:16], floats[:, 25:28], floats[:, 4]])
         msg = ts.deserialize_cdr(raws[-1], IMU_TYPE)
-        o, w = msg.orientation, msg.angular_velocity
-        if np.array_equal(values[-1], [o.x, o.y, o.z, o.w, w.x, w.y, w.z, msg.orientation_covariance[0]]) and \
-                stamps[-1] == _stamp_of(msg):
+        o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+        if np.array_equal(values[-1], [o.x, o.y, o.z, o.w, w.x, w.y, w.z, a.x, a.y, a.z,
+                                       msg.orientation_covariance[0]]) and stamps[-1] == _stamp_of(msg):
             stream = Stream(f"topic {topic}", stamps, values)
     if stream is None:
         msgs = [ts.deserialize_cdr(raw, IMU_TYPE) for raw in raws]
         values = np.array([[m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w, m.angular_velocity.x,
-                            m.angular_velocity.y, m.angular_velocity.z, m.orientation_covariance[0]] for m in msgs],
-                          dtype=float)
+                            m.angular_velocity.y, m.angular_velocity.z, m.linear_acceleration.x,
+                            m.linear_acceleration.y, m.linear_acceleration.z, m.orientation_covariance[0]]
+                           for m in msgs], dtype=float)
         stream = Stream(f"topic {topic}", np.array([_stamp_of(m) for m in msgs], dtype=np.int64), values)
-    unknown = stream.values[:, 7] == -1.0  # REP 145: orientation_covariance[0] = -1, no orientation estimate
+    unknown = stream.values[:, 10] == -1.0  # REP 145: orientation_covariance[0] = -1, no orientation estimate
     norm = np.linalg.norm(stream.values[:, :4], axis=1)
     bad = unknown | ~(np.abs(norm - 1.0) < 1e-3)
     if bad.any():
@@ -205,7 +212,7 @@ def imu_stream(raws: list[bytes], topic: str) -> Stream:
         why = ("has no orientation (orientation_covariance[0] = -1): the torso pitch needs an IMU with an orientation "
                "filter" if unknown[i] else f"has an orientation quaternion of norm {norm[i]:.6g}, not a unit one")
         raise DatasetError(f"topic {topic}, message {i}: {why}")
-    return Stream(stream.label, stream.stamps, stream.values[:, :7])
+    return Stream(stream.label, stream.stamps, stream.values[:, :10])
 
 
 def wrench_stream(raws: list[bytes], topic: str) -> Stream:

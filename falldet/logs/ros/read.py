@@ -51,7 +51,9 @@ MAX_GAP_PERIODS = 2.0
 
 def map_topics(cfg: RosMapConfig) -> dict[str, tuple[str, str]]:
     """Topic -> (message type, the map key naming it)."""
-    topics = {cfg.joint_states: (JOINT_STATE_TYPE, "ros.joint_states"), cfg.imu.topic: (IMU_TYPE, "ros.imu.topic")}
+    joint_key = "ros.joint_topics" if cfg.joint_topics else "ros.joint_states"
+    topics = {topic: (JOINT_STATE_TYPE, joint_key) for topic in cfg.joint_state_topics()}
+    topics[cfg.imu.topic] = (IMU_TYPE, "ros.imu.topic")
     f = cfg.feet
     groups = {"heel": f.heel, "toe": f.toe} if f.kind == FootSensors.points else {"wrenches": f.wrenches}
     for key, sensors in groups.items():
@@ -123,6 +125,20 @@ def merge(streams: Sequence[Stream]) -> tuple[np.ndarray, list[np.ndarray]]:
     return instants, [s.values[np.searchsorted(s.stamps, instants, side="right") - 1] for s in streams]
 
 
+def merged_clock(bag: str, streams: Sequence[Stream], cfg: RosMapConfig, period: float
+                 ) -> tuple[np.ndarray, list[np.ndarray]]:
+    """``(t (s), each stream held at t)``: the streams checked (:func:`check_stream`) and merged on one clock
+    (:func:`merge`), ``t`` from the map's time origin; a DatasetError when they never all have a value at once."""
+    for stream in streams:
+        check_stream(bag, stream, period)
+    instants, held = merge(streams)
+    if instants.size == 0:
+        spans = ", ".join(f"{s.label} {s.stamps[0] / NS:.6g}-{s.stamps[-1] / NS:.6g} s" for s in streams)
+        raise DatasetError(f"bag {bag}: its signals never all have a value at once ({spans})")
+    origin = 0 if cfg.time_origin == TimeOrigin.zero else min(int(s.stamps[0]) for s in streams)
+    return (instants - origin) / NS, held
+
+
 def _force_columns(cfg: RosMapConfig, held: dict[str, np.ndarray], heel_x: float, toe_x: float) -> np.ndarray:
     """``(heel x, heel z, toe x, toe z)`` in the foot frame, all feet summed."""
     f = cfg.feet
@@ -149,16 +165,9 @@ def bag_table(bag: Path, cfg: RosMapConfig, *, period: float, foot_points: tuple
     except DatasetError as exc:
         raise DatasetError(f"bag {bag.name}, {exc}") from None
     with_rates = with_rates and cfg.velocities
-    streams = [*joints.values(), imu, *forces.values()]
-    for stream in streams:
-        check_stream(bag.name, stream, period)
-    instants, held_list = merge(streams)
-    if instants.size == 0:
-        spans = ", ".join(f"{s.label} {s.stamps[0] / NS:.6g}-{s.stamps[-1] / NS:.6g} s" for s in streams)
-        raise DatasetError(f"bag {bag.name}: its signals never all have a value at once ({spans})")
+    t, held_list = merged_clock(bag.name, [*joints.values(), imu, *forces.values()], cfg, period)
     held = dict(zip([*joints, "__imu__", *forces], held_list, strict=True))
-    origin = 0 if cfg.time_origin == TimeOrigin.zero else min(int(s.stamps[0]) for s in streams)
-    table: dict[str, np.ndarray] = {"t": (instants - origin) / NS}
+    table: dict[str, np.ndarray] = {"t": t}
     for joint, jmap in joint_maps.items():
         values = np.mean([held[n] for n in jmap.names], axis=0)
         table[f"meas_{joint}"] = jmap.sign * (values[:, 0] - jmap.offset)
@@ -166,7 +175,7 @@ def bag_table(bag: Path, cfg: RosMapConfig, *, period: float, foot_points: tuple
             table[f"meas_v_{joint}"] = jmap.sign * values[:, 1]
     q = held["__imu__"]
     table["meas_imu_pitch"] = quaternion_to_pitch(q[:, :4], cfg.imu.axis, cfg.imu.up) - cfg.imu.offset
-    table["meas_imu_rate"] = q[:, 4:] @ unit_axis(cfg.imu.axis)
+    table["meas_imu_rate"] = q[:, 4:7] @ unit_axis(cfg.imu.axis)
     points = _force_columns(cfg, held, *foot_points)
     for j, column in enumerate(("meas_f_heel_x", "meas_f_heel_z", "meas_f_toe_x", "meas_f_toe_z")):
         table[column] = points[:, j]
@@ -217,7 +226,9 @@ def read_bags(bags: Sequence[Path], cfg: RosMapConfig, *, foot_points: tuple[flo
     table (``outcomes``, else the bags' folder's ``outcomes.parquet`` / ``.csv``) and the map's robot.
 
     ``foot_points``: the heel and toe x of the model's foot frame (for ``kind: wrench``); ``period``,
-    ``n_window``, ``t_start``: the model's, for the rate and length checks.
+    ``n_window``, ``t_start``: the model's, for the rate and length checks. A map read through a whole robot's
+    URDF (``ros.whole``) gives a whole robot's log (:mod:`falldet.logs.whole_logs`), which detect then reads
+    through the robot's kinematics for a whole or a planar model.
     """
     check_all(cfg)
     if outcomes is None and len(bags) > 0:
@@ -228,12 +239,18 @@ def read_bags(bags: Sequence[Path], cfg: RosMapConfig, *, foot_points: tuple[flo
         outcomes = found[0] if found else None
     frames = []
     for tid, bag in zip(trajectory_ids(bags, outcomes=outcomes), bags, strict=True):
-        table = bag_table(bag, cfg, period=period, foot_points=foot_points)
+        if cfg.kinematic:  # a whole robot's log, read through its URDF when the model's instants are known
+            from falldet.logs.ros.read_whole import whole_bag_table
+
+            table = whole_bag_table(bag, cfg, period=period)
+        else:
+            table = bag_table(bag, cfg, period=period, foot_points=foot_points)
         check_window(bag.name, table, period, n_window, t_start)
         table.insert(0, "trajectory_id", np.int64(tid))
         frames.append(table.assign(_file=bag.name, _row=np.arange(len(table))))
     samples = pd.concat(frames, ignore_index=True)
-    return LogSet(samples, tuple(bags), read_outcomes(outcomes) if outcomes is not None else None, cfg.robot or None)
+    return LogSet(samples, tuple(bags), read_outcomes(outcomes) if outcomes is not None else None, cfg.robot or None,
+                  stamps=str(cfg.stamps))
 
 
 __all__ = [
@@ -243,6 +260,7 @@ __all__ = [
     "check_window",
     "map_topics",
     "merge",
+    "merged_clock",
     "read_bags",
     "read_raw",
 ]

@@ -40,6 +40,21 @@ class FootSensors(StrEnum):
 
     points = "points"  # heel and toe force topics (force x along the sole, z normal), in the foot frame
     wrench = "wrench"  # one 6-axis force/torque sensor per foot at the ankle (two-point decomposition)
+    frames = "frames"  # one 6-axis sensor per foot named by its URDF frame (read through the robot's kinematics)
+
+
+class MapModel(StrEnum):
+    """``ros.model``: what the map's bags become."""
+
+    planar = "planar"  # the planar signals of a planar robot (a reduced robot's, through its whole URDF with ``whole``)
+    whole = "whole"  # a whole robot's 3D log (every joint, the IMU by its link, the feet by frame): robot.model=whole
+
+
+class Stamps(StrEnum):
+    """``ros.stamps``: what a message's header stamp is."""
+
+    publication = "publication"  # when the measurement was published (falldet's planar bags, a delayed driver)
+    acquisition = "acquisition"  # when it was taken: the model's sensors.delay is added (docs/logs.md, "Time")
 
 
 class TimeOrigin(StrEnum):
@@ -47,6 +62,16 @@ class TimeOrigin(StrEnum):
 
     first = "first"  # the earliest header stamp of the map's topics (a robot's wall-clock stamps)
     zero = "zero"  # the stamps themselves (a simulation clock from 0, as falldet's own bags)
+
+
+@dataclass
+class JointTopic:
+    """One ``sensor_msgs/JointState`` topic of a robot publishing its joints apart (legs, arms, torso)."""
+
+    topic: str = ""
+    #: the joints ``+experiment=export`` writes on it (fnmatch patterns of URDF joint names); reading takes every
+    #: joint of every topic by the names its messages carry
+    joints: list[str] = field(default_factory=lambda: ["*"])
 
 
 @dataclass
@@ -66,6 +91,7 @@ class ImuMap:
     axis: str = "y"  # the IMU frame's axis pointing to the robot's left: a positive turn about it leans forward
     up: str = "z"  # the IMU frame's axis pointing up when the torso is upright
     offset: float = 0.0  # rad: the pitch the IMU reads when the planar torso angle is 0 (its mounting)
+    link: str = ""  # kinematic maps (``whole``): the IMU's URDF link; axis, up and offset are then the URDF's
 
 
 @dataclass
@@ -79,6 +105,9 @@ class ForceSensorMap:
     #: kind wrench: the sensor frame's origin in the foot frame (x along the sole from the foot frame's origin,
     #: z above the sole), m; the wrench's moment is about that point
     position: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    #: kind frames: the sensor's URDF frame (on a foot); the reading is the floor's wrench on the foot in that
+    #: frame's axes about its origin, so forward, up, sign and position are the URDF's
+    frame: str = ""
 
 
 @dataclass
@@ -98,7 +127,13 @@ class RosMapConfig(Checked):
     name: str = ""  # the map's name (its file's)
     robot: str = ""  # the planar robot the map is for (a packaged robot's name): the logs' robot; "": any
     time_origin: TimeOrigin = TimeOrigin.first
+    stamps: Stamps = Stamps.publication
+    model: MapModel = MapModel.planar
+    #: the whole robot (``talos``, ``g1``) whose URDF the topics are read through: joints by name, the IMU through its
+    #: link's chain, the feet by frame (``feet.kind=frames``); "": a planar robot's topics, read by axes and offsets
+    whole: str = ""
     joint_states: str = "/joint_states"  # the sensor_msgs/JointState topic
+    joint_topics: list[JointTopic] = field(default_factory=list)  # several JointState topics (replace joint_states)
     #: true: the JointState velocities are the joint rates (when every message has them); false: left out, and
     #: computed from the encoders held at the model's period as the Sensors block does (what the model learnt)
     velocities: bool = True
@@ -107,6 +142,15 @@ class RosMapConfig(Checked):
     hip: JointMap = field(default_factory=JointMap)
     imu: ImuMap = field(default_factory=ImuMap)
     feet: FeetMap = field(default_factory=FeetMap)
+
+    def joint_state_topics(self) -> list[str]:
+        """The JointState topics: ``joint_topics``' when given, else ``joint_states``."""
+        return [t.topic for t in self.joint_topics] if self.joint_topics else [self.joint_states]
+
+    @property
+    def kinematic(self) -> bool:
+        """The map reads its topics through a whole robot's URDF (``whole``)."""
+        return bool(self.whole)
 
     def joint_maps(self) -> dict[str, JointMap]:
         """The planar joints' maps, in falldet's order (ankle, knee, hip)."""
@@ -127,13 +171,43 @@ class RosMapConfig(Checked):
         """True for a map that names nothing (no name, joint, IMU or force topic): the placeholder default."""
         f = self.feet
         return not (self.name or any(m.names for m in self.joint_maps().values()) or self.imu.topic or f.heel
-                    or f.toe or f.wrenches)
+                    or f.toe or f.wrenches or self.whole)
 
     def check(self) -> None:
         """Every check of a topic map, before any bag is read (ConfigError naming the key: one line)."""
         label = f"ros={self.name or '<unnamed>'}"
-        if not self.joint_states:
-            raise ConfigError(f"{label} names no JointState topic (ros.joint_states)")
+        if not all(self.joint_state_topics()):
+            raise ConfigError(f"{label} names no JointState topic (ros.joint_states, ros.joint_topics)")
+        if self.kinematic or self.model == MapModel.whole:
+            self._check_kinematic(label)
+        else:
+            self._check_planar(label)
+        topics = [*self.joint_state_topics(), self.imu.topic, *(s.topic for s in self.force_sensors())]
+        repeated = sorted({t for t in topics if topics.count(t) > 1})
+        if repeated:
+            raise ConfigError(f"{label} maps topics {repeated} to more than one signal")
+
+    def _check_kinematic(self, label: str) -> None:
+        """A map read through a whole URDF: the robot, the IMU's link, one frame per foot; no hand-written axes (the
+        URDF's names are checked against it by :class:`falldet.logs.kinematics.RobotKinematics`)."""
+        if not self.whole:
+            raise ConfigError(f"{label}: ros.model=whole reads the topics through a whole robot's URDF: name it "
+                              "(ros.whole=talos|g1)")
+        if not self.imu.topic or not self.imu.link:
+            raise ConfigError(f"{label} names no IMU topic and link (ros.imu.topic, ros.imu.link): the base's "
+                              "orientation comes from a sensor_msgs/Imu topic through its link's chain")
+        if self.feet.kind != FootSensors.frames or len(self.feet.wrenches) != 2:
+            raise ConfigError(f"{label}: a map read through the URDF names one force/torque sensor per foot by its "
+                              "frame (ros.feet.kind=frames, ros.feet.wrenches: left then right, {topic, frame})")
+        for i, sensor in enumerate(self.feet.wrenches):
+            if not sensor.topic or not sensor.frame:
+                raise ConfigError(f"{label}: ros.feet.wrenches[{i}] needs a topic and its URDF frame")
+        if self.model == MapModel.whole and any(m.names for m in self.joint_maps().values()):
+            raise ConfigError(f"{label}: ros.model=whole reads every joint by its URDF name: leave ros.ankle, knee and "
+                              "hip unset")
+
+    def _check_planar(self, label: str) -> None:
+        """A planar robot's map: the planar joints' names, signs and offsets, the IMU's axes, the force sensors."""
         for joint, jmap in self.joint_maps().items():
             if not jmap.names:
                 raise ConfigError(f"{label} names no joint for the planar {joint} (ros.{joint}.names)")
@@ -144,6 +218,9 @@ class RosMapConfig(Checked):
                               "sensor_msgs/Imu topic")
         _check_frame(self.imu.axis, self.imu.up, "ros.imu", ("axis", "up"))
         feet = self.feet
+        if feet.kind == FootSensors.frames:
+            raise ConfigError(f"{label}: ros.feet.kind=frames reads the sensors through a whole robot's URDF: name "
+                              "it (ros.whole=talos|g1)")
         if feet.kind == FootSensors.points:
             for point in ("heel", "toe"):
                 if not getattr(feet, point):
@@ -159,10 +236,6 @@ class RosMapConfig(Checked):
                 raise ConfigError(f"{key}: sign must be 1 or -1, got {sensor.sign}")
             if len(sensor.position) != 2:
                 raise ConfigError(f"{key}: position is [x, z] in the foot frame (m), got {list(sensor.position)}")
-        topics = [self.joint_states, self.imu.topic, *(s.topic for s in self.force_sensors())]
-        repeated = sorted({t for t in topics if topics.count(t) > 1})
-        if repeated:
-            raise ConfigError(f"{label} maps topics {repeated} to more than one signal")
 
 
 def axis_vector(name: str, key: str) -> tuple[float, float, float]:
@@ -191,7 +264,10 @@ __all__ = [
     "ForceSensorMap",
     "ImuMap",
     "JointMap",
+    "JointTopic",
+    "MapModel",
     "RosMapConfig",
+    "Stamps",
     "TimeOrigin",
     "axis_vector",
 ]

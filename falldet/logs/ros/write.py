@@ -41,6 +41,8 @@ class BagSignals:
     omega: np.ndarray
     sensor_wrenches: dict[str, np.ndarray]
     acceleration: np.ndarray | None = None  # the IMU's specific force (IMU frame, m/s^2); None: zeros
+    #: JointState topic -> the indices of ``names`` it carries (joints published apart); None: all on the map's
+    joint_groups: dict[str, list[int]] | None = None
 
 
 def write_bag(path: Path, log_table: pd.DataFrame, cfg: RosMapConfig, *, storage: str,
@@ -126,7 +128,9 @@ def write_messages(writer: Any, ts: Any, cfg: RosMapConfig, signals: BagSignals)
     quat_t, vec_t, wrench_t = (types["geometry_msgs/msg/Quaternion"], types["geometry_msgs/msg/Vector3"],
                                types["geometry_msgs/msg/Wrench"])
     zeros9 = np.zeros(9)
-    c_js = writer.add_connection(cfg.joint_states, JOINT_STATE_TYPE, typestore=ts)
+    groups = signals.joint_groups or {cfg.joint_states: list(range(len(signals.names)))}
+    c_js = {topic: writer.add_connection(topic, JOINT_STATE_TYPE, typestore=ts) for topic in groups}
+    group_names = {topic: [signals.names[i] for i in index] for topic, index in groups.items()}
     c_imu = writer.add_connection(cfg.imu.topic, IMU_TYPE, typestore=ts)
     c_f = {topic: writer.add_connection(topic, WRENCH_TYPE, typestore=ts) for topic in signals.sensor_wrenches}
     js_t, imu_t, ws_t = types[JOINT_STATE_TYPE], types[IMU_TYPE], types[WRENCH_TYPE]
@@ -134,9 +138,10 @@ def write_messages(writer: Any, ts: Any, cfg: RosMapConfig, signals: BagSignals)
     accel = signals.acceleration if signals.acceleration is not None else np.zeros((len(signals.stamps), 3))
     for k, ns in enumerate(signals.stamps.tolist()):
         head = header(stamp=stamp_t(sec=ns // NS, nanosec=ns % NS), frame_id="")
-        js = js_t(header=head, name=signals.names, position=signals.positions[k],
-                  velocity=velocities[k] if velocities is not None else np.zeros(0), effort=np.zeros(0))
-        writer.write(c_js, ns, ts.serialize_cdr(js, JOINT_STATE_TYPE))
+        for topic, index in groups.items():
+            js = js_t(header=head, name=group_names[topic], position=signals.positions[k, index],
+                      velocity=velocities[k, index] if velocities is not None else np.zeros(0), effort=np.zeros(0))
+            writer.write(c_js[topic], ns, ts.serialize_cdr(js, JOINT_STATE_TYPE))
         x, y, z, w = signals.quats[k]
         imu = imu_t(header=head, orientation=quat_t(x=x, y=y, z=z, w=w), orientation_covariance=zeros9,
                     angular_velocity=vec_t(x=omega[k, 0], y=omega[k, 1], z=omega[k, 2]),

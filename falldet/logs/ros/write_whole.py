@@ -1,10 +1,11 @@
-"""ROS 2 bags of a whole 3D robot's measured trajectory, as its own drivers would write them: one JointState with
-every joint by its URDF name, the IMU of its link (orientation, rate and specific force in the IMU's frame) and each
-foot's 6-axis sensor in its foot link's frame, about that link's origin (the Talos's ankle sensors on
-``leg_*_6_link``), on the topics of a map ``ros=NAME`` (docs/robots3d.md).
+"""ROS 2 bags of a whole 3D robot's log (:mod:`falldet.logs.whole_logs`), as its own drivers would write them, on the
+topics of a kinematic map ``ros=NAME`` (docs/logs.md, "Whole robots"): every joint by its URDF name on the map's
+JointState topics (each topic the joints its patterns match), the IMU of its link (orientation, rate and specific
+force in the link's frame) and each foot's 6-axis sensor in its URDF frame, about that frame's origin.
 
-Rows before the first published measurement (``sensors.delay``) carry the first measurement, so the bag's first
-message is at the trajectory's ``t = 0`` (a map's ``time_origin: first`` then keeps the data set's times).
+Stamps: with ``ros.stamps=acquisition`` each message carries the time its measurement was taken, the log's
+publication time less the sensors' delay, as a robot's drivers stamp their readings; with ``publication`` the
+log's own ``t``.
 """
 
 from __future__ import annotations
@@ -15,45 +16,48 @@ import numpy as np
 import pandas as pd
 
 from falldet.errors import ConfigError, DatasetError
+from falldet.logs.ros.check_map import topic_joints
 from falldet.logs.ros.decode import NS
 from falldet.logs.ros.rosbags_lib import rosbag2_module, typestore
-from falldet.logs.ros.topic_map import FootSensors, RosMapConfig
+from falldet.logs.ros.topic_map import RosMapConfig, Stamps
 from falldet.logs.ros.write import STORAGES, BagSignals, write_messages
-from falldet.robots.whole import WholeBody
-from falldet.schema import FEET
+from falldet.logs.whole_logs import imu_columns, layout_of, wrench_columns
 
 
-def whole_bag_signals(samples: pd.DataFrame, body: WholeBody, cfg: RosMapConfig) -> BagSignals:
-    """One trajectory's measured columns in the bag's names and frames (module doc)."""
-    if cfg.feet.kind != FootSensors.wrench or len(cfg.feet.wrenches) != len(FEET):
-        raise ConfigError(f"ros={cfg.name}: a whole robot's bags carry one 6-axis wrench topic per foot (feet.kind="
-                          "wrench, left then right)")
-    measured = samples[[c for c in samples.columns if c.startswith("meas_")]].bfill()
-    if measured.isna().any().any():
-        raise DatasetError("a trajectory without a measured sample cannot make a bag")
-    stamps = np.round(samples["t"].to_numpy(dtype=float) * NS).astype(np.int64)
-    names = [c[len("meas_q_"):] for c in measured.columns if c.startswith("meas_q_")]
-    wrenches = {}
-    for foot, sole, sensor in zip(FEET, body.soles, cfg.feet.wrenches, strict=True):
-        force = measured[[f"meas_{foot}_f{a}" for a in "xyz"]].to_numpy(dtype=float)
-        moment = measured[[f"meas_{foot}_m{a}" for a in "xyz"]].to_numpy(dtype=float)
-        moment = moment + np.cross(np.asarray(sole.centre), force)  # about the foot link's origin
-        wrenches[sensor.topic] = sensor.sign * np.column_stack([force, moment])
-    return BagSignals(stamps, names, measured[[f"meas_q_{n}" for n in names]].to_numpy(dtype=float),
-                      measured[[f"meas_v_{n}" for n in names]].to_numpy(dtype=float),
-                      measured[[f"meas_imu_q{a}" for a in "xyzw"]].to_numpy(dtype=float),
-                      measured[[f"meas_imu_w{a}" for a in "xyz"]].to_numpy(dtype=float), wrenches,
-                      measured[[f"meas_imu_a{a}" for a in "xyz"]].to_numpy(dtype=float))
+def whole_bag_signals(log: pd.DataFrame, cfg: RosMapConfig, *, delay: float = 0.0) -> BagSignals:
+    """One trajectory of a whole robot's log in the map's topics; ``delay`` (s): the sensors' delay, taken off the
+    stamps with ``ros.stamps=acquisition``."""
+    if not cfg.kinematic:
+        raise ConfigError(f"ros={cfg.name}: a whole robot's bags are written on a map read through its URDF "
+                          "(ros.whole, ros.feet.kind=frames)")
+    layout = layout_of(list(log.columns), "the log")
+    if layout.imu_link != cfg.imu.link:
+        raise ConfigError(f"ros.imu.link={cfg.imu.link}, but the log's IMU is on {layout.imu_link}")
+    frames = tuple(s.frame for s in cfg.feet.wrenches)
+    if frames != layout.frames:
+        raise ConfigError(f"ros.feet.wrenches name the frames {list(frames)}, the log's sensors are "
+                          f"{list(layout.frames)}")
+    shift = delay if cfg.stamps == Stamps.acquisition else 0.0
+    stamps = np.round((log["t"].to_numpy(dtype=float) - shift) * NS).astype(np.int64)
+    if stamps.size == 0 or stamps[0] < 0 or np.any(np.diff(stamps) <= 0):
+        raise DatasetError("a log's stamps must be >= 0 and strictly increasing to make a bag")
+    names = list(layout.joints)
+    groups = {topic: [names.index(j) for j in joints] for topic, joints in topic_joints(cfg, names).items()}
+    imu = log[imu_columns(layout.imu_link)].to_numpy(dtype=float)
+    velocities = log[[f"meas_v_{j}" for j in names]].to_numpy(dtype=float) if layout.rates else None
+    wrenches = {s.topic: log[wrench_columns(s.frame)].to_numpy(dtype=float) for s in cfg.feet.wrenches}
+    return BagSignals(stamps, names, log[[f"meas_q_{j}" for j in names]].to_numpy(dtype=float), velocities,
+                      imu[:, :4], imu[:, 4:7], wrenches, imu[:, 7:10], joint_groups=groups)
 
 
-def write_whole_bag(path: Path, samples: pd.DataFrame, body: WholeBody, cfg: RosMapConfig, *,
-                    storage: str = "mcap") -> Path:
-    """One whole robot's trajectory as a bag at ``path`` with the map's topics, stamped with its rows' ``t``."""
+def write_whole_bag(path: Path, log: pd.DataFrame, cfg: RosMapConfig, *, storage: str = "mcap",
+                    delay: float = 0.0) -> Path:
+    """One whole robot's trajectory (its log table) as a bag at ``path`` with the map's topics."""
     if storage not in STORAGES:
         raise ConfigError(f"export.storage must be one of {list(STORAGES)}, got {storage!r}")
     rosbag2 = rosbag2_module()
     ts = typestore()
-    signals = whole_bag_signals(samples, body, cfg)
+    signals = whole_bag_signals(log, cfg, delay=delay)
     plugin = rosbag2.StoragePlugin.MCAP if storage == "mcap" else rosbag2.StoragePlugin.SQLITE3
     with rosbag2.Writer(path, version=9, storage_plugin=plugin) as writer:
         write_messages(writer, ts, cfg, signals)

@@ -1,8 +1,8 @@
 """A kinematic topic map's names against its robot's URDF (docs/logs.md, "Whole robots"), before any bag is read.
 
 :meth:`~falldet.logs.ros.topic_map.RosMapConfig.check` checks a map's own keys; this checks what only the URDF
-knows: the IMU's link is a frame connected to the base, each foot's sensor frame moves with that foot, the
-JointState topics' joint patterns match joints of the URDF, and any planar joint names it gives are URDF joints.
+knows: the IMU's link is a frame connected to the base, each foot's sensor frame moves with that foot and the
+JointState topics' joint patterns match joints of the URDF.
 Each problem is one line (ConfigError) naming the key.
 """
 
@@ -29,8 +29,6 @@ def check_map_names(cfg: RosMapConfig, kin: RobotKinematics) -> None:
             if not any(fnmatch(j, pattern) for j in joints):
                 raise ConfigError(f"{label}, ros.joint_topics[{i}].joints: '{pattern}' matches no joint of "
                                   f"{kin.source}")
-    for name, jmap in cfg.joint_maps().items():
-        kin.check_joints(jmap.names, f"{label}, ros.{name}.names")
 
 
 def topic_joints(cfg: RosMapConfig, joints: list[str]) -> dict[str, list[str]]:

@@ -202,9 +202,9 @@ class RosMapConfig(Checked):
         for i, sensor in enumerate(self.feet.wrenches):
             if not sensor.topic or not sensor.frame:
                 raise ConfigError(f"{label}: ros.feet.wrenches[{i}] needs a topic and its URDF frame")
-        if self.model == MapModel.whole and any(m.names for m in self.joint_maps().values()):
-            raise ConfigError(f"{label}: ros.model=whole reads every joint by its URDF name: leave ros.ankle, knee and "
-                              "hip unset")
+        if any(m.names for m in self.joint_maps().values()):
+            raise ConfigError(f"{label}: a map read through the URDF takes every joint by its name, and a planar "
+                              "joint from the reduction of ros.whole: leave ros.ankle, knee and hip unset")
 
     def _check_planar(self, label: str) -> None:
         """A planar robot's map: the planar joints' names, signs and offsets, the IMU's axes, the force sensors."""

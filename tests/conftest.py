@@ -124,6 +124,20 @@ def whole_run(workdir, shared_datasets) -> dict:
                       "detectors=[svm,threshold,capture_point]", f"dataset.root={shared_datasets}")
 
 
+#: The whole G1 measured (sensors=realistic), small: the training run, export and logs of tests/experiments/
+#: test_detect_whole.py share its data set.
+WHOLE_REALISTIC: tuple[str, ...] = ("robot=g1_3d", "sensors=realistic", "dataset.n_per_fault=16",
+                                    "dataset.chunk_size=4")
+
+
+@pytest.fixture(scope="session")
+def whole_realistic_run(workdir, shared_datasets) -> dict:
+    """``+experiment=both robot=g1_3d sensors=realistic``: 16 + 16 measured pushes from every direction, 2 folds,
+    SVM, threshold and the capture point, once per session (as :func:`small_run`)."""
+    return cached_run(workdir, "whole_realistic_run", "+experiment=both", *WHOLE_REALISTIC, "eval.n_folds=2",
+                      "eval.tlt_step=0.3", "detectors=[svm,threshold,capture_point]", f"dataset.root={shared_datasets}")
+
+
 def cached_run(workdir: Path, name: str, *overrides: str) -> dict:
     """One CLI run per session and name, shared by the xdist workers through a marker file under a lock:
     its run dir, stdout and results.json."""

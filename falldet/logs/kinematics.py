@@ -143,7 +143,7 @@ class RobotKinematics:
             pin.forwardKinematics(model, data, full_q, full_v)
             placement = pin.updateFramePlacement(model, data, frame)
             joints_rate = pin.getFrameVelocity(model, data, frame, pin.LOCAL).angular
-            imu = pin.Quaternion(np.asarray(quats[k], dtype=float)).normalized().toRotationMatrix()
+            imu = pin.Quaternion(np.array(quats[k], dtype=float)).normalized().toRotationMatrix()
             rotations[k] = imu @ placement.rotation.T
             omegas[k] = placement.rotation @ (rates[k] - joints_rate)
         return rotations, omegas

@@ -136,6 +136,17 @@ def measured_samples(table: pd.DataFrame, layout: WholeLayout, kin: RobotKinemat
     return pd.DataFrame(out)
 
 
+def encoder_differences(table: pd.DataFrame, q: np.ndarray) -> np.ndarray:
+    """Each trajectory's joint rates as backward differences of its held encoders ``q`` (0 at its first sample):
+    what takes the joints' motion out of the IMU's rate. Unfiltered, they lag the gyro by half a sample, where a
+    low-passed rate would lag it by its filter too, and the gap would read as the pelvis turning at a push."""
+    rates = np.zeros_like(q)
+    t = table["t"].to_numpy(dtype=float)
+    for index in table.groupby("trajectory_id", sort=False).indices.values():
+        rates[index[1:]] = np.diff(q[index], axis=0) / np.diff(t[index])[:, None]
+    return rates
+
+
 def planar_log(table: pd.DataFrame, layout: WholeLayout, kin: RobotKinematics, foot_points: tuple[float, float]
                ) -> pd.DataFrame:
     """A reduced planar robot's measured samples (the index columns and the planar measured columns, rates
@@ -153,8 +164,8 @@ def planar_log(table: pd.DataFrame, layout: WholeLayout, kin: RobotKinematics, f
     rates = {j: table[f"meas_v_{j}"].to_numpy(dtype=float) for j in layout.joints}
     imu = table[imu_columns(layout.imu_link)].to_numpy(dtype=float)
     q = np.column_stack([angles[j] for j in layout.joints])
-    v = np.column_stack([rates[j] for j in layout.joints])
-    rotations, omegas = kin.base_attitude(layout.joints, q, v, layout.imu_link, imu[:, :4], imu[:, 4:7])
+    rotations, omegas = kin.base_attitude(layout.joints, q, encoder_differences(table, q), layout.imu_link,
+                                          imu[:, :4], imu[:, 4:7])
     pitch, pitch_rate = planar.torso(rotations, omegas)
     columns = {c: table[c].to_numpy() for c in LOG_INDEX_COLUMNS if c in table.columns}
     columns |= planar.joint_columns(angles, rates)

@@ -40,7 +40,7 @@ def _whole_logs(cfg: RunConfig, samples: pd.DataFrame, robot: str) -> pd.DataFra
         raise ConfigError("a whole robot's logs are what it measures: add sensors=realistic")
     body = whole_body(str(cfg.robot.name))
     logs = samples_to_whole_logs(samples, RobotKinematics(body), (body.soles[0].link, body.soles[1].link),
-                                 robot=f"{robot}_3d")
+                                 robot=robot)
     if cfg.logs.drop_rates:
         logs = logs.drop(columns=[c for c in logs.columns if c.startswith("meas_v_")])
     return logs

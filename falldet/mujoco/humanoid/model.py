@@ -130,12 +130,18 @@ SOLE_THICKNESS = 0.01
 
 
 def _sole_box(model, body: int) -> tuple[np.ndarray, np.ndarray]:
-    """(centre, half sizes) in the body's frame of the sole plate: the horizontal extent of the bounding box of the
-    body's collision geoms, :data:`SOLE_THICKNESS` thick at its bottom."""
+    """(centre, half sizes) in the body's frame of the sole plate: the horizontal extent of the body's collision
+    geoms (a mesh's vertices, a primitive's bounding box), :data:`SOLE_THICKNESS` thick at its bottom."""
     lows, highs = [], []
+    mujoco = require_mujoco()
     for g in range(model.body_geomadr[body], model.body_geomadr[body] + model.body_geomnum[body]):
-        centre, half = model.geom_aabb[g][:3], model.geom_aabb[g][3:]
-        points = (_box_corners(half) + centre) @ _quat_matrix(model.geom_quat[g]).T + model.geom_pos[g]
+        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH:  # its vertices: a mesh's own frame is its principal
+            mesh = model.geom_dataid[g]  # axes, where the corners of its box would overreach turned into the body's
+            points = model.mesh_vert[model.mesh_vertadr[mesh]: model.mesh_vertadr[mesh] + model.mesh_vertnum[mesh]]
+        else:
+            centre, half = model.geom_aabb[g][:3], model.geom_aabb[g][3:]
+            points = _box_corners(half) + centre
+        points = points @ _quat_matrix(model.geom_quat[g]).T + model.geom_pos[g]
         lows.append(points.min(axis=0))
         highs.append(points.max(axis=0))
     low, high = np.min(lows, axis=0), np.max(highs, axis=0)

@@ -76,6 +76,36 @@ def test_sole_plates_span_the_feet(humanoid) -> None:
     assert 0.08 < half[0][0] < 0.2 and 0.02 < half[0][1] < 0.1 and half[0][2] == pytest.approx(0.005)
 
 
+def test_sole_plates_are_the_feet_meshes_extent_in_pinocchio(humanoid) -> None:
+    """Each plate's x and y extent and its bottom are those of the foot's collision geometry read by Pinocchio
+    (hpp-fcl's mesh vertices, spheres' centres and radii) in the foot link's frame: an independent reading of the
+    same URDF; the Talos's heel and toe are the planar reduction's too (docs/robots.md)."""
+    from falldet.robots.reduce.humanoids import object_extent
+
+    spec = humanoid_spec(humanoid.name)
+    path = robots_dir() / spec.urdf
+    model, collision, _ = pin.buildModelsFromUrdf(str(path), str(robots_dir().parent.parent), pin.JointModelFreeFlyer())
+    m = humanoid.model
+    for geom in humanoid.soles:
+        frame = model.frames[model.getFrameId(m.body(int(m.geom_bodyid[geom])).name)]  # the foot link
+        to_link = frame.placement.inverse()  # from its joint's frame, where the geometry is placed
+        objects = [o for o in collision.geometryObjects if o.parentJoint == frame.parentJoint]
+        extent = np.array([object_extent(o, to_link * o.placement, axis) for o in objects
+                           for axis in range(3)]).reshape(len(objects), 3, 2)
+        low, high = extent[:, :, 0].min(axis=0), extent[:, :, 1].max(axis=0)
+        centre, half = m.geom_pos[geom], m.geom_size[geom]
+        np.testing.assert_allclose(centre[:2] - half[:2], low[:2], atol=1e-6)
+        np.testing.assert_allclose(centre[:2] + half[:2], high[:2], atol=1e-6)
+        assert centre[2] - half[2] == pytest.approx(low[2], abs=1e-6)
+    if humanoid.name == "talos":
+        from falldet.robots.model import Robot
+        from falldet.robots.packaged import packaged_urdf
+
+        heel, toe = Robot.from_urdf(packaged_urdf("talos")).foot_points()
+        plate = m.geom_pos[humanoid.soles[0]][0] + np.array([-1.0, 1.0]) * m.geom_size[humanoid.soles[0]][0]
+        np.testing.assert_allclose(plate, [heel[0], toe[0]], atol=1e-4)  # the ankle above x = 0 in both
+
+
 def test_a_posture_outside_the_joint_limits_is_one_line(monkeypatch) -> None:
     """Without its SRDF, Talos's spec posture (legs only) leaves the arms at 0, outside arm_left_2_joint's limits."""
     monkeypatch.setattr(humanoid_model, "SRDF_POSTURES", {})

@@ -29,6 +29,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", type=Path, nargs="+")
     args = parser.parse_args()
+    unfinished = [str(r) for r in args.runs if not (r / "results.json").is_file()]
+    if unfinished:
+        parser.error(f"no results.json in {unfinished[:3]}: not finished +experiment=detect runs")
     table = pd.DataFrame([row(r) for r in args.runs]).sort_values(["detector", "fold"])
     print(table.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     means = table.drop(columns="fold").groupby("detector", sort=False).mean()

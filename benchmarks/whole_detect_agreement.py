@@ -46,6 +46,9 @@ def main() -> None:
     parser.add_argument("--run", type=Path, required=True)
     parser.add_argument("--detect-runs", type=Path, nargs="+", required=True)
     args = parser.parse_args()
+    unfinished = [str(r) for r in args.detect_runs if not (r / "results.json").is_file()]
+    if unfinished:
+        parser.error(f"no results.json in {unfinished[:3]}: not finished +experiment=detect runs")
     table = pd.DataFrame([agreement(args.run, d) for d in args.detect_runs]).sort_values(["detector", "fold"])
     print(table.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
 

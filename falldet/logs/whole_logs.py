@@ -136,10 +136,13 @@ def measured_samples(table: pd.DataFrame, layout: WholeLayout, kin: RobotKinemat
     return pd.DataFrame(out)
 
 
+#: The columns :func:`with_chain_rates` adds: the rates of the joints between the base and the IMU, at the log's rate.
+CHAIN_RATE_PREFIX = "chain_v_"
+
+
 def encoder_differences(table: pd.DataFrame, q: np.ndarray) -> np.ndarray:
-    """Each trajectory's joint rates as backward differences of its held encoders ``q`` (0 at its first sample):
-    what takes the joints' motion out of the IMU's rate. Unfiltered, they lag the gyro by half a sample, where a
-    low-passed rate would lag it by its filter too, and the gap would read as the pelvis turning at a push."""
+    """Each trajectory's joint rates as backward differences of its encoders ``q`` at the table's times (0 at its
+    first sample)."""
     rates = np.zeros_like(q)
     t = table["t"].to_numpy(dtype=float)
     for index in table.groupby("trajectory_id", sort=False).indices.values():
@@ -147,12 +150,26 @@ def encoder_differences(table: pd.DataFrame, q: np.ndarray) -> np.ndarray:
     return rates
 
 
+def with_chain_rates(samples: pd.DataFrame, layout: WholeLayout, kin: RobotKinematics
+                     ) -> tuple[pd.DataFrame, list[str]]:
+    """The log with ``chain_v_<joint>`` for each joint between the base and the IMU: backward differences of its
+    encoder at the log's own rate, before any resampling. They take the joints' motion out of the gyro's rate
+    (:func:`planar_log`): unfiltered, they lag it by half a log interval (0.5 ms at a robot's 1 kHz, 15 ms at
+    33 Hz), where a low-passed rate would lag by its filter too and read as the pelvis turning at a push."""
+    chain = kin.chain_joints(kin.frame_id(layout.imu_link, "the IMU"))
+    q = samples[[f"meas_q_{j}" for j in chain]].to_numpy(dtype=float)
+    columns = [f"{CHAIN_RATE_PREFIX}{j}" for j in chain]
+    rates = pd.DataFrame(encoder_differences(samples, q), columns=columns, index=samples.index)
+    return pd.concat([samples, rates], axis=1), columns
+
+
 def planar_log(table: pd.DataFrame, layout: WholeLayout, kin: RobotKinematics, foot_points: tuple[float, float]
                ) -> pd.DataFrame:
     """A reduced planar robot's measured samples (the index columns and the planar measured columns, rates
     included) of a whole robot's log held at the model's instants, with rates: its joints, torso and feet through
-    the whole URDF (:class:`~falldet.logs.kinematics.PlanarReading`). The joints' rates take the motion of the
-    joints between the IMU and the pelvis out of the pelvis's rate."""
+    the whole URDF (:class:`~falldet.logs.kinematics.PlanarReading`). The rates of the joints between the IMU and
+    the pelvis (:func:`with_chain_rates`' columns, computed here from ``table`` when it has none) take their motion
+    out of the pelvis's rate."""
     planar = PlanarReading(kin)
     missing = [j for j in planar.required_joints() if j not in layout.joints]
     if missing:
@@ -164,8 +181,13 @@ def planar_log(table: pd.DataFrame, layout: WholeLayout, kin: RobotKinematics, f
     rates = {j: table[f"meas_v_{j}"].to_numpy(dtype=float) for j in layout.joints}
     imu = table[imu_columns(layout.imu_link)].to_numpy(dtype=float)
     q = np.column_stack([angles[j] for j in layout.joints])
-    rotations, omegas = kin.base_attitude(layout.joints, q, encoder_differences(table, q), layout.imu_link,
-                                          imu[:, :4], imu[:, 4:7])
+    if not any(c.startswith(CHAIN_RATE_PREFIX) for c in table.columns):
+        table, _ = with_chain_rates(table, layout, kin)
+    v = np.zeros_like(q)  # the IMU's frame moves with the joints of its chain only
+    for i, joint in enumerate(layout.joints):
+        if f"{CHAIN_RATE_PREFIX}{joint}" in table.columns:
+            v[:, i] = table[f"{CHAIN_RATE_PREFIX}{joint}"].to_numpy(dtype=float)
+    rotations, omegas = kin.base_attitude(layout.joints, q, v, layout.imu_link, imu[:, :4], imu[:, 4:7])
     pitch, pitch_rate = planar.torso(rotations, omegas)
     columns = {c: table[c].to_numpy() for c in LOG_INDEX_COLUMNS if c in table.columns}
     columns |= planar.joint_columns(angles, rates)
@@ -203,13 +225,16 @@ def samples_to_whole_logs(samples: pd.DataFrame, kin: RobotKinematics, frames: t
 __all__ = [
     "IMU_FIELDS",
     "WRENCH_FIELDS",
+    "CHAIN_RATE_PREFIX",
     "WholeLayout",
     "check_whole_logs",
+    "encoder_differences",
     "imu_columns",
     "layout_of",
     "measured_samples",
     "planar_log",
     "samples_to_whole_logs",
+    "with_chain_rates",
     "sole_wrenches",
     "wrench_columns",
 ]

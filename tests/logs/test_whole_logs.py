@@ -32,6 +32,7 @@ from falldet.logs.whole_logs import (
     layout_of,
     planar_log,
     samples_to_whole_logs,
+    with_chain_rates,
     wrench_columns,
 )
 from falldet.robots.reduce.humanoids import humanoid_spec
@@ -87,26 +88,33 @@ def talos_log(kin: RobotKinematics, t: np.ndarray, angles: dict[str, np.ndarray]
 
 
 def test_a_torso_joint_moving_under_still_feet_stays_out_of_the_foot(talos) -> None:
-    """torso_2_joint swings 11 mrad at 5 Hz (0.35 rad/s) above the pelvis, the legs at half_sitting: through the
-    URDF the foot angle (pelvis pitch - ankle - knee - hip) and its rate stay 0; with the old constant offset the
-    foot would swing with the torso joint."""
-    t = np.arange(100) * PERIOD
+    """torso_2_joint swings 11 mrad at 5 Hz (0.35 rad/s) above the pelvis, the legs at half_sitting, recorded at
+    500 Hz and held at the model's 0.03 s: through the URDF the foot angle (pelvis pitch - ankle - knee - hip) stays
+    0, and its rate within what the encoder's backward differences at 500 Hz follow (half an interval times the
+    joint's acceleration, 0.011 rad/s); with the old constant offset the foot would swing with the joint, its rate
+    by the joint's whole 0.35 rad/s."""
+    t = np.arange(1500) / 500.0
     standing = humanoid_spec("talos").posture["torso_2_joint"]
-    swing = 0.011 * np.sin(2 * math.pi * 5.0 * t)
-    log = talos_log(talos, t, {"torso_2_joint": standing + swing},
-                    {"torso_2_joint": 0.011 * 2 * math.pi * 5.0 * np.cos(2 * math.pi * 5.0 * t)})
+    w = 2 * math.pi * 5.0
+    swing = 0.011 * np.sin(w * t)
+    log = talos_log(talos, t, {"torso_2_joint": standing + swing}, {"torso_2_joint": 0.011 * w * np.cos(w * t)})
     layout = layout_of(list(log.columns), "the log")
     layout.check(talos, "the log")
-    heel, toe = -0.1, 0.12
-    planar = planar_log(log, layout, talos, (heel, toe))
+    samples, chain = with_chain_rates(log, layout, talos)
+    assert chain == ["chain_v_torso_1_joint", "chain_v_torso_2_joint"]
+    held = resample(samples, PERIOD, [*layout.columns, *chain])
+    planar = planar_log(held, layout, talos, (-0.1, 0.12))
     foot = planar["meas_imu_pitch"] - sum(planar[f"meas_{j}"] for j in JOINT_NAMES)
     foot_rate = planar["meas_imu_rate"] - sum(planar[f"meas_v_{j}"] for j in JOINT_NAMES)
-    assert np.max(np.abs(foot)) < 1e-9 and np.max(np.abs(foot_rate)) < 1e-9
+    assert np.max(np.abs(foot)) < 1e-9
+    bound = 0.5 / 500.0 * 0.011 * w**2  # half an interval times the largest acceleration
+    assert np.max(np.abs(foot_rate.iloc[1:])) < 1.01 * bound and bound < 0.012
     assert np.max(np.abs(planar[[f"meas_{j}" for j in JOINT_NAMES]].to_numpy())) < 1e-12  # the legs still
     # the leak, as a constant offset reads it: the IMU frame's pitch (x left, z down) less the standing offset
-    quats = log[imu_columns("imu_link")[:4]].to_numpy()
+    quats = held[imu_columns("imu_link")[:4]].to_numpy()
     constant = quaternion_to_pitch(quats, "x", "-z") - standing
-    assert np.max(np.abs(constant - swing)) < 1e-6 and np.max(np.abs(constant)) > 0.0105
+    assert np.max(np.abs(constant - swing[np.round(held["t"].to_numpy() * 500).astype(int)])) < 1e-6
+    assert np.max(np.abs(constant)) > 0.0105
     assert np.max(np.abs(log["meas_imu_imu_link_wx"])) > 0.34  # the IMU's rate about its left axis: the joint's
     # both feet carry 450 N at the ankle: the sole's point under the ankle takes it all, heel and toe by the lever
     np.testing.assert_allclose(planar["meas_f_heel_z"] + planar["meas_f_toe_z"], 900.0, atol=1e-9)

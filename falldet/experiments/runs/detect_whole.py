@@ -23,7 +23,7 @@ from falldet.learn.chain import ChainInputs
 from falldet.logs.kinematics import RobotKinematics
 from falldet.logs.resample import filtered_rates, resample
 from falldet.logs.tables import LogSet
-from falldet.logs.whole_logs import WholeLayout, check_whole_logs, measured_samples, planar_log
+from falldet.logs.whole_logs import WholeLayout, check_whole_logs, measured_samples, planar_log, with_chain_rates
 from falldet.robots.config import WHOLE_ROBOTS
 
 
@@ -68,7 +68,8 @@ def whole_inputs(saved: SavedRun, logs: LogSet, kin: RobotKinematics, timings: T
                            f"{saved.sensing}; use a model trained with sensors=realistic")
     layout = check_whole_logs(logs, saved.period, kin)
     with timings.stage("resample"):
-        held = resample(logs.samples, saved.period, layout.columns)
+        samples, chain = (logs.samples, []) if saved.robot.whole else with_chain_rates(logs.samples, layout, kin)
+        held = resample(samples, saved.period, [*layout.columns, *chain])
         held, layout = with_rates(held, layout, saved.period, saved.velocity_cutoff)
     with timings.stage("features"):
         if not saved.robot.whole:

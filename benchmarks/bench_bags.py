@@ -1,5 +1,5 @@
 """Reading a ROS 2 bag: 10 s of 1 kHz joint states (Talos's 32 joint names), a 1 kHz IMU and two 1 kHz ankle wrenches,
-through the talos topic map, against the issue's 1 s.
+through the talos_axes topic map (Talos's topics read by axes and offsets), against the issue's 1 s.
 
 Writes the bag once per storage (sqlite3, MCAP) with rosbags' writer (the stamps of each topic offset and jittered,
 as separate drivers stamp them), then times ``falldet.logs.ros.read.read_bags`` on it (read, decode, check, merge,
@@ -118,7 +118,7 @@ def main() -> None:
     args = parser.parse_args()
     register_configs()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
-        cfg = OmegaConf.to_object(compose("config", overrides=["ros=talos"])).ros
+        cfg = OmegaConf.to_object(compose("config", overrides=["ros=talos_axes"])).ros
     heel, toe = Robot.from_urdf(packaged_urdf("talos")).foot_points()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

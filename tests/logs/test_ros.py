@@ -34,17 +34,7 @@ from falldet.logs.resample import model_samples, resample  # noqa: E402
 from falldet.logs.ros.discover import bag_paths  # noqa: E402
 from falldet.logs.ros.read import read_bags  # noqa: E402
 from falldet.logs.ros.rosbags_lib import typestore  # noqa: E402
-from falldet.logs.ros.topic_map import (  # noqa: E402
-    IMU_TYPE,
-    JOINT_STATE_TYPE,
-    WRENCH_TYPE,
-    FeetMap,
-    FootSensors,
-    ForceSensorMap,
-    ImuMap,
-    JointMap,
-    RosMapConfig,
-)
+from falldet.logs.ros.topic_map import IMU_TYPE, JOINT_STATE_TYPE, WRENCH_TYPE  # noqa: E402
 from falldet.logs.ros.write import write_bag  # noqa: E402
 from falldet.logs.tables import check_logs, outcomes_of, read_logs, samples_to_logs  # noqa: E402
 from falldet.robots.model import Robot  # noqa: E402
@@ -197,20 +187,6 @@ TALOS_SENSOR = np.array([0.0, 0.0, 0.107398])
 TALOS_STANDING = {"leg_left_5_joint": -0.448041, "leg_left_4_joint": 0.859395, "leg_left_3_joint": -0.411354}
 
 
-def axes_talos_map(velocities: bool = False) -> RosMapConfig:
-    """Talos read as the planar robot=talos by a map of axes and offsets written by hand, as a robot falldet has no
-    whole model of is read (ros=talos itself reads the whole URDF's kinematics: tests/logs/test_whole_logs.py)."""
-    def joint(kind: str, offset: float) -> JointMap:
-        return JointMap(names=[f"leg_left_{kind}_joint", f"leg_right_{kind}_joint"], sign=-1.0, offset=offset)
-
-    sensors = [ForceSensorMap(topic=f"/{side}_ankle_ft", position=[0.0, float(TALOS_SENSOR[2])])
-               for side in ("left", "right")]
-    return RosMapConfig(name="talos_axes", robot="talos", velocities=velocities, ankle=joint("5", -0.448041),
-                        knee=joint("4", 0.859395), hip=joint("3", -0.411354),
-                        imu=ImuMap(topic="/base_imu", axis="x", up="-z", offset=TALOS_TORSO_PITCH),
-                        feet=FeetMap(kind=FootSensors.wrench, wrenches=sensors))
-
-
 def talos_bag(path: Path, source: pd.DataFrame, feet: tuple[float, float], storage: str) -> dict:
     """Talos's topics from one trajectory's measured table, each signal linearly interpolated in time and sampled
     at its own rate and clock: joint states at 500 Hz (left leg = mean + d(t), right = mean - d(t), other joints
@@ -286,7 +262,7 @@ def test_a_3d_robots_bag_maps_to_the_planar_signals(data, compose_config, tmp_pa
     """Talos's names, frames and rates (talos_bag) through a map of axes and offsets, held at the model's instants:
     each signal is the source's at its topic's last message at or before the instant (nothing later), so within the
     source's change over one interval of that topic; heel and toe normal forces and the total tangential force exact."""
-    cfg = axes_talos_map(velocities=True)  # the legs' velocities averaged too
+    cfg = ros_map(compose_config, "talos_axes", "ros.velocities=true")  # the legs' velocities averaged too
     heel, toe = Robot.from_urdf(packaged_urdf("talos")).foot_points()
     feet = (float(heel[0]), float(toe[0]))
     tid = int(data["trajectories"]["trajectory_id"].iloc[-1])
@@ -301,7 +277,7 @@ def test_a_3d_robots_bag_maps_to_the_planar_signals(data, compose_config, tmp_pa
     assert np.all(np.diff(got["t"]) > 0) and got["t"].iloc[-1] <= min(s[-1] for s in stamps.values()) + 1e-9
     columns = check_logs(logs, "realistic", PERIOD)
     assert set(columns) == set(MEASURED_COLUMNS)
-    default = read([tmp_path / "talos_7"], axes_talos_map(), feet).samples  # rates left out
+    default = read([tmp_path / "talos_7"], ros_map(compose_config, "talos_axes"), feet).samples  # rates left out
     assert set(default.columns) & set(MEASURED_COLUMNS) == set(LOG_MEASURED_COLUMNS)
     pd.testing.assert_frame_equal(default[list(LOG_MEASURED_COLUMNS)], got[list(LOG_MEASURED_COLUMNS)])
     held = resample(got, PERIOD, columns)
@@ -332,7 +308,7 @@ def test_a_3d_robots_bag_maps_to_the_planar_signals(data, compose_config, tmp_pa
 
 
 def test_the_talos_axes_map_against_the_3d_model(compose_config) -> None:
-    """The hand-written map of Talos (axes_talos_map) on Pinocchio's 3D Talos: its joint names, signs and offsets are
+    """The hand-written map of Talos (ros=talos_axes) on Pinocchio's 3D Talos: its joint names, signs and offsets are
     the reduction's (the spec's leg
     pitch joints, their half_sitting angles, q_planar = -sign (q - q_standing)); standing, its IMU pitch is 0 and
     its F/T sensors are where the map says; leaning (both legs' pitch joints moved, feet flat) the IMU pitch is the
@@ -342,7 +318,7 @@ def test_the_talos_axes_map_against_the_3d_model(compose_config) -> None:
     from falldet.logs.ros.frames import quaternion_to_pitch
     from falldet.robots.reduce.humanoids import PITCH_JOINTS, humanoid_spec, standing
 
-    cfg = axes_talos_map()
+    cfg = ros_map(compose_config, "talos_axes")
     spec = humanoid_spec("talos")
     st = standing(spec)
     for kind, sign in zip(PITCH_JOINTS, spec.signs, strict=True):

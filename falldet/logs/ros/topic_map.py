@@ -15,8 +15,16 @@
   (``kind: wrench``), turned into heel and toe normal and tangential forces by the two-point decomposition
   along the sole, both feet summed.
 
+A **kinematic map** (``whole``: a whole robot's URDF, ``feet.kind: frames``) names topics and URDF frames only:
+every joint comes by name from its JointState topics (``joint_topics``), the IMU by its link (``imu.link``), each
+foot's sensor by its frame; the URDF says the rest (:mod:`falldet.logs.kinematics`, docs/logs.md "Whole robots").
+``model`` says whether the bags become a planar robot's log or a whole robot's, ``stamps`` whether a message's
+stamp is when it was published or when its measurement was taken.
+
 Standard library only, like :mod:`falldet.learn.config`: the CLI imports it with the structured config. The
-conversions themselves are :mod:`falldet.logs.ros.read` and :mod:`falldet.logs.ros.write`.
+conversions themselves are :mod:`falldet.logs.ros.read`, :mod:`falldet.logs.ros.read_whole` and
+:mod:`falldet.logs.ros.write`; a kinematic map's names are checked against its URDF by
+:mod:`falldet.logs.ros.check_map`.
 """
 
 from __future__ import annotations

@@ -221,6 +221,7 @@ def run_detect(cfg: RunConfig, run_dir: Path, config_yaml: str = "") -> dict[str
         "from_onset": bool(d.from_onset and logs.outcomes is not None), "n_trajectories": int(len(declared)),
         "n_log_samples": int(len(logs.samples)), "n_samples": int(len(resampled)), "n_fed": int(len(kept)),
         "n_declared": int(np.isfinite(declared["t_declare"]).sum()),
+        "stamps": logs.stamps, "sensor_delay_s": saved.sensor_delay * saved.sensor_period,
     }
     scores, predictions = None, None
     if logs.outcomes is not None:

@@ -32,6 +32,9 @@ def run_export_bags(cfg: RunConfig, run_dir: Path, config_yaml: str = "") -> Pat
     from falldet.logs.ros.write import write_bag
 
     check_all(cfg.ros)
+    if cfg.ros.kinematic and not cfg.robot.whole:
+        raise ConfigError(f"ros={cfg.ros.name} names a whole robot's topics and URDF frames; a planar robot's data set "
+                          "is written on a map of axes (ros=falldet, ros=talos_axes)")
     if str(cfg.sensors.kind) != "realistic":
         raise ConfigError("+experiment=export writes the measured signals of sensors=realistic: add sensors=realistic")
     from falldet.experiments.runs.pipeline import simulate_function

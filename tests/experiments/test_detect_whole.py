@@ -98,3 +98,16 @@ def test_a_bad_map_is_one_line(whole_realistic_run, recordings, monkeypatch, cap
                                 *overrides)
     assert status == 2 and err.strip().splitlines() == [f"error: {message}"], err
     assert not list(tmp_path.rglob("declarations.parquet"))  # nothing written
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    (("robot=talos", "ros=talos"), "ros=talos names a whole robot's topics and URDF frames; a planar robot's data set "
+                                   "is written on a map of axes (ros=falldet, ros=talos_axes)"),
+    (("robot=g1_3d", "ros=falldet"), "ros=falldet does not read the whole g1 through its URDF (ros.whole=''): use "
+                                     "ros=g1_3d"),
+])
+def test_export_refuses_a_map_of_the_other_kind_before_simulating(monkeypatch, capsys, tmp_path, overrides,
+                                                                  message) -> None:
+    status, _, err = run_main(monkeypatch, capsys, tmp_path, "+experiment=export", "sensors=realistic", *overrides)
+    assert status == 2 and err.strip().splitlines() == [f"error: {message}"], err
+    assert not (tmp_path / "outputs" / "datasets").exists()  # nothing simulated

@@ -32,6 +32,10 @@ def run_export_bags(cfg: RunConfig, run_dir: Path, config_yaml: str = "") -> Pat
     from falldet.logs.ros.write import write_bag
 
     check_all(cfg.ros)
+    ros = cfg.ros
+    if cfg.robot.whole and (not ros.kinematic or ros.whole != cfg.robot.name):
+        raise ConfigError(f"ros={ros.name} does not read the whole {cfg.robot.name} through its URDF (ros.whole="
+                          f"{ros.whole!r}): use ros={cfg.robot.name}_3d")
     if cfg.ros.kinematic and not cfg.robot.whole:
         raise ConfigError(f"ros={cfg.ros.name} names a whole robot's topics and URDF frames; a planar robot's data set "
                           "is written on a map of axes (ros=falldet, ros=talos_axes)")
@@ -88,9 +92,6 @@ def _export_whole(cfg: RunConfig, folder: Path, directory: Path, trajectories: p
     from falldet.logs.whole_logs import samples_to_whole_logs
 
     ros = cfg.ros
-    if not ros.kinematic or ros.whole != cfg.robot.name:
-        raise ConfigError(f"ros={ros.name} does not read the whole {cfg.robot.name} through its URDF (ros.whole="
-                          f"{ros.whole!r}): use ros={cfg.robot.name}_3d, or ros=talos for the planar reading")
     kin = RobotKinematics(whole_body(str(cfg.robot.name)))
     check_map_names(ros, kin)
     logs = samples_to_whole_logs(samples, kin, tuple(s.frame for s in ros.feet.wrenches))

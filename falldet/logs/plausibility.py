@@ -47,7 +47,8 @@ FOOT_WARN = 0.1
 FOOT_ERROR = 0.5
 
 
-def _where(samples: pd.DataFrame, i: int) -> str:
+def log_row(samples: pd.DataFrame, i: int) -> str:
+    """``log FILE, trajectory T, row R`` of the i-th sample: where a message points."""
     return (f"log {samples['_file'].iat[i]}, trajectory {samples['trajectory_id'].iat[i]}, "
             f"row {samples['_row'].iat[i]}")
 
@@ -91,9 +92,9 @@ def check_angles(samples: pd.DataFrame, bounds: dict[str, tuple[float, float]]) 
         where = (f"column {column} reaches {float(values[i]):.4g} rad, {float(excess[i]):.3g} rad beyond its "
                  f"limits [{lo:.4g}, {hi:.4g}]: {_angle_cause(values, lo, hi)}")
         if excess[i] > ANGLE_ERROR:
-            raise DatasetError(f"{_where(samples, i)}: {where} (refused beyond {ANGLE_ERROR:g} rad, docs/logs.md)")
+            raise DatasetError(f"{log_row(samples, i)}: {where} (refused beyond {ANGLE_ERROR:g} rad, docs/logs.md)")
         n = int(samples.loc[excess > ANGLE_WARN, "trajectory_id"].nunique())
-        log.warning("logs: %s (%d trajectories; at %s; warned beyond %g rad)", where, n, _where(samples, i),
+        log.warning("logs: %s (%d trajectories; at %s; warned beyond %g rad)", where, n, log_row(samples, i),
                     ANGLE_WARN)
 
 
@@ -137,7 +138,7 @@ def check_forces(samples: pd.DataFrame, robot: Robot | None, sensing: str) -> No
     what = (f"heel + toe normal force ({heel} + {toe}) is {r * weight:.4g} N over the first {STANDING_SPAN:g} s "
             f"(standing), {r:.3g} times the robot's weight {weight:.4g} N: {cause}")
     if not 1 / WEIGHT_ERROR <= r <= WEIGHT_ERROR:
-        raise DatasetError(f"{_where(samples, int(stand.at[worst, '_at']))}: {what} (refused outside "
+        raise DatasetError(f"{log_row(samples, int(stand.at[worst, '_at']))}: {what} (refused outside "
                            f"[{1 / WEIGHT_ERROR:g}, {WEIGHT_ERROR:g}] times, docs/logs.md)")
     n = int(((ratio < 1 / WEIGHT_WARN) | (ratio > WEIGHT_WARN)).sum())
     log.warning("logs: trajectory %s: %s (%d trajectories outside [%.3g, %.3g] times)", worst, what, n,
@@ -164,7 +165,7 @@ def check_pitch(samples: pd.DataFrame) -> None:
     what = (f"standing (heel and toe loaded, its first {STANDING_SPAN:g} s), meas_imu_pitch {float(pitch[worst]):.4g} "
             f"rad and the joints' sum {float(chain[worst]):.4g} rad put the foot at {angle:.3g} rad, not flat: {cause}")
     if abs(angle) > FOOT_ERROR:
-        raise DatasetError(f"{_where(samples, int(stand.at[worst, '_at']))}: {what} (refused beyond {FOOT_ERROR:g} "
+        raise DatasetError(f"{log_row(samples, int(stand.at[worst, '_at']))}: {what} (refused beyond {FOOT_ERROR:g} "
                            "rad, docs/logs.md)")
     n = int((foot.abs() > FOOT_WARN).sum())
     log.warning("logs: trajectory %s: %s (%d trajectories beyond %g rad)", worst, what, n, FOOT_WARN)
@@ -191,5 +192,6 @@ __all__ = [
     "check_forces",
     "check_pitch",
     "check_plausible",
+    "log_row",
     "standing",
 ]

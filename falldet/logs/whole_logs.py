@@ -28,7 +28,9 @@ import pandas as pd
 
 from falldet.errors import DatasetError
 from falldet.logs.kinematics import PlanarReading, RobotKinematics
+from falldet.logs.plausibility import check_angles
 from falldet.logs.tables import LogSet, check_times, check_values
+from falldet.logs.whole_plausibility import check_standing, check_tilt, first_rows, joint_bounds
 from falldet.schema import FEET, HUMANOID_MEASURED_COLUMNS, JOINT_NAMES, LOG_INDEX_COLUMNS, LOG_ROBOT_COLUMN
 
 #: The IMU's fields (orientation, rate, specific force) and a wrench's, as the columns' suffixes.
@@ -108,11 +110,25 @@ def check_whole_logs(logs: LogSet, period: float, kin: RobotKinematics) -> Whole
     layout.check(kin, "the logs")
     check_values(logs.samples, layout.columns)
     check_times(logs.samples, period)
+    check_plausible(logs.samples, layout, kin)
     if logs.outcomes is not None:
         missing = np.setdiff1d(logs.trajectory_ids, logs.outcomes["trajectory_id"].to_numpy())
         if missing.size:
             raise DatasetError(f"the outcomes table has no row for trajectories {missing[:5].tolist()} of the logs")
     return layout
+
+
+def check_plausible(samples: pd.DataFrame, layout: WholeLayout, kin: RobotKinematics) -> None:
+    """Units and frames against the URDF (:mod:`falldet.logs.whole_plausibility`): the joints within their limits,
+    standing the soles' load the weight and the IMU's specific force gravity, the base upright through the IMU."""
+    check_angles(samples, joint_bounds(kin, layout.joints))
+    imu = samples[imu_columns(layout.imu_link)].to_numpy(dtype=float)
+    check_standing(samples, sum(w[:, 2] for w in sole_wrenches(samples, layout, kin)), imu[:, 7:10], kin)
+    first = first_rows(samples)
+    q = samples[[f"meas_q_{j}" for j in layout.joints]].to_numpy(dtype=float)[first]
+    rotations, _ = kin.base_attitude(layout.joints, q, np.zeros_like(q), layout.imu_link, imu[first, :4],
+                                     imu[first, 4:7])
+    check_tilt(samples, rotations)
 
 
 def sole_wrenches(table: pd.DataFrame, layout: WholeLayout, kin: RobotKinematics) -> list[np.ndarray]:
@@ -227,6 +243,7 @@ __all__ = [
     "WRENCH_FIELDS",
     "CHAIN_RATE_PREFIX",
     "WholeLayout",
+    "check_plausible",
     "check_whole_logs",
     "encoder_differences",
     "imu_columns",

@@ -302,3 +302,36 @@ def test_a_joint_on_two_topics_and_a_hole_are_one_line(g1_source, compose_config
     message = str(excinfo.value)
     assert "\n" not in message and message.startswith("bag hole_2, topic /g1/imu/pelvis, message")
     assert "longer than 2 model periods (0.06 s)" in message
+
+
+def as_logs(source: pd.DataFrame):
+    from falldet.logs.tables import LogSet
+
+    return LogSet(source.assign(_file="g1_00005.parquet", _row=np.arange(len(source))), (), None, "g1")
+
+
+def test_a_whole_log_in_the_wrong_units_or_frame_is_one_line(g1_source, caplog) -> None:
+    """The whole robot's plausibility against its URDF (falldet/logs/whole_plausibility.py): the simulated log
+    passes without a warning; a joint in degrees, the wrenches in kN, the specific force in g and an IMU whose world
+    frame has z down are each refused with the likely cause."""
+    from falldet.logs.whole_logs import check_whole_logs
+
+    source, kin = g1_source
+    with caplog.at_level("WARNING", logger="falldet.logs"):
+        layout = check_whole_logs(as_logs(source), PERIOD, kin)
+    assert not caplog.records and layout.imu_link == "imu_in_pelvis"
+    knee = "meas_q_left_knee_joint"
+    bad = {
+        "degrees instead of radians?": source.assign(**{knee: np.rad2deg(source[knee])}),
+        "kN instead of N?": source.assign(**{c: source[c] / 1000 for c in source.columns if c.startswith("meas_ft_")}),
+        "g instead of m/s^2?": source.assign(**{c: source[c] / 9.81 for c in imu_columns("imu_in_pelvis")[7:]}),
+        "z down?": source.assign(**dict(zip(imu_columns("imu_in_pelvis")[:4], (
+            Rotation.from_euler("x", math.pi) * Rotation.from_quat(source[imu_columns("imu_in_pelvis")[:4]].to_numpy())
+        ).as_quat().T, strict=True))),
+    }
+    for cause, frame in bad.items():
+        with pytest.raises(DatasetError) as excinfo:
+            check_whole_logs(as_logs(frame), PERIOD, kin)
+        message = str(excinfo.value)
+        assert "\n" not in message and message.startswith("log g1_00005.parquet, trajectory 5, row")
+        assert cause in message, message

@@ -32,6 +32,18 @@ from falldet.robots.whole import WholeBody
 from falldet.schema import FEET, HUMANOID_MEASURED_COLUMNS, HUMANOID_SAMPLE_COLUMNS
 
 
+def base_from_imu(model: pin.Model, data: pin.Data, imu_frame: int, quat: np.ndarray, rate: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """``(R_base in the world, w_base in the base frame)`` of an IMU on frame ``imu_frame``: its orientation
+    ``quat`` (x, y, z, w, in the world) and rate (its frame), brought through the joints between its link and the
+    base: ``R_base = R_imu B^T``, ``w_base = B (w_imu - w_joints)`` with ``B`` the link's rotation in the base frame.
+    ``data`` holds the joints' forward kinematics (base at the origin, still) with the frame's placement updated."""
+    link = data.oMf[imu_frame]
+    joints_rate = pin.getFrameVelocity(model, data, imu_frame, pin.LOCAL).angular
+    rotation = pin.Quaternion(np.array(quat, dtype=float)).normalized().toRotationMatrix() @ link.rotation.T
+    return rotation, link.rotation @ (rate - joints_rate)
+
+
 class WholeEstimator:
     """The streaming estimate of one trajectory (module doc); :meth:`update` per sample."""
 
@@ -73,11 +85,8 @@ class WholeEstimator:
         q, v = pin.neutral(model), np.zeros(model.nv)
         q[self.q_index], v[self.v_index] = joints_q, joints_v
         self._kinematics(q, v)
-        link = data.oMf[self.imu]
-        rate_of_joints = pin.getFrameVelocity(model, data, self.imu, pin.LOCAL).angular
-        rotation = pin.Quaternion(np.asarray(imu[:4], dtype=float)).normalized().toRotationMatrix() @ link.rotation.T
+        rotation, v[3:6] = base_from_imu(model, data, self.imu, imu[:4], imu[4:7])
         q[3:7] = pin.Quaternion(rotation).coeffs()
-        v[3:6] = link.rotation @ (imu[4:7] - rate_of_joints)
         self._kinematics(q, v)  # base at the origin with its orientation and rate, not moving otherwise
         feet = [(data.oMf[f].translation.copy(), pin.getFrameVelocity(model, data, f, pin.LOCAL_WORLD_ALIGNED).linear)
                 for f in self.feet]
@@ -156,4 +165,4 @@ def estimate_whole_states(samples: pd.DataFrame, body: WholeBody, *, on: float =
     return out
 
 
-__all__ = ["WholeEstimator", "estimate_whole_states"]
+__all__ = ["WholeEstimator", "base_from_imu", "estimate_whole_states"]

@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from falldet.errors import ConfigError
+from falldet.learn.estimation3d import base_from_imu
 from falldet.robots.reduce.humanoids import humanoid_spec
 from falldet.robots.whole import WholeBody
 from falldet.schema import FEET, JOINT_NAMES
@@ -73,12 +74,15 @@ class RobotKinematics:
             j = self.model.parents[j]
         return joints[::-1]
 
-    def check_imu(self, link: str, recorded: Sequence[str], what: str) -> None:
-        """The IMU's link is a frame that hangs from the base through joints the recording carries."""
+    def check_imu(self, link: str, recorded: Sequence[str] | None, what: str) -> None:
+        """The IMU's link is a frame that hangs from the base, through joints the recording carries (not checked
+        for ``recorded`` None: a map, before any recording is read)."""
         frame = self.frame_id(link, what)
         if self.model.frames[frame].parentJoint == 0:
             raise ConfigError(f"{what}: {link} is fixed to the world in {self.source}, not connected to the robot's "
-                              "base: the base's orientation cannot be read from it")
+                              "base")
+        if recorded is None:
+            return
         missing = [j for j in self.chain_joints(frame) if j not in set(recorded)]
         if missing:
             raise ConfigError(f"{what}: {link} is connected to the base through joints {missing[:4]} that the "
@@ -141,19 +145,17 @@ class RobotKinematics:
         for k in range(len(q)):
             full_q[iq], full_v[iv] = q[k], v[k]
             pin.forwardKinematics(model, data, full_q, full_v)
-            placement = pin.updateFramePlacement(model, data, frame)
-            joints_rate = pin.getFrameVelocity(model, data, frame, pin.LOCAL).angular
-            imu = pin.Quaternion(np.array(quats[k], dtype=float)).normalized().toRotationMatrix()
-            rotations[k] = imu @ placement.rotation.T
-            omegas[k] = placement.rotation @ (rates[k] - joints_rate)
+            pin.updateFramePlacement(model, data, frame)
+            rotations[k], omegas[k] = base_from_imu(model, data, frame, quats[k], rates[k])
         return rotations, omegas
 
 
 def base_pitch(rotations: np.ndarray) -> np.ndarray:
-    """The pitch (rad) of base orientations ``(n, 3, 3)``: of its forward axis (x) about its left (y), z up, the
-    yaw-pitch-roll pitch, independent of the heading (as :func:`falldet.logs.ros.frames.quaternion_to_pitch`)."""
-    forward, up_z = rotations[:, :, 0], rotations[:, 2, 2]
-    return np.arctan2(-forward[:, 2], np.where(up_z < 0, -1.0, 1.0) * np.hypot(forward[:, 0], forward[:, 1]))
+    """The pitch (rad) of base orientations ``(n, 3, 3)``: of its forward axis (x) about its left (y), z up
+    (:func:`falldet.logs.ros.frames.rotation_pitch`)."""
+    from falldet.logs.ros.frames import rotation_pitch
+
+    return rotation_pitch(rotations, "y", "z")
 
 
 class PlanarReading:
@@ -175,14 +177,14 @@ class PlanarReading:
         pin.framesForwardKinematics(model, data, q)
         sole = data.oMf[kinematics.sole_frames[0]].rotation  # standing: the left sole flat, the base over it
         self.standing_pitch = float(base_pitch((sole.T)[None])[0])
+        pin.framesForwardKinematics(model, data, pin.neutral(model))
         self.ankle_points = [self._under_ankle(foot, joint) for foot, joint in enumerate(spec.ankle)]
 
     def _under_ankle(self, foot: int, ankle: str) -> np.ndarray:
-        """The point of the sole's bottom under the ankle pitch joint, in the sole link's frame about its centre."""
+        """The point of the sole's bottom under the ankle pitch joint, in the sole link's frame about its centre
+        (the kinematics' data at a configuration: the foot's geometry does not depend on it)."""
         kin, model, data = self.kin, self.kin.model, self.kin.data
-        pin.framesForwardKinematics(model, data, pin.neutral(model))
-        sole = data.oMf[kin.sole_frames[foot]]
-        ankle_in_sole = sole.inverse() * data.oMi[model.getJointId(ankle)]
+        ankle_in_sole = data.oMf[kin.sole_frames[foot]].inverse() * data.oMi[model.getJointId(ankle)]
         plate = kin.body.soles[foot]
         centre = np.asarray(plate.centre)
         return np.array([ankle_in_sole.translation[0] - centre[0], ankle_in_sole.translation[1] - centre[1],

@@ -82,14 +82,20 @@ def filtered_rates(encoders: np.ndarray, period: float, cutoff: float) -> np.nda
     return out
 
 
+def trajectory_rates(resampled: pd.DataFrame, encoders: Sequence[str], period: float, cutoff: float) -> np.ndarray:
+    """(n, len(encoders)): each trajectory's :func:`filtered_rates` of the held ``encoders`` columns, from rest."""
+    values = resampled[list(encoders)].to_numpy(dtype=float)
+    rates = np.zeros_like(values)
+    for index in resampled.groupby("trajectory_id", sort=False).indices.values():
+        rates[index] = filtered_rates(values[index], period, cutoff)
+    return rates
+
+
 def add_joint_rates(resampled: pd.DataFrame, period: float, cutoff: float) -> pd.DataFrame:
     """The resampled log with the measured joint rates computed from its encoders, where the log has none."""
     if all(c in resampled.columns for c in LOG_OPTIONAL_MEASURED_COLUMNS):
         return resampled
-    encoders = resampled[list(_ENCODERS)].to_numpy(dtype=float)
-    rates = np.zeros_like(encoders)
-    for index in resampled.groupby("trajectory_id", sort=False).indices.values():
-        rates[index] = filtered_rates(encoders[index], period, cutoff)
+    rates = trajectory_rates(resampled, _ENCODERS, period, cutoff)
     return resampled.assign(**{c: rates[:, j] for j, c in enumerate(LOG_OPTIONAL_MEASURED_COLUMNS)})
 
 
@@ -126,4 +132,5 @@ __all__ = [
     "model_samples",
     "resample",
     "sample_instants",
+    "trajectory_rates",
 ]

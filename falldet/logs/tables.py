@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 from falldet.errors import DatasetError
-from falldet.logs.plausibility import check_plausible
+from falldet.logs.plausibility import check_plausible, log_row
 from falldet.robots.model import Robot
 from falldet.robots.packaged import packaged_robots, packaged_urdf
 from falldet.schema import (
@@ -243,12 +243,6 @@ def _first_bad(mask: np.ndarray) -> int:
     return int(np.flatnonzero(mask)[0])
 
 
-def _where(samples: pd.DataFrame, i: int) -> str:
-    """``file X, trajectory T, row R`` of the i-th row of the samples."""
-    return (f"log {samples['_file'].iat[i]}, trajectory {samples['trajectory_id'].iat[i]}, "
-            f"row {samples['_row'].iat[i]}")
-
-
 def check_values(samples: pd.DataFrame, columns: Sequence[str]) -> None:
     """Every value of ``t`` and ``columns`` is a finite number (DatasetError naming column and row)."""
     for column in ("t", *columns):
@@ -258,10 +252,10 @@ def check_values(samples: pd.DataFrame, columns: Sequence[str]) -> None:
             i = _first_bad(bad)
             raw = samples[column].iat[i]
             shown = repr(raw) if isinstance(raw, str) else str(raw)
-            raise DatasetError(f"{_where(samples, i)}: column {column} is {shown}, not a finite number "
+            raise DatasetError(f"{log_row(samples, i)}: column {column} is {shown}, not a finite number "
                                f"({int(bad.sum())} such values in the logs)")
         if not pd.api.types.is_numeric_dtype(samples[column]):  # text that reads as numbers is still text
-            raise DatasetError(f"{_where(samples, 0)}: column {column} holds {samples[column].dtype} values (e.g. "
+            raise DatasetError(f"{log_row(samples, 0)}: column {column} holds {samples[column].dtype} values (e.g. "
                                f"{samples[column].iat[0]!r}), not numbers: write it as a numeric column")
 
 
@@ -273,7 +267,7 @@ def check_modes(samples: pd.DataFrame) -> None:
     bad = ~np.isin(values, [int(m) for m in ContactMode])
     if bad.any():
         i = _first_bad(bad)
-        raise DatasetError(f"{_where(samples, i)}: contact_mode is {values[i]:g}, not one of "
+        raise DatasetError(f"{log_row(samples, i)}: contact_mode is {values[i]:g}, not one of "
                            f"{[f'{int(m)} ({m.name.lower()})' for m in ContactMode]}")
 
 
@@ -290,7 +284,7 @@ def check_times(samples: pd.DataFrame, period: float) -> None:
         if np.any(dt <= 0):
             i = rows[1 + _first_bad(dt <= 0)]
             what = "repeats" if t[i] == t[i - 1] else "goes backwards"
-            raise DatasetError(f"{_where(samples, i)}: time {what} (t = {float(t[i])!r} s after "
+            raise DatasetError(f"{log_row(samples, i)}: time {what} (t = {float(t[i])!r} s after "
                                f"{float(t[i - 1])!r} s); t must strictly increase")
         rate = 1.0 / float(np.median(dt))
         if rate < MIN_LOG_RATE_HZ:
@@ -298,7 +292,7 @@ def check_times(samples: pd.DataFrame, period: float) -> None:
                                f"below the {MIN_LOG_RATE_HZ:g} Hz a log needs")
         if dt.max() > MAX_GAP_PERIODS * period + 1e-9:
             i = rows[1 + int(np.argmax(dt))]
-            raise DatasetError(f"{_where(samples, i)}: a hole of {dt.max():.4g} s in the recording, longer than "
+            raise DatasetError(f"{log_row(samples, i)}: a hole of {dt.max():.4g} s in the recording, longer than "
                                f"{MAX_GAP_PERIODS:g} model periods ({MAX_GAP_PERIODS * period:.4g} s)")
 
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-import numpy as np
 import pandas as pd
 
 from falldet.errors import ConfigError, DatasetError
@@ -21,7 +20,7 @@ from falldet.experiments.app.artifacts import Timings
 from falldet.experiments.runs.saved_run import SavedRun
 from falldet.learn.chain import ChainInputs
 from falldet.logs.kinematics import RobotKinematics
-from falldet.logs.resample import filtered_rates, resample
+from falldet.logs.resample import resample, trajectory_rates
 from falldet.logs.tables import LogSet
 from falldet.logs.whole_logs import WholeLayout, check_whole_logs, measured_samples, planar_log, with_chain_rates
 from falldet.robots.config import WHOLE_ROBOTS
@@ -41,9 +40,9 @@ def log_kinematics(saved: SavedRun, mapped: str = "") -> RobotKinematics:
                           f"of a whole robot falldet knows ({', '.join(WHOLE_ROBOTS)})")
     if mapped and mapped != name:
         raise ConfigError(f"the map reads the bags as the whole {mapped} (ros.whole), but the model is of {name}")
-    from falldet.experiments.runs.pipeline import whole_body
+    from falldet.experiments.runs.pipeline import whole_kinematics
 
-    return RobotKinematics(whole_body(name))
+    return whole_kinematics(name)
 
 
 def with_rates(held: pd.DataFrame, layout: WholeLayout, period: float, cutoff: float
@@ -52,10 +51,7 @@ def with_rates(held: pd.DataFrame, layout: WholeLayout, period: float, cutoff: f
     sensors did: backward differences at the period through a first-order low-pass at ``cutoff`` Hz."""
     if layout.rates:
         return held, layout
-    encoders = held[[f"meas_q_{j}" for j in layout.joints]].to_numpy(dtype=float)
-    rates = np.zeros_like(encoders)
-    for index in held.groupby("trajectory_id", sort=False).indices.values():
-        rates[index] = filtered_rates(encoders[index], period, cutoff)
+    rates = trajectory_rates(held, [f"meas_q_{j}" for j in layout.joints], period, cutoff)
     columns = pd.DataFrame(rates, columns=[f"meas_v_{j}" for j in layout.joints], index=held.index)
     return pd.concat([held, columns], axis=1), replace(layout, rates=True)
 

@@ -85,14 +85,13 @@ def _export_whole(cfg: RunConfig, folder: Path, directory: Path, trajectories: p
                   samples: pd.DataFrame) -> Path:
     """A whole robot's data set as its drivers' bags (:mod:`falldet.logs.ros.write_whole`) on a map read through
     its URDF, the map's names checked against it first; outcomes.parquet keeps the push and fall azimuths."""
-    from falldet.experiments.runs.pipeline import whole_body
-    from falldet.logs.kinematics import RobotKinematics
+    from falldet.experiments.runs.pipeline import whole_kinematics
     from falldet.logs.ros.check_map import check_map_names
     from falldet.logs.ros.write_whole import write_whole_bag
     from falldet.logs.whole_logs import samples_to_whole_logs
 
     ros = cfg.ros
-    kin = RobotKinematics(whole_body(str(cfg.robot.name)))
+    kin = whole_kinematics(str(cfg.robot.name))
     check_map_names(ros, kin)
     logs = samples_to_whole_logs(samples, kin, tuple(s.frame for s in ros.feet.wrenches))
     storage, delay = str(cfg.export.storage), int(cfg.sensors.delay) * float(cfg.sensors.period)

@@ -32,15 +32,13 @@ def write_log(frame: pd.DataFrame, path: Path) -> None:
 def _whole_logs(cfg: RunConfig, samples: pd.DataFrame, robot: str) -> pd.DataFrame:
     """A whole robot's data set in the whole robots' log format (:mod:`falldet.logs.whole_logs`): the feet's
     sensors in their soles' links' frames (the Talos's ankle sensors on leg_*_6_link)."""
-    from falldet.experiments.runs.pipeline import whole_body
-    from falldet.logs.kinematics import RobotKinematics
+    from falldet.experiments.runs.pipeline import whole_kinematics
     from falldet.logs.whole_logs import samples_to_whole_logs
 
     if str(cfg.sensors.kind) != "realistic":
         raise ConfigError("a whole robot's logs are what it measures: add sensors=realistic")
-    body = whole_body(str(cfg.robot.name))
-    logs = samples_to_whole_logs(samples, RobotKinematics(body), (body.soles[0].link, body.soles[1].link),
-                                 robot=robot)
+    kin = whole_kinematics(str(cfg.robot.name))
+    logs = samples_to_whole_logs(samples, kin, (kin.body.soles[0].link, kin.body.soles[1].link), robot=robot)
     if cfg.logs.drop_rates:
         logs = logs.drop(columns=[c for c in logs.columns if c.startswith("meas_v_")])
     return logs

@@ -71,6 +71,7 @@ from falldet.learn.metrics.ttf import evaluate_ttf, make_cnn_head
 from falldet.learn.model_selection.splits import FoldSplit, split_folds
 from falldet.learn.scaling import RobotScale
 from falldet.learn.windows import Windows
+from falldet.logs.kinematics import RobotKinematics
 from falldet.robots.whole import WholeBody
 from falldet.schema import HUMANOID_MEASURED_COLUMNS, MEASURED_COLUMNS
 from falldet.sim.scenario import simulate
@@ -146,6 +147,11 @@ def whole_body(name: str) -> WholeBody:
     from falldet.mujoco.humanoid.simulate import standing_humanoid
 
     return body_of(standing_humanoid(name)[0])
+
+
+def whole_kinematics(name: str) -> RobotKinematics:
+    """The whole robot ``name``'s URDF and soles, for reading its recordings (:mod:`falldet.logs.kinematics`)."""
+    return RobotKinematics(whole_body(name))
 
 
 def robot_scale(cfg: RunConfig) -> RobotScale:

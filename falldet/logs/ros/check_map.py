@@ -18,10 +18,7 @@ from falldet.logs.ros.topic_map import RosMapConfig
 def check_map_names(cfg: RosMapConfig, kin: RobotKinematics) -> None:
     """Every URDF name of a map read through ``kin``'s robot (module doc)."""
     label = f"ros={cfg.name}"
-    frame = kin.frame_id(cfg.imu.link, f"{label}, ros.imu.link")
-    if kin.model.frames[frame].parentJoint == 0:
-        raise ConfigError(f"{label}, ros.imu.link: {cfg.imu.link} is fixed to the world in {kin.source}, not "
-                          "connected to the robot's base")
+    kin.check_imu(cfg.imu.link, None, f"{label}, ros.imu.link")
     kin.check_wrench_frames([s.frame for s in cfg.feet.wrenches], f"{label}, ros.feet.wrenches")
     joints = kin.joint_names()
     for i, topic in enumerate(cfg.joint_topics):

@@ -37,10 +37,14 @@ def quaternion_to_pitch(quaternions: np.ndarray, axis: str, up: str) -> np.ndarr
     """
     from scipy.spatial.transform import Rotation
 
-    rot = Rotation.from_quat(quaternions).as_matrix()  # (n, 3, 3): IMU -> world
+    return rotation_pitch(Rotation.from_quat(quaternions).as_matrix(), axis, up)
+
+
+def rotation_pitch(rotations: np.ndarray, axis: str, up: str) -> np.ndarray:
+    """:func:`quaternion_to_pitch` of rotation matrices ``(n, 3, 3)`` (frame -> world)."""
     frame = imu_frame(axis, up)
-    f = rot @ frame[0]
-    u_z = rot[:, 2, :] @ frame[2]
+    f = rotations @ frame[0]
+    u_z = rotations[:, 2, :] @ frame[2]
     s = np.where(u_z < 0, -1.0, 1.0)
     return np.arctan2(-f[:, 2], s * np.hypot(f[:, 0], f[:, 1]))
 
@@ -114,6 +118,7 @@ __all__ = [
     "imu_frame",
     "pitch_to_quaternion",
     "quaternion_to_pitch",
+    "rotation_pitch",
     "sagittal_wrench",
     "sensor_axes",
     "two_point_forces",

@@ -237,11 +237,11 @@ def read_bags(bags: Sequence[Path], cfg: RosMapConfig, *, foot_points: tuple[flo
         if len(found) > 1:
             raise DatasetError(f"detect.logs={folder}: two outcomes tables {[p.name for p in found]}; keep one")
         outcomes = found[0] if found else None
+    from falldet.logs.ros.read_whole import whole_bag_table  # it reads this module's merge
+
     frames = []
     for tid, bag in zip(trajectory_ids(bags, outcomes=outcomes), bags, strict=True):
         if cfg.kinematic:  # a whole robot's log, read through its URDF when the model's instants are known
-            from falldet.logs.ros.read_whole import whole_bag_table
-
             table = whole_bag_table(bag, cfg, period=period)
         else:
             table = bag_table(bag, cfg, period=period, foot_points=foot_points)
